@@ -1,0 +1,62 @@
+//! numpy ⇄ Rust conversions shared by every binding: views in, Rust-owned buffers out.
+
+use numpy::ndarray::{ArrayView, IxDyn};
+use numpy::{Element, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::input_error;
+
+/// Read `obj` as an n-d array of `T`. An array of `T` is viewed without a copy (any strides);
+/// anything else (another dtype, a list) is converted once with `numpy.asarray(obj, dtype)`.
+pub fn array_of<'py, T: Element>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    dtype: &str,
+) -> PyResult<PyReadonlyArrayDyn<'py, T>> {
+    if let Ok(a) = obj.cast::<PyArrayDyn<T>>() {
+        return Ok(a.readonly());
+    }
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let converted = np.call_method1("asarray", (obj, dtype)).map_err(|e| {
+        input_error(name, format!("an array convertible to {dtype}"), e.value(py).to_string())
+    })?;
+    let a = converted.cast_into::<PyArrayDyn<T>>().map_err(|_| {
+        input_error(name, format!("an array of {dtype}"), "an object numpy could not convert")
+    })?;
+    Ok(a.readonly())
+}
+
+/// Check the number of dimensions of an array argument.
+pub fn expect_ndim<T: Element>(a: &PyReadonlyArrayDyn<'_, T>, name: &str, ndims: &[usize]) -> PyResult<()> {
+    if ndims.contains(&a.ndim()) {
+        Ok(())
+    } else {
+        let want: Vec<String> = ndims.iter().map(|d| format!("{d}-D")).collect();
+        Err(input_error(name, want.join(" or "), format!("shape {:?}", a.shape())))
+    }
+}
+
+/// Copy a (possibly strided) view into a contiguous Vec in row-major order.
+pub fn to_vec<T: Element + Copy>(a: &ArrayView<'_, T, IxDyn>) -> Vec<T> {
+    match a.as_slice() {
+        Some(s) => s.to_vec(),
+        None => a.iter().copied().collect(),
+    }
+}
+
+/// A read-only numpy view of `data` (shape `shape`, row-major) that keeps `owner` alive.
+///
+/// # Safety
+/// `data` must live inside `owner` and must never be reallocated or mutated while `owner` lives
+/// (the owners are frozen pyclasses).
+pub unsafe fn view<'py, T: Element>(
+    data: &[T],
+    shape: &[usize],
+    owner: Bound<'py, PyAny>,
+) -> Bound<'py, PyArrayDyn<T>> {
+    let v = ArrayView::from_shape(IxDyn(shape), data).expect("shape matches data length");
+    let arr = unsafe { PyArrayDyn::borrow_from_array(&v, owner) };
+    arr.readwrite().make_nonwriteable();
+    arr
+}
