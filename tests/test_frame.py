@@ -1,12 +1,11 @@
 """The frame type: numpy round trips, zero-copy views, coordinates against the analytic formula."""
 
+import glassrs
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-
-import glassrs
 
 
 def test_views_are_zero_copy_and_read_only():
@@ -63,7 +62,10 @@ def test_dual_return_layers_and_pose():
         (dict(range=-np.ones((1, 3)), azimuth_deg=[0, 1, 2], elevation_deg=[0]), "range"),
         (dict(range=np.ones((1, 3)), azimuth_deg=[0, 1, 2], elevation_deg=[0], x=np.ones((1, 3))), "x, y, z"),
         (dict(range=np.ones((1, 3)), azimuth_deg=[0, 1, 2], elevation_deg=[0], pose=np.ones((4, 4))), "pose"),
-        (dict(range=np.ones((1, 3)), azimuth_deg=[0, 1, 2], elevation_deg=[0], intensity=np.ones(3)), "intensity"),
+        (
+            dict(range=np.ones((1, 3)), azimuth_deg=[0, 1, 2], elevation_deg=[0], intensity=np.ones(3)),
+            "intensity",
+        ),
         (dict(range=[["a"]], azimuth_deg=[0], elevation_deg=[0]), "range"),
     ],
 )

@@ -1,11 +1,14 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["Frame", "__version__"]
+
 __version__: str
 
+@final
 class Frame:
     """One organised LiDAR frame (rings × columns, ring 0 lowest)."""
 
