@@ -10,7 +10,14 @@
 
 pub mod error;
 pub mod frame;
+pub mod grid;
 pub mod labels;
+pub mod organize;
+pub mod ring_variance;
+pub mod sensors;
+pub mod sim;
+pub mod stats;
+pub mod udp;
 
 pub use error::{Error, Result};
 pub use frame::{Frame, Pose};

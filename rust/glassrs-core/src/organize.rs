@@ -1,0 +1,1 @@
+//! Unordered point clouds (PointCloud2, numpy) organised into frames by ring and azimuth bin.

@@ -1,0 +1,1 @@
+//! Glass-aware LiDAR, laser-scanner and depth-camera simulator with ground truth.

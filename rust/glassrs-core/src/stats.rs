@@ -1,0 +1,1 @@
+//! Sliding-window statistics along rings: rolling mean and standard deviation, jumps.

@@ -1,0 +1,1 @@
+//! Live UDP reception with a bounded queue that counts what it drops.
