@@ -6,9 +6,11 @@ The compiled core (:mod:`glassrs._core`) holds every algorithm; this package com
 
 from __future__ import annotations
 
-from ._core import Frame, __version__
+from . import sensors
+from ._core import Frame, PacketDecoder, PcapFrames, __version__
 from .errors import FormatError, GlassrsError, InputError, SourceError
 from .labels import Label, ReturnType
+from .sensors import decode_scan, encode_packets, read_pcap, write_pcap
 
 __all__ = [
     "Frame",
@@ -16,7 +18,14 @@ __all__ = [
     "GlassrsError",
     "InputError",
     "Label",
+    "PacketDecoder",
+    "PcapFrames",
     "ReturnType",
     "SourceError",
     "__version__",
+    "decode_scan",
+    "encode_packets",
+    "read_pcap",
+    "sensors",
+    "write_pcap",
 ]

@@ -1,10 +1,21 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
+from collections.abc import Iterable, Iterator, Sequence
+from os import PathLike
 from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Frame", "__version__"]
+__all__ = [
+    "Frame",
+    "PacketDecoder",
+    "PcapFrames",
+    "__version__",
+    "decode_scan",
+    "default_calibration",
+    "encode_packets",
+    "write_pcap",
+]
 
 __version__: str
 
@@ -63,3 +74,45 @@ class Frame:
     @property
     def pose(self) -> npt.NDArray[np.float64] | None: ...
     def layer(self, index: int) -> dict[str, npt.NDArray[Any]]: ...
+
+@final
+class PacketDecoder:
+    """Streaming decoder: UDP payloads in, frames out."""
+
+    def __new__(cls, sensor: str = "VLP-16", calibration: Any = None) -> PacketDecoder: ...
+    def push(self, payload: bytes, timestamp: float = ...) -> list[Frame]: ...
+    def finish(self) -> list[Frame]: ...
+    @property
+    def sensor(self) -> str: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+
+@final
+class PcapFrames:
+    """Frames of a pcap / pcapng capture, decoded lazily."""
+
+    def __new__(
+        cls,
+        path: str | PathLike[str],
+        sensor: str = "auto",
+        port: int | None = None,
+        calibration: Any = None,
+    ) -> PcapFrames: ...
+    def __iter__(self) -> Iterator[Frame]: ...
+    def __next__(self) -> Frame: ...
+    @property
+    def sensor(self) -> str | None: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+
+def decode_scan(
+    packets: Sequence[bytes],
+    stamps: npt.ArrayLike | None = None,
+    sensor: str = "VLP-16",
+    calibration: Any = None,
+) -> Frame: ...
+def encode_packets(frame: Frame, sensor: str = "VLP-16", calibration: Any = None) -> list[bytes]: ...
+def write_pcap(
+    path: str | PathLike[str], frames: Iterable[Frame], sensor: str = "VLP-16", calibration: Any = None
+) -> int: ...
+def default_calibration(sensor: str = "VLP-16") -> dict[str, list[float]]: ...

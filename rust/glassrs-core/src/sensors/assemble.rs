@@ -1,0 +1,543 @@
+//! Frame assembly: columns (one per firing) written straight into ring-major buffers, frames cut
+//! where the azimuth wraps, timestamps combined with the capture time.
+
+use std::sync::OnceLock;
+
+use super::{robosense, velodyne, Calibration, DecodeStats, ReturnMode, Sensor};
+use crate::error::{Error, Result};
+use crate::frame::Frame;
+
+/// Rings of every supported sensor.
+pub(crate) const RINGS: usize = 16;
+
+/// cos/sin of every azimuth step of 0.01° (36,000 entries), shared by all decoders.
+pub(crate) fn trig_table() -> &'static [(f32, f32)] {
+    static TABLE: OnceLock<Vec<(f32, f32)>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..36000)
+            .map(|i| {
+                let (s, c) = (i as f64 * std::f64::consts::PI / 18000.0).sin_cos();
+                (c as f32, s as f32)
+            })
+            .collect()
+    })
+}
+
+/// cos and sin of a small angle (|d| ≤ 0.05 rad) by their Taylor series (error < 1e-12).
+#[inline(always)]
+pub(crate) fn small_cos_sin(d: f32) -> (f32, f32) {
+    let d2 = d * d;
+    let c = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+    let s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+    (c, s)
+}
+
+/// ROS azimuth (degrees counter-clockwise from +x, in [0, 360)) of a sensor azimuth in 0.01°
+/// units measured clockwise.
+#[inline(always)]
+pub(crate) fn ros_azimuth_deg(alpha_centideg: f32) -> f32 {
+    let mut a = 360.0 - alpha_centideg * 0.01;
+    if a >= 360.0 {
+        a -= 360.0;
+    }
+    if a < 0.0 {
+        a += 360.0;
+    }
+    if a >= 360.0 {
+        0.0
+    } else {
+        a
+    }
+}
+
+/// Per-laser tables derived from a calibration (elevation trig, ring, azimuth offsets).
+#[derive(Debug, Clone)]
+pub(crate) struct LaserTables {
+    pub cos_el: [f32; RINGS],
+    pub sin_el: [f32; RINGS],
+    pub ring: [usize; RINGS],
+    pub off_cos: [f32; RINGS],
+    pub off_sin: [f32; RINGS],
+    pub has_offsets: bool,
+    pub ring_elevation_deg: Vec<f32>,
+}
+
+impl LaserTables {
+    pub fn new(cal: &Calibration) -> LaserTables {
+        let mut t = LaserTables {
+            cos_el: [0.0; RINGS],
+            sin_el: [0.0; RINGS],
+            ring: cal.rings(),
+            off_cos: [1.0; RINGS],
+            off_sin: [0.0; RINGS],
+            has_offsets: cal.azimuth_offset_deg.iter().any(|&o| o != 0.0),
+            ring_elevation_deg: cal.ring_elevations(),
+        };
+        for k in 0..RINGS {
+            let (s, c) = (cal.elevation_deg[k] as f64).to_radians().sin_cos();
+            t.cos_el[k] = c as f32;
+            t.sin_el[k] = s as f32;
+            let (s, c) = (cal.azimuth_offset_deg[k] as f64).to_radians().sin_cos();
+            t.off_cos[k] = c as f32;
+            t.off_sin[k] = s as f32;
+        }
+        t
+    }
+}
+
+/// Ring-major frame buffers with a column capacity (row stride) that grows on demand.
+pub(crate) struct Builder {
+    pub returns: usize,
+    cap: usize,
+    pub cols: usize,
+    range: Vec<f32>,
+    intensity: Vec<f32>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    time: Vec<f32>,
+    rtype: Vec<u8>,
+    azimuth: Vec<f32>,
+    /// Absolute time of the first column.
+    pub t0: f64,
+}
+
+/// One point as the decoders hand it over.
+#[derive(Clone, Copy)]
+pub(crate) struct Pt {
+    pub range: f32,
+    pub intensity: f32,
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+    pub time: f32,
+    pub rtype: u8,
+}
+
+impl Pt {
+    #[inline(always)]
+    pub fn none(time: f32) -> Pt {
+        Pt { range: f32::NAN, intensity: 0.0, x: f32::NAN, y: f32::NAN, z: f32::NAN, time, rtype: 0 }
+    }
+}
+
+impl Builder {
+    pub fn new(returns: usize, cap: usize) -> Builder {
+        let cap = cap.max(16);
+        let n = returns * RINGS * cap;
+        Builder {
+            returns,
+            cap,
+            cols: 0,
+            range: vec![0.0; n],
+            intensity: vec![0.0; n],
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            z: vec![0.0; n],
+            time: vec![0.0; n],
+            rtype: vec![0; n],
+            azimuth: Vec::with_capacity(cap),
+            t0: 0.0,
+        }
+    }
+
+    fn grow(&mut self) {
+        let new_cap = self.cap * 2;
+        let rows = self.returns * RINGS;
+        fn relayout<T: Copy + Default>(v: &mut Vec<T>, rows: usize, old: usize, new: usize, cols: usize) {
+            let mut out = vec![T::default(); rows * new];
+            for r in 0..rows {
+                out[r * new..r * new + cols].copy_from_slice(&v[r * old..r * old + cols]);
+            }
+            *v = out;
+        }
+        let (c, o) = (self.cols, self.cap);
+        relayout(&mut self.range, rows, o, new_cap, c);
+        relayout(&mut self.intensity, rows, o, new_cap, c);
+        relayout(&mut self.x, rows, o, new_cap, c);
+        relayout(&mut self.y, rows, o, new_cap, c);
+        relayout(&mut self.z, rows, o, new_cap, c);
+        relayout(&mut self.time, rows, o, new_cap, c);
+        relayout(&mut self.rtype, rows, o, new_cap, c);
+        self.cap = new_cap;
+    }
+
+    /// Start a new column at `azimuth_deg`; returns its index.
+    #[inline]
+    pub fn push_column(&mut self, azimuth_deg: f32, t_abs: f64) -> usize {
+        if self.cols == self.cap {
+            self.grow();
+        }
+        if self.cols == 0 {
+            self.t0 = t_abs;
+        }
+        self.azimuth.push(azimuth_deg);
+        self.cols += 1;
+        self.cols - 1
+    }
+
+    /// Write point (`layer`, `ring`, `col`); indices come from the decoders' own tables.
+    #[inline(always)]
+    pub fn put(&mut self, layer: usize, ring: usize, col: usize, p: Pt) {
+        let i = (layer * RINGS + ring) * self.cap + col;
+        if i < self.range.len() {
+            self.range[i] = p.range;
+            self.intensity[i] = p.intensity;
+            self.x[i] = p.x;
+            self.y[i] = p.y;
+            self.z[i] = p.z;
+            self.time[i] = p.time;
+            self.rtype[i] = p.rtype;
+        }
+    }
+
+    /// Hand the columns written so far over as a frame and start afresh with the same capacity
+    /// (at least the finished frame's column count plus a margin).
+    pub fn take(&mut self, elevation_deg: &[f32], partial: bool) -> Option<Frame> {
+        if self.cols == 0 {
+            return None;
+        }
+        let rows = self.returns * RINGS;
+        let (cols, cap) = (self.cols, self.cap);
+        fn compact<T: Copy>(v: &[T], rows: usize, cap: usize, cols: usize) -> Vec<T> {
+            let mut out = Vec::with_capacity(rows * cols);
+            for r in 0..rows {
+                out.extend_from_slice(&v[r * cap..r * cap + cols]);
+            }
+            out
+        }
+        let frame = Frame {
+            rings: RINGS,
+            columns: cols,
+            returns: self.returns,
+            range: compact(&self.range, rows, cap, cols),
+            intensity: compact(&self.intensity, rows, cap, cols),
+            x: compact(&self.x, rows, cap, cols),
+            y: compact(&self.y, rows, cap, cols),
+            z: compact(&self.z, rows, cap, cols),
+            time_offset: compact(&self.time, rows, cap, cols),
+            return_type: compact(&self.rtype, rows, cap, cols),
+            azimuth_deg: std::mem::take(&mut self.azimuth),
+            elevation_deg: elevation_deg.to_vec(),
+            timestamp: self.t0,
+            pose: None,
+            partial,
+        };
+        self.cols = 0;
+        self.azimuth = Vec::with_capacity(cap);
+        Some(frame)
+    }
+}
+
+/// Turns the capture time of a packet and the sensor's own clock into absolute seconds.
+///
+/// The sensor clock is used whenever it is known: VLP-16 time past the hour is placed in the
+/// hour of the capture time (the nearest one); RS-16 carries a full date. When the sensor clock
+/// is more than 1 s away from the capture time at the first packet (a sensor without GPS sync),
+/// the offset seen then is added to every later sensor time, so frames keep the sensor's precise
+/// spacing on the capture clock. Without a capture time (NaN) the sensor time is used as is.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Clock {
+    offset: Option<f64>,
+    last_toh: Option<f64>,
+    hours: f64,
+}
+
+impl Clock {
+    /// Absolute time of a VLP-16 packet whose sensor time is `toh_us` µs past the hour.
+    pub fn velodyne(&mut self, toh_us: u32, capture: f64) -> f64 {
+        let toh = toh_us as f64 * 1e-6;
+        match self.last_toh {
+            None => {
+                if capture.is_finite() {
+                    let base = (capture / 3600.0).floor() * 3600.0;
+                    let mut t = base + toh;
+                    if t - capture > 1800.0 {
+                        t -= 3600.0;
+                    } else if capture - t > 1800.0 {
+                        t += 3600.0;
+                    }
+                    self.hours = t - toh;
+                }
+            }
+            Some(last) => {
+                if toh + 1800.0 < last {
+                    self.hours += 3600.0;
+                } else if toh > last + 1800.0 {
+                    self.hours -= 3600.0;
+                }
+            }
+        }
+        self.last_toh = Some(toh);
+        self.anchor(self.hours + toh, capture)
+    }
+
+    /// Absolute time of a packet whose sensor time is `sensor` seconds (epoch).
+    pub fn absolute(&mut self, sensor: f64, capture: f64) -> f64 {
+        self.anchor(sensor, capture)
+    }
+
+    fn anchor(&mut self, sensor: f64, capture: f64) -> f64 {
+        let off = *self.offset.get_or_insert_with(|| {
+            if capture.is_finite() && (capture - sensor).abs() >= 1.0 {
+                capture - sensor
+            } else {
+                0.0
+            }
+        });
+        sensor + off
+    }
+}
+
+/// Streaming decoder: packets in, frames out. One column per firing; a frame ends where the
+/// block azimuth wraps past 0° (a whole block stays in one frame). The first frame and the one
+/// [`PacketDecoder::finish`] returns are flagged `partial`.
+pub struct PacketDecoder {
+    sensor: Sensor,
+    calibration: Calibration,
+    tables: LaserTables,
+    builder: Builder,
+    clock: Clock,
+    last_azimuth: Option<u16>,
+    last_delta: f32,
+    /// Return mode announced by an RS-16 DIFOP packet.
+    rs_mode: Option<ReturnMode>,
+    /// Cut frames at the azimuth wrap (off for [`decode_scan`]).
+    split: bool,
+    first: bool,
+    col_hint: usize,
+    stats: DecodeStats,
+}
+
+impl PacketDecoder {
+    /// A decoder for `sensor` with the factory calibration, or `calibration` when given.
+    pub fn new(sensor: Sensor, calibration: Option<Calibration>) -> Result<PacketDecoder> {
+        let calibration = calibration.unwrap_or_else(|| sensor.default_calibration());
+        calibration.validate()?;
+        let tables = LaserTables::new(&calibration);
+        Ok(PacketDecoder {
+            sensor,
+            calibration,
+            tables,
+            builder: Builder::new(1, 2048),
+            clock: Clock::default(),
+            last_azimuth: None,
+            last_delta: 0.0,
+            rs_mode: None,
+            split: true,
+            first: true,
+            col_hint: 2048,
+            stats: DecodeStats::default(),
+        })
+    }
+
+    /// The sensor decoded.
+    pub fn sensor(&self) -> Sensor {
+        self.sensor
+    }
+
+    /// The calibration in use.
+    pub fn calibration(&self) -> &Calibration {
+        &self.calibration
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &DecodeStats {
+        &self.stats
+    }
+
+    /// Decode one UDP payload captured at `capture_time` (seconds, NaN when unknown). Frames the
+    /// packet completed are appended to `out`. A payload that is not a valid data packet of the
+    /// sensor is counted and returned as [`Error::Format`]; the decoder's state is unchanged and it
+    /// can go on with the next packet. RS-16 DIFOP packets are read for the return mode.
+    pub fn push_into(&mut self, payload: &[u8], capture_time: f64, out: &mut Vec<Frame>) -> Result<()> {
+        match self.sensor {
+            Sensor::Vlp16 => {
+                if payload.len() != velodyne::PACKET_LEN {
+                    self.stats.wrong_size += 1;
+                    return Err(Error::format(format!(
+                        "VLP-16 data packet: expected {} bytes, got {}",
+                        velodyne::PACKET_LEN,
+                        payload.len()
+                    )));
+                }
+                let head = match velodyne::check(payload) {
+                    Ok(h) => h,
+                    Err(e) => {
+                        self.stats.bad_packets += 1;
+                        return Err(e);
+                    }
+                };
+                let t = self.clock.velodyne(head.toh_us, capture_time);
+                velodyne::decode(payload, &head, t, self, out);
+            }
+            Sensor::Rs16 => {
+                if payload.len() != robosense::PACKET_LEN {
+                    self.stats.wrong_size += 1;
+                    return Err(Error::format(format!(
+                        "RS-16 MSOP packet: expected {} bytes, got {}",
+                        robosense::PACKET_LEN,
+                        payload.len()
+                    )));
+                }
+                if payload.starts_with(&robosense::DIFOP_ID) {
+                    self.stats.difop += 1;
+                    if let Some(m) = robosense::difop_return_mode(payload) {
+                        self.rs_mode = Some(m);
+                    }
+                    return Ok(());
+                }
+                let head = match robosense::check(payload) {
+                    Ok(h) => h,
+                    Err(e) => {
+                        self.stats.bad_packets += 1;
+                        return Err(e);
+                    }
+                };
+                let t = match head.sensor_time {
+                    Some(s) => self.clock.absolute(s, capture_time),
+                    None if capture_time.is_finite() => capture_time,
+                    None => 0.0,
+                };
+                let mode = self.rs_mode.unwrap_or(ReturnMode::Strongest);
+                robosense::decode(payload, mode, t, self, out);
+            }
+        }
+        self.stats.packets += 1;
+        Ok(())
+    }
+
+    /// [`PacketDecoder::push_into`] returning the completed frames.
+    pub fn push(&mut self, payload: &[u8], capture_time: f64) -> Result<Vec<Frame>> {
+        let mut out = Vec::new();
+        self.push_into(payload, capture_time, &mut out)?;
+        Ok(out)
+    }
+
+    /// The frame under construction, flagged partial (None when it has no column).
+    pub fn finish(&mut self) -> Option<Frame> {
+        let f = self.builder.take(&self.tables.ring_elevation_deg, true);
+        if f.is_some() {
+            self.stats.frames += 1;
+        }
+        self.last_azimuth = None;
+        f
+    }
+
+    // ---- hooks used by the packet decoders ----
+
+    #[inline(always)]
+    pub(crate) fn parts(&mut self) -> (&LaserTables, &mut Builder) {
+        (&self.tables, &mut self.builder)
+    }
+
+    /// Azimuth step to use when a packet cannot measure one (its last block).
+    #[inline(always)]
+    pub(crate) fn last_delta(&self) -> f32 {
+        self.last_delta
+    }
+
+    #[inline(always)]
+    pub(crate) fn set_last_delta(&mut self, d: f32) {
+        self.last_delta = d;
+    }
+
+    /// Called before the columns of a block (or dual pair) at sensor azimuth `az` (0.01°) are
+    /// written: cuts the frame at a wrap, switches layers when the return count changes.
+    #[inline]
+    pub(crate) fn begin_block(&mut self, az: u16, returns: usize, out: &mut Vec<Frame>) {
+        let wrapped = self.split && matches!(self.last_azimuth, Some(prev) if az < prev);
+        if wrapped || (returns != self.builder.returns && self.builder.cols > 0) {
+            let partial = self.first || !wrapped;
+            self.col_hint = self.builder.cols + 64;
+            if let Some(f) = self.builder.take(&self.tables.ring_elevation_deg, partial) {
+                self.stats.frames += 1;
+                out.push(f);
+            }
+            self.first = false;
+        }
+        if returns != self.builder.returns {
+            self.builder = Builder::new(returns, self.col_hint.max(512));
+        }
+        self.last_azimuth = Some(az);
+    }
+}
+
+/// Decode the packets of one scan (e.g. a ROS `VelodyneScan` message) into one frame, without
+/// cutting at the azimuth wrap. `stamps` are the packets' capture times (NaN when unknown); the
+/// frame is flagged partial when it sweeps less than 359°. Invalid packets are an error.
+pub fn decode_scan(
+    sensor: Sensor,
+    calibration: Option<Calibration>,
+    packets: &[&[u8]],
+    stamps: &[f64],
+) -> Result<Frame> {
+    if !stamps.is_empty() && stamps.len() != packets.len() {
+        return Err(Error::input(
+            "stamps",
+            format!("{} values (one per packet) or none", packets.len()),
+            stamps.len(),
+        ));
+    }
+    let mut dec = PacketDecoder::new(sensor, calibration)?;
+    dec.builder = Builder::new(1, (packets.len() * 24).max(16));
+    dec.split = false;
+    let mut frames = Vec::new();
+    for (i, p) in packets.iter().enumerate() {
+        let t = stamps.get(i).copied().unwrap_or(f64::NAN);
+        dec.push_into(p, t, &mut frames).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+    }
+    if let Some(f) = dec.builder.take(&dec.tables.ring_elevation_deg, false) {
+        frames.push(f);
+    }
+    merge_frames(frames)
+}
+
+/// Concatenate frames of one scan column-wise (their layer counts must agree; a single-return
+/// frame joins a dual one with an empty second layer).
+fn merge_frames(frames: Vec<Frame>) -> Result<Frame> {
+    let mut it = frames.into_iter();
+    let Some(first) = it.next() else {
+        return Err(Error::format("scan: no data packet"));
+    };
+    let rest: Vec<Frame> = it.collect();
+    if rest.is_empty() {
+        let mut f = first;
+        f.partial = sweep_deg(&f.azimuth_deg) < 359.0;
+        return Ok(f);
+    }
+    let all: Vec<&Frame> = std::iter::once(&first).chain(rest.iter()).collect();
+    let returns = all.iter().map(|f| f.returns).max().unwrap_or(1);
+    let columns: usize = all.iter().map(|f| f.columns).sum();
+    let mut out = Frame::new(RINGS, columns, returns)?;
+    out.elevation_deg = first.elevation_deg.clone();
+    out.timestamp = first.timestamp;
+    let mut c0 = 0;
+    for f in &all {
+        let dt = (f.timestamp - first.timestamp) as f32;
+        for layer in 0..f.returns {
+            for r in 0..RINGS {
+                for c in 0..f.columns {
+                    let i = f.index(layer, r, c);
+                    let o = out.index(layer, r, c0 + c);
+                    out.range[o] = f.range[i];
+                    out.intensity[o] = f.intensity[i];
+                    out.x[o] = f.x[i];
+                    out.y[o] = f.y[i];
+                    out.z[o] = f.z[i];
+                    out.time_offset[o] = f.time_offset[i] + dt;
+                    out.return_type[o] = f.return_type[i];
+                }
+            }
+        }
+        out.azimuth_deg[c0..c0 + f.columns].copy_from_slice(&f.azimuth_deg);
+        c0 += f.columns;
+    }
+    out.partial = sweep_deg(&out.azimuth_deg) < 359.0;
+    Ok(out)
+}
+
+/// Total azimuth swept by columns in acquisition order (ROS azimuths decrease as the sensor turns).
+fn sweep_deg(az: &[f32]) -> f32 {
+    az.windows(2).map(|w| (w[0] - w[1]).rem_euclid(360.0)).filter(|d| *d < 10.0).sum()
+}
