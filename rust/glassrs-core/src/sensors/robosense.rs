@@ -140,9 +140,9 @@ pub fn check(p: &[u8]) -> Result<Header> {
             )));
         }
         let az = be16(p, o + 2);
-        if az >= 36000 {
+        if az > 36000 {
             return Err(Error::format(format!(
-                "RS-16 MSOP packet: block {b} azimuth {az} (0.01°) is not below 36000"
+                "RS-16 MSOP packet: block {b} azimuth {az} (0.01°) is above 36000"
             )));
         }
     }
@@ -217,7 +217,7 @@ pub(crate) fn decode(
             dec.last_delta()
         };
         dec.begin_block(az as u16, returns, out);
-        let (ca, sa) = trig[az as usize];
+        let (ca, sa) = trig[az as usize % 36000];
         let drad = delta * (std::f32::consts::PI / 18000.0);
         let t_block = t_packet + b as f64 * block_us * 1e-6;
         let firings = if dual { 1 } else { 2 };

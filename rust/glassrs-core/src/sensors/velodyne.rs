@@ -70,9 +70,9 @@ pub fn check(p: &[u8]) -> Result<Header> {
             )));
         }
         let az = le16(p, o + 2);
-        if az >= 36000 {
+        if az > 36000 {
             return Err(Error::format(format!(
-                "VLP-16 data packet: block {b} azimuth {az} (0.01°) is not below 36000"
+                "VLP-16 data packet: block {b} azimuth {az} (0.01°) is above 36000"
             )));
         }
     }
@@ -150,7 +150,7 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
             dec.last_delta()
         };
         dec.begin_block(az as u16, stride, out);
-        let (ca, sa) = trig[az as usize];
+        let (ca, sa) = trig[az as usize % 36000];
         let drad = delta * (std::f32::consts::PI / 18000.0);
         let t_block = t_packet + g as f64 * BLOCK_US * 1e-6;
         for f in 0..2 {
