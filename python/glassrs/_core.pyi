@@ -4,7 +4,7 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Frame", "__version__"]
+__all__ = ["Frame", "UdpReceiver", "__version__", "elevation_table", "organize_cloud"]
 
 __version__: str
 
@@ -63,3 +63,41 @@ class Frame:
     @property
     def pose(self) -> npt.NDArray[np.float64] | None: ...
     def layer(self, index: int) -> dict[str, npt.NDArray[Any]]: ...
+
+# --- io: organising clouds, elevation tables, live UDP ---
+def organize_cloud(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    z: npt.ArrayLike,
+    *,
+    rings: int,
+    intensity: npt.ArrayLike | None = None,
+    ring: npt.ArrayLike | None = None,
+    time: npt.ArrayLike | None = None,
+    column: npt.ArrayLike | None = None,
+    columns: int | None = None,
+    resolution_deg: float = 0.2,
+    elevation_table_deg: npt.ArrayLike | None = None,
+    returns: int = 1,
+    timestamp: float = 0.0,
+) -> tuple[Frame, dict[str, Any]]: ...
+def elevation_table(sensor: str) -> npt.NDArray[np.float32]: ...
+@final
+class UdpReceiver:
+    """Live UDP receiver: a Rust thread fills a bounded queue (oldest dropped and counted)."""
+
+    def __new__(
+        cls, address: str, *, capacity: int = 1024, max_datagram: int = 2048, poll: float = 0.05
+    ) -> UdpReceiver: ...
+    def recv(self, timeout: float | None = None) -> tuple[bytes, float] | None: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+    @property
+    def local_addr(self) -> tuple[str, int]: ...
+    @property
+    def capacity(self) -> int: ...
+    @property
+    def running(self) -> bool: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> UdpReceiver: ...
+    def __exit__(self, *_args: object) -> bool: ...
