@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from ._core import Frame, __version__
 from .errors import FormatError, GlassrsError, InputError, SourceError
+from .io import open
 from .labels import Label, ReturnType
 
 __all__ = [
@@ -18,5 +19,6 @@ __all__ = [
     "Label",
     "ReturnType",
     "SourceError",
+    "open",
     "__version__",
 ]

@@ -82,6 +82,7 @@ def organize_cloud(
     timestamp: float = 0.0,
 ) -> tuple[Frame, dict[str, Any]]: ...
 def elevation_table(sensor: str) -> npt.NDArray[np.float32]: ...
+
 @final
 class UdpReceiver:
     """Live UDP receiver: a Rust thread fills a bounded queue (oldest dropped and counted)."""

@@ -7,14 +7,27 @@ use pyo3::prelude::*;
 use crate::errors::input_error;
 
 /// Read `obj` as an n-d array of `T`. An array of `T` is viewed without a copy (any strides);
-/// anything else (another dtype, a list) is converted once with `numpy.asarray(obj, dtype)`.
+/// anything else (another dtype, a list) is converted once with `numpy.asarray(obj, dtype)`, and
+/// an unaligned view (a field of a packed structured array) is copied once into a contiguous array.
 pub fn array_of<'py, T: Element>(
     obj: &Bound<'py, PyAny>,
     name: &str,
     dtype: &str,
 ) -> PyResult<PyReadonlyArrayDyn<'py, T>> {
     if let Ok(a) = obj.cast::<PyArrayDyn<T>>() {
-        return Ok(a.readonly());
+        // ndarray views need strides in whole elements and aligned data (numpy's `aligned` flag);
+        // a field of a packed structured array may have neither: convert it once below.
+        let item = std::mem::size_of::<T>() as isize;
+        let aligned =
+            a.strides().iter().all(|s| s % item == 0) && (a.data() as usize) % std::mem::align_of::<T>() == 0;
+        if aligned {
+            return Ok(a.readonly());
+        }
+        let c = obj.py().import("numpy")?.call_method1("ascontiguousarray", (obj, dtype))?;
+        return Ok(c
+            .cast_into::<PyArrayDyn<T>>()
+            .map_err(|_| input_error(name, format!("an array of {dtype}"), "?"))?
+            .readonly());
     }
     let py = obj.py();
     let np = py.import("numpy")?;

@@ -1,0 +1,185 @@
+"""ROS 1 (``.bag``) and ROS 2 (directory with ``metadata.yaml``, ``.db3``, ``.mcap``) bags → frames,
+read with the ``rosbags`` library (no ROS install needed).
+
+Message types: ``velodyne_msgs/VelodyneScan`` (each packet's ``data`` goes through the packet
+decoder, frames are cut where the azimuth wraps, not per message), ``sensor_msgs/PointCloud2`` and
+``sensor_msgs/LaserScan``. Messages are read one at a time: memory stays constant.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from .._core import Frame
+from ..errors import FormatError, SourceError
+
+__all__ = ["SUPPORTED_TYPES", "bag_topics", "read_bag"]
+
+_VELODYNE_SCAN = "velodyne_msgs/msg/VelodyneScan"
+_POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
+_LASERSCAN = "sensor_msgs/msg/LaserScan"
+#: Message types glassrs turns into frames.
+SUPPORTED_TYPES = (_VELODYNE_SCAN, _POINTCLOUD2, _LASERSCAN)
+
+# velodyne_msgs is not in rosbags' built-in stores; its definitions (ros-drivers/velodyne).
+_VELODYNE_MSGS = {
+    "velodyne_msgs/msg/VelodynePacket": "builtin_interfaces/Time stamp\nuint8[1206] data\n",
+    "velodyne_msgs/msg/VelodyneScan": "std_msgs/Header header\nvelodyne_msgs/VelodynePacket[] packets\n",
+}
+
+
+def _typestore() -> Any:
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in _VELODYNE_MSGS.items():
+        store.register(get_types_from_msg(text, name))
+    return store
+
+
+def _bag_paths(path: Path) -> list[Path]:
+    """What AnyReader wants: the .bag file, or the ROS 2 bag directory."""
+    if path.is_dir():
+        if not (path / "metadata.yaml").exists():
+            raise SourceError(f"{path}: a directory but not a ROS 2 bag (no metadata.yaml)")
+        return [path]
+    if path.suffix == ".bag":
+        return [path]
+    if path.suffix in (".db3", ".mcap"):
+        # a storage file: use its bag directory when it has metadata, else the file itself
+        return [path.parent] if (path.parent / "metadata.yaml").exists() else [path]
+    raise SourceError(f"{path}: not a ROS bag (.bag, .db3, .mcap or a directory with metadata.yaml)")
+
+
+class _Bag:
+    def __init__(self, path: str | Path) -> None:
+        from rosbags.highlevel import AnyReader
+
+        p = Path(path)
+        if not p.exists():
+            raise SourceError(f"{p}: no such file or directory")
+        try:
+            self.reader = AnyReader(_bag_paths(p), default_typestore=_typestore())
+            self.reader.open()
+        except SourceError:
+            raise
+        except Exception as e:  # rosbags raises its own ReaderError / AnyReaderError / KeyError
+            raise SourceError(f"{p}: cannot read as a ROS bag: {type(e).__name__}: {e}") from None
+        self.path = p
+
+    def close(self) -> None:
+        try:
+            self.reader.close()
+        except Exception:
+            pass
+
+
+def bag_topics(path: str | Path) -> dict[str, tuple[str | None, int]]:
+    """Topics of a bag: ``{topic: (message type, message count)}``."""
+    b = _Bag(path)
+    try:
+        return {t: (i.msgtype, i.msgcount) for t, i in b.reader.topics.items()}
+    finally:
+        b.close()
+
+
+def _pick_topic(b: _Bag, topic: str | None) -> tuple[str, str]:
+    topics = {t: i.msgtype for t, i in b.reader.topics.items()}
+    listing = ", ".join(f"{t} ({m})" for t, m in sorted(topics.items())) or "none"
+    if topic is not None:
+        if topic not in topics:
+            raise SourceError(f"{b.path}: no topic {topic!r}; topics present: {listing}")
+        if topics[topic] not in SUPPORTED_TYPES:
+            raise SourceError(
+                f"{b.path}: topic {topic!r} holds {topics[topic]}, not one of {', '.join(SUPPORTED_TYPES)}"
+            )
+        return topic, str(topics[topic])
+    ok = [t for t, m in topics.items() if m in SUPPORTED_TYPES]
+    if len(ok) == 1:
+        return ok[0], str(topics[ok[0]])
+    if not ok:
+        raise SourceError(
+            f"{b.path}: no topic of a supported type ({', '.join(SUPPORTED_TYPES)}); "
+            f"topics present: {listing}"
+        )
+    raise SourceError(f"{b.path}: several suitable topics, pick one with topic=: {', '.join(sorted(ok))}")
+
+
+def _time(st: Any) -> float:
+    sec = getattr(st, "sec", None)
+    if sec is None:
+        return float(getattr(st, "secs", 0)) + 1e-9 * float(getattr(st, "nsecs", 0))
+    return float(sec) + 1e-9 * float(getattr(st, "nanosec", 0))
+
+
+def read_bag(
+    path: str | Path,
+    *,
+    topic: str | None = None,
+    sensor: str = "auto",
+    calibration: Any = None,
+    **organize_kw: Any,
+) -> Iterator[Frame]:
+    """Frames from one topic of a bag, lazily.
+
+    ``topic`` may be left out when the bag has exactly one topic of a supported type. ``sensor``:
+    for VelodyneScan the packet decoder's sensor ("auto" = "VLP-16"); for PointCloud2 the sensor whose
+    elevation table organises clouds without a ring field. Extra keyword arguments go to
+    :func:`glassrs.io.pointcloud.organize` (PointCloud2 only).
+    Raises :class:`glassrs.SourceError` at the call for a missing topic (listing those present) or an
+    unreadable bag.
+    """
+    b = _Bag(path)
+    try:
+        name, msgtype = _pick_topic(b, topic)
+    except BaseException:
+        b.close()
+        raise
+    return _frames(b, name, msgtype, sensor, calibration, organize_kw)
+
+
+def _frames(
+    b: _Bag, name: str, msgtype: str, sensor: str, calibration: Any, organize_kw: dict[str, Any]
+) -> Iterator[Frame]:
+    try:
+        conns = [c for c in b.reader.connections if c.topic == name]
+        msgs = b.reader.messages(connections=conns)
+        if msgtype == _VELODYNE_SCAN:
+            yield from _velodyne_frames(b, msgs, sensor, calibration)
+        elif msgtype == _POINTCLOUD2:
+            from .pointcloud import frame_from_pointcloud2
+
+            kw = dict(organize_kw)
+            if sensor != "auto":
+                kw.setdefault("sensor", sensor)
+            for conn, _t, raw in msgs:
+                yield frame_from_pointcloud2(_deserialize(b, raw, conn), **kw)
+        else:
+            from .laserscan import frame_from_laserscan
+
+            for conn, _t, raw in msgs:
+                yield frame_from_laserscan(_deserialize(b, raw, conn))
+    finally:
+        b.close()
+
+
+def _deserialize(b: _Bag, raw: bytes, conn: Any) -> Any:
+    try:
+        return b.reader.deserialize(raw, conn.msgtype)
+    except Exception as e:
+        raise FormatError(
+            f"{b.path}: cannot deserialise a {conn.msgtype} message on {conn.topic}: {e}"
+        ) from None
+
+
+def _velodyne_frames(b: _Bag, msgs: Iterator[Any], sensor: str, calibration: Any) -> Iterator[Frame]:
+    from .._core import PacketDecoder  # type: ignore[attr-defined]
+
+    dec = PacketDecoder(sensor="VLP-16" if sensor == "auto" else sensor, calibration=calibration)
+    for conn, _t, raw in msgs:
+        scan = _deserialize(b, raw, conn)
+        for pkt in scan.packets:
+            yield from dec.push(bytes(pkt.data), _time(pkt.stamp))
+    yield from dec.finish()
