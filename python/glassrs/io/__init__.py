@@ -11,8 +11,9 @@ from typing import Any
 
 from .._core import Frame
 from ..errors import SourceError
+from . import bag, laserscan, pointcloud, udp
 
-__all__ = ["open", "source_kind"]
+__all__ = ["bag", "laserscan", "open", "pointcloud", "source_kind", "udp"]
 
 _PCAP_MAGICS = {b"\xd4\xc3\xb2\xa1", b"\xa1\xb2\xc3\xd4", b"\x4d\x3c\xb2\xa1", b"\xa1\xb2\x3c\x4d"}
 _PCAPNG_MAGIC = b"\x0a\x0d\x0d\x0a"
