@@ -188,7 +188,8 @@ def organize(
     x, y, z and optional intensity, ring (integer), time (seconds). ``field_names`` maps these names
     to the cloud's own (e.g. ``{"ring": "channel"}``). ``sensor`` ("VLP-16", "RS-16") gives the
     elevation table used for clouds without a ring field and for rings without points; ``rings``
-    defaults to the table length, else ``max(ring) + 1`` (or the row count of an organised cloud).
+    defaults to the table length, else to the row count of an organised cloud without a ring field,
+    else to the smallest of 1, 2, 4, 8, 16, 32, 64, 128 above the largest ring id.
     ``report`` holds ring_of_row, reordered, placed, no_return, duplicates, unmatched.
     """
     if not isinstance(points, np.ndarray) or points.dtype.names is None:
@@ -218,10 +219,12 @@ def organize(
     if rings is None:
         if table is not None:
             rings = len(table)
+        elif organised and names["ring"] not in present:
+            rings = points.shape[0]
         elif ring is not None and ring.size:
-            rings = int(ring.max()) + 1
-            if organised and names["ring"] not in present:
-                rings = points.shape[0]
+            # the next common beam count, so that a cloud missing its top rings keeps its shape
+            top = int(ring.max()) + 1
+            rings = next((c for c in (1, 2, 4, 8, 16, 32, 64, 128) if c >= top), top)
         elif organised:
             rings = points.shape[0]
         else:

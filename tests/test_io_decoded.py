@@ -1,0 +1,99 @@
+"""Sources that go through the packet decoder: pcap captures, the nebula VelodyneScan rosbag2, live UDP
+on loopback. Checked against published counts (VeloView) and against the same packets read from
+the capture file."""
+
+import threading
+
+import glassrs
+import numpy as np
+import pytest
+from conftest import data_path
+from glassrs import _core
+from glassrs.cli import main
+from test_io_udp import SMALL, send_paced, udp_payloads
+
+pytestmark = pytest.mark.skipif(
+    not hasattr(_core, "PacketDecoder"), reason="needs the packet decoder (glassrs._core.PacketDecoder)"
+)
+VELOVIEW = ("veloview_vlp16", "vlp-16-test-90deg-1-50-frames.pcap")
+
+
+def test_veloview_capture_gives_the_published_52_frames():
+    frames = list(glassrs.open(data_path(*VELOVIEW)))
+    assert len(frames) == 52  # VeloView's own test (Testing/vlp-16.test)
+    assert frames[0].rings == 16
+    assert frames[0].valid_points == 5736 and frames[51].valid_points == 274  # partial first and last
+    assert frames[2].valid_points == 13898 and frames[16].valid_points == 13860
+
+
+def test_nebula_rosbag2_velodyne_scans():
+    from pathlib import Path
+
+    from glassrs.io.bag import _typestore
+    from rosbags.highlevel import AnyReader
+
+    folder = data_path("nebula_vlp16")
+    frames = list(glassrs.open(folder))
+    # 4 scans (one rotation each) in the bag; frames are cut where the azimuth wraps
+    store = _typestore()
+    (bagdir,) = [p for p in folder.iterdir() if p.is_dir()]
+    with AnyReader([Path(bagdir)], default_typestore=store) as r:
+        scans = [r.deserialize(raw, c.msgtype) for c, _t, raw in r.messages()]
+    assert len(scans) == 4 and sum(len(s.packets) for s in scans) == 603
+    assert 4 <= len(frames) <= 5
+    assert all(f.rings == 16 and f.returns == 2 for f in frames)  # dual return
+    whole = [f for f in frames if not f.partial]
+    assert len(whole) >= 3
+    # a whole rotation of this indoor capture: ~0.1 s, and it starts after the first packet's stamp
+    t0 = scans[0].packets[0].stamp.sec + 1e-9 * scans[0].packets[0].stamp.nanosec
+    assert frames[0].timestamp >= t0 - 1.0
+
+
+def test_pcap_with_broken_header_or_garbage_is_a_glassrs_error(tmp_path):
+    real = data_path(*SMALL).read_bytes()
+    cases = {
+        "truncated_header.pcap": real[:10],
+        "bad_linktype.pcap": real[:20] + b"\xff\xff\x00\x00" + real[24:2000],
+        "garbage_records.pcap": real[:24] + np.random.default_rng(0).bytes(5000),
+        "cut_record.pcap": real[: 24 + 16 + 500],
+    }
+    for name, content in cases.items():
+        p = tmp_path / name
+        p.write_bytes(content)
+        try:
+            list(glassrs.open(p))
+        except glassrs.GlassrsError as e:
+            assert str(e), name
+        # no crash, no foreign exception: either a glassrs error or (for a cut tail) what was readable
+
+
+def test_live_udp_gives_the_same_frames_as_the_capture():
+    path = data_path(*SMALL)
+    from_file = list(glassrs.open(path))
+    pkts = udp_payloads(path)
+    rx = _core.UdpReceiver("127.0.0.1:0")
+    out = []
+    reader = glassrs.io.udp.read_udp("127.0.0.1:0", receiver=rx, idle_timeout=1.0, max_frames=len(from_file))
+    t = threading.Thread(target=lambda: out.extend(reader))
+    t.start()
+    send_paced(pkts, rx.local_addr)
+    t.join(timeout=20)
+    assert not t.is_alive()
+    assert rx.stats["dropped"] == 0 and rx.stats["received"] == len(pkts)
+    assert len(out) == len(from_file)
+    for a, b in zip(from_file, out, strict=True):
+        np.testing.assert_array_equal(a.range, b.range)
+        np.testing.assert_array_equal(a.intensity, b.intensity)
+
+
+def test_open_udp_url_stops_on_idle():
+    frames = list(glassrs.open("udp://127.0.0.1:0", idle_timeout=0.2))
+    assert frames == []
+
+
+def test_info_on_a_real_capture(capsys):
+    assert main(["info", str(data_path(*VELOVIEW)), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "frames           52 (2 partial)" in out
+    assert "min 274" in out and "16 rings" in out
+    assert "skipped packets" in out
