@@ -227,9 +227,10 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
     });
 
     let mut report = OrganizeReport::default();
-    // Per valid point: (ring id, column, range, elevation).
-    let mut pts: Vec<(u16, u32, f64, u32)> = Vec::with_capacity(n);
-    let mut elev_by_ring: Vec<Vec<f64>> = vec![Vec::new(); rings];
+    // Per valid point: (ring id, column, range, input index, azimuth in degrees).
+    let mut pts: Vec<(u16, u32, f64, u32, f64)> = Vec::with_capacity(n);
+    // Per ring: sines of the points' elevations (the median of the sines is the sine of the median).
+    let mut sin_by_ring: Vec<Vec<f64>> = vec![Vec::new(); rings];
     for i in 0..n {
         let (x, y, z) = (cloud.x[i], cloud.y[i], cloud.z[i]);
         if !(x.is_finite() && y.is_finite() && z.is_finite()) {
@@ -241,7 +242,7 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
             report.no_return += 1;
             continue;
         }
-        let el = (z as f64 / r).clamp(-1.0, 1.0).asin().to_degrees();
+        let sin_el = (z as f64 / r).clamp(-1.0, 1.0);
         let ring = match cloud.ring {
             Some(rg) => {
                 let id = rg[i];
@@ -256,6 +257,7 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
             }
             None => {
                 let (s, tol) = sorted_table.as_ref().expect("table checked above");
+                let el = sin_el.asin().to_degrees();
                 let k = s.partition_point(|e| e.0 < el);
                 let mut best: Option<(f64, u16)> = None;
                 for j in [k.wrapping_sub(1), k] {
@@ -275,6 +277,7 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
                 }
             }
         };
+        let az = azimuth_deg(x, y);
         let col = match cloud.column {
             Some(c) => {
                 let c = c[i];
@@ -287,19 +290,19 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
                 }
                 c
             }
-            None => ((azimuth_deg(x, y) / col_width) as usize).min(columns - 1) as u32,
+            None => ((az / col_width) as usize).min(columns - 1) as u32,
         };
-        elev_by_ring[ring as usize].push(el);
-        pts.push((ring, col, r, i as u32));
+        sin_by_ring[ring as usize].push(sin_el);
+        pts.push((ring, col, r, i as u32, az));
     }
 
     // Row order: rings with points by median elevation, empty rings by table or on top.
     let mut keyed: Vec<(f64, u16)> = Vec::new();
     let mut unkeyed: Vec<u16> = Vec::new();
     let mut med = vec![f64::NAN; rings];
-    for (id, e) in elev_by_ring.iter_mut().enumerate() {
+    for (id, e) in sin_by_ring.iter_mut().enumerate() {
         if !e.is_empty() {
-            med[id] = median(e);
+            med[id] = median(e).asin().to_degrees();
             keyed.push((med[id], id as u16));
         } else if let Some(t) = table {
             keyed.push((t[id] as f64, id as u16));
@@ -330,10 +333,8 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
     // Cell selection: nearest in layer 0, farthest of the rest in layer 1.
     let cells = rings * columns;
     let mut first = vec![u32::MAX; cells];
-    let mut count = vec![0u32; cells];
-    for (k, &(ring, col, r, _)) in pts.iter().enumerate() {
+    for (k, &(ring, col, r, _, _)) in pts.iter().enumerate() {
         let cell = row_of_ring[ring as usize] * columns + col as usize;
-        count[cell] += 1;
         let cur = first[cell];
         if cur == u32::MAX || r < pts[cur as usize].2 {
             first[cell] = k as u32;
@@ -341,7 +342,7 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
     }
     let mut second = vec![u32::MAX; if opts.returns == 2 { cells } else { 0 }];
     if opts.returns == 2 {
-        for (k, &(ring, col, r, _)) in pts.iter().enumerate() {
+        for (k, &(ring, col, r, _, _)) in pts.iter().enumerate() {
             let cell = row_of_ring[ring as usize] * columns + col as usize;
             if first[cell] == k as u32 {
                 continue;
@@ -355,15 +356,17 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
 
     let mut f = Frame::new(rings, columns, opts.returns)?;
     f.timestamp = opts.timestamp;
-    let mut sin_sum = vec![0.0f64; columns];
-    let mut cos_sum = vec![0.0f64; columns];
+    // Column azimuth: mean of the points' azimuths as offsets from the column's first point, each
+    // offset wrapped into (-180°, 180°] (a circular mean without trigonometry).
+    let mut az_ref = vec![f64::NAN; columns];
+    let mut az_off = vec![0.0f64; columns];
     let mut hits = vec![0u32; columns];
     for (layer, sel) in [(0usize, &first), (1usize, &second)] {
         for (cell, &k) in sel.iter().enumerate() {
             if k == u32::MAX {
                 continue;
             }
-            let (_, col, r, i) = pts[k as usize];
+            let (_, col, r, i, az) = pts[k as usize];
             let i = i as usize;
             let o = layer * cells + cell;
             f.range[o] = r as f32;
@@ -377,26 +380,26 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
                 f.time_offset[o] = v[i];
             }
             report.placed += 1;
-            let a = azimuth_deg(cloud.x[i], cloud.y[i]).to_radians();
-            sin_sum[col as usize] += a.sin();
-            cos_sum[col as usize] += a.cos();
-            hits[col as usize] += 1;
+            let c = col as usize;
+            if hits[c] == 0 {
+                az_ref[c] = az;
+            } else {
+                let mut d = az - az_ref[c];
+                if d > 180.0 {
+                    d -= 360.0;
+                } else if d <= -180.0 {
+                    d += 360.0;
+                }
+                az_off[c] += d;
+            }
+            hits[c] += 1;
         }
     }
     report.duplicates = pts.len() - report.placed;
 
     // Column azimuths.
     let mean: Vec<Option<f64>> = (0..columns)
-        .map(|c| {
-            (hits[c] > 0).then(|| {
-                let a = sin_sum[c].atan2(cos_sum[c]).to_degrees();
-                if a < 0.0 {
-                    a + 360.0
-                } else {
-                    a
-                }
-            })
-        })
+        .map(|c| (hits[c] > 0).then(|| (az_ref[c] + az_off[c] / hits[c] as f64).rem_euclid(360.0)))
         .collect();
     if cloud.column.is_none() {
         for (c, (a, m)) in f.azimuth_deg.iter_mut().zip(&mean).enumerate() {
