@@ -9,6 +9,7 @@ from __future__ import annotations
 from . import sensors
 from ._core import Frame, PacketDecoder, PcapFrames, __version__
 from .errors import FormatError, GlassrsError, InputError, SourceError
+from .io import open
 from .labels import Label, ReturnType
 from .sensors import decode_scan, encode_packets, read_pcap, write_pcap
 
@@ -22,6 +23,7 @@ __all__ = [
     "PcapFrames",
     "ReturnType",
     "SourceError",
+    "open",
     "__version__",
     "decode_scan",
     "encode_packets",

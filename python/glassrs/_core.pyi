@@ -10,10 +10,13 @@ __all__ = [
     "Frame",
     "PacketDecoder",
     "PcapFrames",
+    "UdpReceiver",
     "__version__",
     "decode_scan",
     "default_calibration",
+    "elevation_table",
     "encode_packets",
+    "organize_cloud",
     "write_pcap",
 ]
 
@@ -116,3 +119,42 @@ def write_pcap(
     path: str | PathLike[str], frames: Iterable[Frame], sensor: str = "VLP-16", calibration: Any = None
 ) -> int: ...
 def default_calibration(sensor: str = "VLP-16") -> dict[str, list[float]]: ...
+
+# --- io: organising clouds, elevation tables, live UDP ---
+def organize_cloud(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    z: npt.ArrayLike,
+    *,
+    rings: int,
+    intensity: npt.ArrayLike | None = None,
+    ring: npt.ArrayLike | None = None,
+    time: npt.ArrayLike | None = None,
+    column: npt.ArrayLike | None = None,
+    columns: int | None = None,
+    resolution_deg: float = 0.2,
+    elevation_table_deg: npt.ArrayLike | None = None,
+    returns: int = 1,
+    timestamp: float = 0.0,
+) -> tuple[Frame, dict[str, Any]]: ...
+def elevation_table(sensor: str) -> npt.NDArray[np.float32]: ...
+
+@final
+class UdpReceiver:
+    """Live UDP receiver: a Rust thread fills a bounded queue (oldest dropped and counted)."""
+
+    def __new__(
+        cls, address: str, *, capacity: int = 1024, max_datagram: int = 2048, poll: float = 0.05
+    ) -> UdpReceiver: ...
+    def recv(self, timeout: float | None = None) -> tuple[bytes, float] | None: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+    @property
+    def local_addr(self) -> tuple[str, int]: ...
+    @property
+    def capacity(self) -> int: ...
+    @property
+    def running(self) -> bool: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> UdpReceiver: ...
+    def __exit__(self, *_args: object) -> bool: ...
