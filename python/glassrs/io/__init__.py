@@ -91,11 +91,12 @@ def open(  # noqa: A001 - the package's entry point, like builtins.open for file
 
         return read_udp(str(source), sensor=sensor, calibration=calibration, **kw)
     if kind in ("pcap", "pcapng"):
-        from ..sensors import read_pcap  # type: ignore[import-not-found,unused-ignore]
+        from ..sensors import open_pcap
 
         if kw:
             raise SourceError(f"{source}: a capture takes no options {sorted(kw)}")
-        return read_pcap(str(source), sensor=sensor, port=port)
+        # the iterator itself (not a generator) so that its `stats` stay readable
+        return open_pcap(str(source), sensor=sensor, port=port, calibration=calibration)
     from .bag import read_bag
 
     return read_bag(

@@ -175,7 +175,7 @@ def _deserialize(b: _Bag, raw: bytes, conn: Any) -> Any:
 
 
 def _velodyne_frames(b: _Bag, msgs: Iterator[Any], sensor: str, calibration: Any) -> Iterator[Frame]:
-    from .._core import PacketDecoder  # type: ignore[attr-defined]
+    from .._core import PacketDecoder
 
     dec = PacketDecoder(sensor="VLP-16" if sensor == "auto" else sensor, calibration=calibration)
     for conn, _t, raw in msgs:

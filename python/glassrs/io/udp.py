@@ -56,7 +56,7 @@ def read_udp(
     lengths (position packets, DIFOP) are skipped. Pass an open ``receiver`` to read its stats; it is
     closed when the generator ends either way.
     """
-    from .._core import PacketDecoder  # type: ignore[attr-defined]
+    from .._core import PacketDecoder
 
     if address.startswith("udp:"):
         address = parse_udp_url(address)
