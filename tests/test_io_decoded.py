@@ -44,6 +44,9 @@ def test_nebula_rosbag2_velodyne_scans():
     assert all(f.rings == 16 and f.returns == 2 for f in frames)  # dual return
     whole = [f for f in frames if not f.partial]
     assert len(whole) >= 3
+    # nebula's reference decoding of one rotation of this capture has 14,831 points (both returns)
+    for f in whole:
+        assert abs(f.valid_points - 14831) / 14831 < 0.01
     # a whole rotation of this indoor capture: ~0.1 s, and it starts after the first packet's stamp
     t0 = scans[0].packets[0].stamp.sec + 1e-9 * scans[0].packets[0].stamp.nanosec
     assert frames[0].timestamp >= t0 - 1.0
@@ -97,3 +100,38 @@ def test_info_on_a_real_capture(capsys):
     assert "frames           52 (2 partial)" in out
     assert "min 274" in out and "16 rings" in out
     assert "skipped packets" in out
+
+
+def test_velodynescan_bag_written_from_a_capture_matches_the_capture(tmp_path):
+    """Real packets of a pcap packed into VelodyneScan messages (a ROS 2 mcap bag written with
+    rosbags); the frames from the bag equal the frames from the capture."""
+    from glassrs.io.bag import _typestore
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    path = data_path(*SMALL)
+    pkts = udp_payloads(path)
+    store = _typestore()
+    T = store.types
+    Time = T["builtin_interfaces/msg/Time"]
+    Packet = T["velodyne_msgs/msg/VelodynePacket"]
+    packets = [
+        Packet(stamp=Time(sec=100, nanosec=1000 * i), data=np.frombuffer(p, np.uint8))
+        for i, p in enumerate(pkts)
+    ]
+    bag = tmp_path / "vscan"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/velodyne_packets", "velodyne_msgs/msg/VelodyneScan", typestore=store)
+        for k in range(0, len(packets), 30):  # three messages
+            msg = T["velodyne_msgs/msg/VelodyneScan"](
+                header=T["std_msgs/msg/Header"](stamp=Time(sec=100, nanosec=0), frame_id="velodyne"),
+                packets=packets[k : k + 30],
+            )
+            w.write(c, k + 1, store.serialize_cdr(msg, "velodyne_msgs/msg/VelodyneScan"))
+    it = glassrs.open(bag)
+    from_bag = list(it)
+    from_pcap = list(glassrs.open(path))
+    assert it.stats["messages"] == 3 and it.stats["packets"] == len(pkts)
+    assert len(from_bag) == len(from_pcap)
+    for a, b in zip(from_pcap, from_bag, strict=True):
+        np.testing.assert_array_equal(a.range, b.range)
+        np.testing.assert_array_equal(a.azimuth_deg, b.azimuth_deg)

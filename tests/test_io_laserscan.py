@@ -103,7 +103,8 @@ def test_laserscan_round_trip(ranges, a0, inc, dt):
     np.testing.assert_array_equal(back.ranges[ok], m.ranges[ok])
     np.testing.assert_array_equal(ls.beam_status(back.ranges, 0.02, 50.0), st_)
     np.testing.assert_array_equal(back.intensities, m.intensities)
-    assert back.angle_min == pytest.approx(a0, abs=1e-6)
+    d = (back.angle_min - a0 + math.pi) % (2 * math.pi) - math.pi  # the same direction (-π ≡ π)
+    assert abs(d) < 1e-6 and -math.pi < back.angle_min <= math.pi
     assert back.angle_increment == pytest.approx(inc, rel=1e-4, abs=1e-7)
     assert back.time_increment == pytest.approx(dt, rel=1e-5, abs=1e-9)
 

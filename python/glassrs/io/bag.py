@@ -15,7 +15,7 @@ from typing import Any
 from .._core import Frame
 from ..errors import FormatError, SourceError
 
-__all__ = ["SUPPORTED_TYPES", "bag_topics", "read_bag"]
+__all__ = ["SUPPORTED_TYPES", "BagFrames", "bag_topics", "read_bag"]
 
 _VELODYNE_SCAN = "velodyne_msgs/msg/VelodyneScan"
 _POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
@@ -121,7 +121,7 @@ def read_bag(
     sensor: str = "auto",
     calibration: Any = None,
     **organize_kw: Any,
-) -> Iterator[Frame]:
+) -> BagFrames:
     """Frames from one topic of a bag, lazily.
 
     ``topic`` may be left out when the bag has exactly one topic of a supported type. ``sensor``:
@@ -137,32 +137,70 @@ def read_bag(
     except BaseException:
         b.close()
         raise
-    return _frames(b, name, msgtype, sensor, calibration, organize_kw)
+    return BagFrames(b, name, msgtype, sensor, calibration, organize_kw)
 
 
-def _frames(
-    b: _Bag, name: str, msgtype: str, sensor: str, calibration: Any, organize_kw: dict[str, Any]
-) -> Iterator[Frame]:
-    try:
-        conns = [c for c in b.reader.connections if c.topic == name]
-        msgs = b.reader.messages(connections=conns)
-        if msgtype == _VELODYNE_SCAN:
-            yield from _velodyne_frames(b, msgs, sensor, calibration)
-        elif msgtype == _POINTCLOUD2:
+class BagFrames(Iterator[Frame]):
+    """The lazy iterator :func:`read_bag` returns; ``stats`` counts messages (and, for VelodyneScan,
+    the packet decoder's counters: packets, skips). ``close()`` closes the bag early."""
+
+    def __init__(
+        self, b: _Bag, topic: str, msgtype: str, sensor: str, calibration: Any, organize_kw: dict[str, Any]
+    ) -> None:
+        self.topic, self.msgtype, self.messages = topic, msgtype, 0
+        self._bag = b
+        self._decoder: Any = None
+        self._gen = self._frames(sensor, calibration, organize_kw)
+
+    def __next__(self) -> Frame:
+        return next(self._gen)
+
+    def close(self) -> None:
+        self._gen.close()
+        self._bag.close()
+
+    @property
+    def stats(self) -> dict[str, int]:
+        out = {"messages": self.messages}
+        if self._decoder is not None:
+            out.update(self._decoder.stats)
+        return out
+
+    def _frames(self, sensor: str, calibration: Any, organize_kw: dict[str, Any]) -> Iterator[Frame]:
+        b = self._bag
+        try:
+            conns = [c for c in b.reader.connections if c.topic == self.topic]
+            for conn, _t, raw in b.reader.messages(connections=conns):
+                msg = _deserialize(b, raw, conn)
+                self.messages += 1
+                yield from self._convert(msg, sensor, calibration, organize_kw)
+            if self._decoder is not None:
+                yield from self._decoder.finish()
+        finally:
+            b.close()
+
+    def _convert(
+        self, msg: Any, sensor: str, calibration: Any, organize_kw: dict[str, Any]
+    ) -> Iterator[Frame]:
+        if self.msgtype == _VELODYNE_SCAN:
+            if self._decoder is None:
+                from .._core import PacketDecoder
+
+                name = "VLP-16" if sensor == "auto" else sensor
+                self._decoder = PacketDecoder(sensor=name, calibration=calibration)
+            for pkt in msg.packets:
+                yield from self._decoder.push(bytes(pkt.data), _time(pkt.stamp))
+        elif self.msgtype == _POINTCLOUD2:
             from .pointcloud import frame_from_pointcloud2
 
             kw = dict(organize_kw)
             if sensor != "auto":
                 kw.setdefault("sensor", sensor)
-            for conn, _t, raw in msgs:
-                yield frame_from_pointcloud2(_deserialize(b, raw, conn), **kw)
+            yield frame_from_pointcloud2(msg, **kw)
         else:
             from .laserscan import frame_from_laserscan
 
-            for conn, _t, raw in msgs:
-                yield frame_from_laserscan(_deserialize(b, raw, conn))
-    finally:
-        b.close()
+            yield frame_from_laserscan(msg)
 
 
 def _deserialize(b: _Bag, raw: bytes, conn: Any) -> Any:
@@ -172,14 +210,3 @@ def _deserialize(b: _Bag, raw: bytes, conn: Any) -> Any:
         raise FormatError(
             f"{b.path}: cannot deserialise a {conn.msgtype} message on {conn.topic}: {e}"
         ) from None
-
-
-def _velodyne_frames(b: _Bag, msgs: Iterator[Any], sensor: str, calibration: Any) -> Iterator[Frame]:
-    from .._core import PacketDecoder
-
-    dec = PacketDecoder(sensor="VLP-16" if sensor == "auto" else sensor, calibration=calibration)
-    for conn, _t, raw in msgs:
-        scan = _deserialize(b, raw, conn)
-        for pkt in scan.packets:
-            yield from dec.push(bytes(pkt.data), _time(pkt.stamp))
-    yield from dec.finish()
