@@ -52,22 +52,27 @@ def test_nebula_rosbag2_velodyne_scans():
     assert frames[0].timestamp >= t0 - 1.0
 
 
-def test_pcap_with_broken_header_or_garbage_is_a_glassrs_error(tmp_path):
+@pytest.mark.parametrize(
+    "name, make, match",
+    [
+        ("truncated_header.pcap", lambda real: real[:10], "global header cut"),
+        ("garbage_records.pcap", lambda real: real[:24] + np.random.default_rng(0).bytes(5000), "corrupt"),
+        ("garbage.pcapng", lambda real: b"\x0a\x0d\x0d\x0a" + np.random.default_rng(1).bytes(300), "pcapng"),
+    ],
+)
+def test_pcap_with_broken_header_or_garbage_is_a_format_error(tmp_path, name, make, match):
+    p = tmp_path / name
+    p.write_bytes(make(data_path(*SMALL).read_bytes()))
+    with pytest.raises(glassrs.FormatError, match=match):
+        list(glassrs.open(p))
+
+
+def test_cut_capture_yields_what_is_readable_and_counts_the_rest(tmp_path):
     real = data_path(*SMALL).read_bytes()
-    cases = {
-        "truncated_header.pcap": real[:10],
-        "bad_linktype.pcap": real[:20] + b"\xff\xff\x00\x00" + real[24:2000],
-        "garbage_records.pcap": real[:24] + np.random.default_rng(0).bytes(5000),
-        "cut_record.pcap": real[: 24 + 16 + 500],
-    }
-    for name, content in cases.items():
-        p = tmp_path / name
-        p.write_bytes(content)
-        try:
-            list(glassrs.open(p))
-        except glassrs.GlassrsError as e:
-            assert str(e), name
-        # no crash, no foreign exception: either a glassrs error or (for a cut tail) what was readable
+    p = tmp_path / "cut.pcap"
+    p.write_bytes(real[: 24 + 16 + 500])  # the first record is cut short
+    it = glassrs.open(p)
+    assert list(it) == [] and it.stats["truncated"] == 1
 
 
 def test_live_udp_gives_the_same_frames_as_the_capture():
@@ -135,3 +140,24 @@ def test_velodynescan_bag_written_from_a_capture_matches_the_capture(tmp_path):
     for a, b in zip(from_pcap, from_bag, strict=True):
         np.testing.assert_array_equal(a.range, b.range)
         np.testing.assert_array_equal(a.azimuth_deg, b.azimuth_deg)
+
+
+def test_real_frame_as_an_unordered_cloud_is_organised_back():
+    """VeloView's frame 16 (13,860 points) flattened to a shuffled cloud with VLP-16 laser ids as
+    rings, and without rings: every point comes back, rows bottom-up at the sensor's elevations."""
+    from glassrs.io import pointcloud as pc
+
+    f = list(glassrs.open(data_path(*VELOVIEW)))[16]
+    cloud = pc.frame_to_cloud(f)
+    laser_id = np.array([list(_core.elevation_table("VLP-16")).index(e) for e in f.elevation_deg])
+    cloud["ring"] = laser_id[cloud["ring"]]  # interleaved ids, as the sensor numbers its lasers
+    np.random.default_rng(0).shuffle(cloud)
+    for pts, kw in ((cloud, {}), (cloud[["x", "y", "z", "intensity"]], {"sensor": "VLP-16"})):
+        g, rep = pc.organize(pts, **kw)
+        assert rep["placed"] == 13860 and rep["duplicates"] == rep["unmatched"] == 0  # VeloView: 13,860
+        assert rep["reordered"]
+        np.testing.assert_allclose(g.elevation_deg, np.arange(-15, 16, 2), atol=1e-3)
+        for row in range(16):  # the same ranges on each ring
+            a = np.sort(f.range[row][np.isfinite(f.range[row])])
+            b = np.sort(g.range[row][np.isfinite(g.range[row])])
+            np.testing.assert_allclose(a, b, rtol=1e-6)
