@@ -8,7 +8,7 @@
 //!   the ids are not (VLP-16 laser ids are interleaved); [`OrganizeReport::ring_of_row`] says which id
 //!   went to which row and [`OrganizeReport::reordered`] whether the order differs from the ids.
 //!   A ring without points takes its table elevation when a table is given (and sorts by it), else it
-//!   goes above the others and its elevation is interpolated (or extrapolated) from its neighbours.
+//!   goes above the others and its elevation is extrapolated from the others' mean spacing (≤ 90°).
 //! - **Columns.** Bins of `360° / columns` by azimuth `atan2(y, x)` in `[0°, 360°)`, column 0 starting
 //!   at 0°; or a per-point column index given by the caller (organised clouds keep their layout). A
 //!   column's azimuth is the circular mean of the azimuths of its points (the bin centre, or an
@@ -319,10 +319,11 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
     let step = if step > 0.0 { step } else { 1.0 };
     let base = elev.last().copied();
     for k in 0..unkeyed.len() {
-        elev.push(match base {
+        let e = match base {
             Some(b) => b + step * (k + 1) as f64,
             None => (k as f64) - (rings as f64 - 1.0) / 2.0,
-        });
+        };
+        elev.push(e.clamp(-90.0, 90.0));
     }
     report.reordered = ring_of_row.iter().enumerate().any(|(r, &id)| r != id as usize);
     let mut row_of_ring = vec![0usize; rings];
@@ -612,9 +613,9 @@ mod tests {
         let (f, rep) = organize(&c, &OrganizeOptions { rings: 4, ..Default::default() }).unwrap();
         assert_eq!((rep.no_return, rep.placed), (2, 2));
         assert_eq!(f.columns, 1800);
-        // rings 0 (0°) and 2 (45°) have points; 1 and 3 go on top, 45° apart
+        // rings 0 (0°) and 2 (45°) have points; 1 and 3 go on top, 45° apart, at most straight up
         assert_eq!(rep.ring_of_row, vec![0, 2, 1, 3]);
-        assert_eq!(f.elevation_deg, vec![0.0, 45.0, 90.0, 135.0]);
+        assert_eq!(f.elevation_deg, vec![0.0, 45.0, 90.0, 90.0]);
         assert!(f.validate().is_ok());
     }
 
