@@ -42,3 +42,11 @@ def test_info_help_names_the_sources(capsys):
     out = capsys.readouterr().out
     for word in ("pcap", "ROS 2 bag", "udp://HOST:PORT", "--topic", "partial"):
         assert word in out
+
+
+def test_progress_line_goes_to_stderr_only(capsys):
+    path = data_path("hokuyo_scan_bag", "laser_scan_matcher_demo.bag")
+    assert main(["info", str(path), "--progress", "--frames", "5"]) == 0
+    cap = capsys.readouterr()
+    assert "frames" in cap.err and "%" in cap.err  # the bag's message count gives a percentage
+    assert "frames           5 (0 partial)" in cap.out and "\r" not in cap.out
