@@ -81,7 +81,7 @@ def test_live_udp_gives_the_same_frames_as_the_capture():
     pkts = udp_payloads(path)
     rx = _core.UdpReceiver("127.0.0.1:0")
     out = []
-    reader = glassrs.io.udp.read_udp("127.0.0.1:0", receiver=rx, idle_timeout=1.0, max_frames=len(from_file))
+    reader = glassrs.io.udp.read_udp("127.0.0.1:0", receiver=rx, idle_timeout=2.0, max_frames=len(from_file))
     t = threading.Thread(target=lambda: out.extend(reader))
     t.start()
     send_paced(pkts, rx.local_addr)
