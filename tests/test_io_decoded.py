@@ -2,8 +2,6 @@
 on loopback. Checked against published counts (VeloView) and against the same packets read from
 the capture file."""
 
-import threading
-
 import glassrs
 import numpy as np
 import pytest
@@ -80,13 +78,8 @@ def test_live_udp_gives_the_same_frames_as_the_capture():
     from_file = list(glassrs.open(path))
     pkts = udp_payloads(path)
     rx = _core.UdpReceiver("127.0.0.1:0")
-    out = []
-    reader = glassrs.io.udp.read_udp("127.0.0.1:0", receiver=rx, idle_timeout=2.0, max_frames=len(from_file))
-    t = threading.Thread(target=lambda: out.extend(reader))
-    t.start()
-    send_paced(pkts, rx.local_addr)
-    t.join(timeout=20)
-    assert not t.is_alive()
+    send_paced(pkts, rx.local_addr)  # queued by the receiver's thread until read
+    out = list(glassrs.io.udp.read_udp("127.0.0.1:0", receiver=rx, idle_timeout=0.3))
     assert rx.stats["dropped"] == 0 and rx.stats["received"] == len(pkts)
     assert len(out) == len(from_file)
     for a, b in zip(from_file, out, strict=True):
