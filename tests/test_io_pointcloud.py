@@ -214,3 +214,37 @@ def test_broken_pointcloud2_is_a_format_error(change, err, match):
         pc.cloud_from_pointcloud2(dict(p, **change))
     with pytest.raises(glassrs.InputError, match="data"):
         pc.cloud_from_pointcloud2({k: v for k, v in p.items() if k != "data"})
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(["x", "y", "z", "ring", "intensity", "t"]),
+            st.integers(-4, 40),
+            st.integers(0, 10),
+            st.integers(-1, 3),
+        ),
+        max_size=6,
+    ),
+    st.integers(-2, 48),
+    st.integers(-8, 400),
+    st.integers(-1, 4),
+    st.integers(-1, 12),
+    st.binary(max_size=600),
+    st.booleans(),
+)
+def test_random_pointcloud2_messages_never_crash(fields, point_step, row_step, height, width, data, big):
+    msg = dict(
+        fields=fields,
+        point_step=point_step,
+        row_step=row_step,
+        height=height,
+        width=width,
+        data=data,
+        is_bigendian=big,
+    )
+    try:
+        pc.frame_from_pointcloud2(msg, sensor="VLP-16")
+    except glassrs.GlassrsError:
+        pass

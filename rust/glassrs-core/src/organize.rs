@@ -106,6 +106,7 @@ pub struct OrganizeReport {
 }
 
 const MAX_COLUMNS: usize = 1 << 20;
+const MAX_CELLS: usize = 1 << 26;
 
 fn check_len(name: &str, len: usize, n: usize) -> Result<()> {
     if len != n {
@@ -214,6 +215,13 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
     };
     if columns == 0 || columns > MAX_COLUMNS {
         return Err(Error::input("columns", format!("1 to {MAX_COLUMNS}"), columns));
+    }
+    if rings * columns > MAX_CELLS {
+        return Err(Error::input(
+            "rings × columns",
+            format!("at most {MAX_CELLS} cells"),
+            format!("{rings} × {columns}"),
+        ));
     }
     let col_width = 360.0 / columns as f64;
 
@@ -596,6 +604,7 @@ mod tests {
             OrganizeOptions { columns: Columns::ResolutionDeg(0.0), ..Default::default() },
             OrganizeOptions { columns: Columns::Count(0), ..Default::default() },
             OrganizeOptions { rings: 0, ..Default::default() },
+            OrganizeOptions { rings: 60_000, columns: Columns::Count(1 << 20), ..Default::default() },
             OrganizeOptions { returns: 3, ..Default::default() },
             OrganizeOptions { elevation_table_deg: Some(vec![0.0; 3]), ..Default::default() },
         ] {
