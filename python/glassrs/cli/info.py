@@ -185,13 +185,14 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"intensity        {_pct(i_all)}", file=out)
     stats = getattr(it, "stats", None)
-    if stats is not None:
-        if callable(stats):
-            stats = stats()
-        if isinstance(stats, dict):
-            skipped = {k: v for k, v in stats.items() if "skip" in k or "drop" in k or "bad" in k}
-            print(f"skipped packets  {sum(int(v) for v in skipped.values())}  {skipped}", file=out)
-            print(f"decoder          {stats}", file=out)
-        else:
-            print(f"decoder          {stats}", file=out)
+    if isinstance(stats, dict):
+        skip_keys = ("wrong_size", "bad_packets", "truncated", "non_udp")
+        skipped = {k: int(stats[k]) for k in skip_keys if stats.get(k)}
+        detail = ", ".join(f"{k} {v}" for k, v in skipped.items())
+        print(f"skipped packets  {sum(skipped.values())}" + (f"  ({detail})" if detail else ""), file=out)
+        if "packets" in stats:
+            print(f"data packets     {stats['packets']}", file=out)
+        if stats.get("other_port"):
+            n_other = stats["other_port"]
+            print(f"other ports      {n_other} packets (e.g. position packets, not decoded)", file=out)
     return 0
