@@ -5,7 +5,7 @@
 //! of {FF EE, u16 BE azimuth in 0.01°, 32 × {u16 BE distance in 5 mm, u8 intensity}}, 6-byte tail.
 //! Single return: channels 0–15 and 16–31 are two firings (block period 111 µs); dual return:
 //! one firing per block (55.5 µs), channels 16–31 the second echo. Channel k of a firing fires
-//! k·2.8 µs after its start (k ≥ 8: one 2.8 µs slot later... as rs_driver's table). Elevations are
+//! k·2.8 µs after its start (rs_driver's table). Elevations are
 //! not interleaved: channels 0–7 = −15…−1°, 8–15 = +15…+1°. Ranges outside 0.4–230 m are no
 //! return. DIFOP (A5 FF 00 5A 11 11 55 55) byte 300 holds the return mode (0 dual, 1 strongest,
 //! 2 last). The lens offset of rs_driver (RX = 3.8 cm) is not applied: points are on the beam
@@ -116,7 +116,7 @@ pub fn encode_header_time(t: f64, out: &mut [u8]) {
     out[8..10].copy_from_slice(&((us_total % 1000) as u16).to_be_bytes());
 }
 
-/// Validate a 1248-byte MSOP payload: header id, block flags, azimuths < 36000.
+/// Validate a 1248-byte MSOP payload: header id, block flags, azimuths ≤ 36000.
 pub fn check(p: &[u8]) -> Result<Header> {
     if p.len() != PACKET_LEN {
         return Err(Error::format(format!(

@@ -52,7 +52,7 @@ pub struct Header {
     pub product: u8,
 }
 
-/// Validate a 1206-byte payload: block flags, azimuths < 36000, return mode, timestamp < 1 h.
+/// Validate a 1206-byte payload: block flags, azimuths ≤ 36000 (36000 = 360°, seen in real captures), return mode, timestamp < 1 h.
 pub fn check(p: &[u8]) -> Result<Header> {
     if p.len() != PACKET_LEN {
         return Err(Error::format(format!(
