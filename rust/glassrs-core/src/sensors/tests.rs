@@ -60,3 +60,475 @@ fn veloview_frames_and_points() {
     let az_vv = (-(-0.0308793f32).atan2(4.91453)).to_degrees(); // ROS azimuth of VeloView's point
     assert!((az_vv - f.azimuth_deg[c]).abs() < 1e-3, "VeloView's point sits on the firing azimuth");
 }
+
+fn le32(b: &[u8], i: usize) -> u32 {
+    u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]])
+}
+
+/// UDP payloads (with capture times) of a capture's datagrams to `port`.
+fn payloads(path: &std::path::Path, port: u16) -> Vec<(f64, Vec<u8>)> {
+    let mut r = super::pcap::CaptureReader::open(path).unwrap();
+    let mut out = Vec::new();
+    while let Some(d) = r.next_datagram().unwrap() {
+        if d.dst_port == port {
+            out.push((d.time, d.payload.to_vec()));
+        }
+    }
+    out
+}
+
+#[test]
+fn encoder_reproduces_real_packets() {
+    // decode whole packets into one frame, encode it again: the packets come back byte for byte
+    // (product byte aside; reflectivity of no-return slots is not kept; time within 1 µs)
+    let Some(p) = data("veloview_vlp16/vlp-16-test-90deg-1-50-frames.pcap") else { return };
+    let pk = payloads(&p, 2368);
+    let slices: Vec<&[u8]> = pk.iter().map(|(_, b)| b.as_slice()).collect();
+    let stamps: Vec<f64> = pk.iter().map(|(t, _)| *t).collect();
+    let frame = decode_scan(Sensor::Vlp16, None, &slices[..300], &stamps[..300]).unwrap();
+    assert_eq!(frame.columns, 300 * 24);
+    let enc = encode::encode_packets(&frame, Sensor::Vlp16, None).unwrap();
+    assert_eq!(enc.len(), 300);
+    for (n, (e, (_, o))) in enc.iter().zip(&pk).enumerate() {
+        let (e, o) = (&e.payload, o);
+        for b in 0..12 {
+            let q = b * 100;
+            let az_o = le16(o, q + 2) % 36000;
+            assert_eq!(&e[q..q + 2], &o[q..q + 2]);
+            assert_eq!(le16(e, q + 2), az_o, "packet {n} block {b}");
+            for s in 0..32 {
+                let i = q + 4 + 3 * s;
+                assert_eq!(&e[i..i + 2], &o[i..i + 2], "packet {n} block {b} slot {s}");
+                if le16(o, i) != 0 {
+                    assert_eq!(e[i + 2], o[i + 2]);
+                }
+            }
+        }
+        let (te, to) = (
+            u32::from_le_bytes(e[1200..1204].try_into().unwrap()),
+            u32::from_le_bytes(o[1200..1204].try_into().unwrap()),
+        );
+        // the capture's sensor clock is not synced (frames are on the capture clock), so compare
+        // the packet spacing
+        let (e0, o0) = (le32(&enc[0].payload, 1200), le32(&pk[0].1, 1200));
+        assert!((te as i64 - e0 as i64 - (to as i64 - o0 as i64)).abs() <= 1, "packet {n}: toh {te} vs {to}");
+        assert_eq!(e[1204], o[1204]);
+    }
+}
+
+#[allow(clippy::needless_range_loop)]
+/// A frame whose columns follow the VLP-16 firing timing at 10 Hz, with analytic ranges.
+fn synthetic_vlp16(columns: usize, dual: bool, seed: u64) -> Frame {
+    let cal = Sensor::Vlp16.default_calibration();
+    let mut f = Frame::new(16, columns, if dual { 2 } else { 1 }).unwrap();
+    f.elevation_deg = cal.ring_elevations();
+    f.timestamp = 1_700_000_000.25;
+    let mut s = seed;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let block_step = 0.2 * 2.0; // degrees per block (two firings of 0.2°)
+    let mut laser_of_ring = [0usize; 16];
+    for (k, &r) in cal.rings().iter().enumerate() {
+        laser_of_ring[r] = k;
+    }
+    for c in 0..columns {
+        let (pair, firing) = (c / 2, c % 2);
+        let alpha = (123.45 + pair as f64 * block_step + firing as f64 * block_step / 2.0).rem_euclid(360.0);
+        f.azimuth_deg[c] = ((360.0 - alpha).rem_euclid(360.0)) as f32;
+        for r in 0..16 {
+            let t = (pair as f64 * velodyne::BLOCK_US
+                + firing as f64 * velodyne::FIRING_US
+                + laser_of_ring[r] as f64 * velodyne::LASER_US)
+                * 1e-6;
+            for layer in 0..f.returns {
+                let i = f.index(layer, r, c);
+                f.time_offset[i] = t as f32;
+                let v = rnd();
+                if v < 0.1 && layer == 0 {
+                    continue; // no return
+                }
+                let range = 0.5 + 100.0 * rnd();
+                f.range[i] = range as f32;
+                f.intensity[i] = (rnd() * 255.0).floor() as f32;
+                f.return_type[i] = if dual {
+                    if layer == 0 {
+                        rt::STRONGEST
+                    } else {
+                        rt::LAST
+                    }
+                } else {
+                    rt::STRONGEST
+                };
+            }
+            if dual {
+                let (i0, i1) = (f.index(0, r, c), f.index(1, r, c));
+                if f.range[i0].is_nan() {
+                    f.range[i1] = f32::NAN;
+                    f.intensity[i1] = 0.0;
+                    f.return_type[i1] = 0;
+                } else if f.intensity[i1] >= f.intensity[i0] {
+                    f.intensity[i1] = (f.intensity[i0] - 1.0).max(0.0); // layer 0 is the strongest
+                    if f.intensity[i0] == 0.0 {
+                        f.intensity[i0] = 1.0;
+                    }
+                }
+            }
+        }
+    }
+    f
+}
+
+#[test]
+fn vlp16_round_trip_within_quantisation() {
+    for dual in [false, true] {
+        let f = synthetic_vlp16(if dual { 120 } else { 240 }, dual, 7);
+        let enc = encode::encode_packets(&f, Sensor::Vlp16, None).unwrap();
+        let slices: Vec<&[u8]> = enc.iter().map(|p| p.payload.as_slice()).collect();
+        let stamps: Vec<f64> = enc.iter().map(|p| p.time + 1.3e-3).collect();
+        let g = decode_scan(Sensor::Vlp16, None, &slices, &stamps).unwrap();
+        assert_eq!((g.columns, g.returns), (f.columns, f.returns));
+        assert!((g.timestamp - f.timestamp).abs() < 2e-6);
+        for c in 0..f.columns {
+            assert!((g.azimuth_deg[c] - f.azimuth_deg[c]).abs() < 0.006, "col {c}");
+        }
+        for i in 0..f.range.len() {
+            let (a, b) = (f.range[i], g.range[i]);
+            assert_eq!(a.is_nan(), b.is_nan(), "point {i}");
+            if a.is_finite() {
+                assert!((a - b).abs() <= 0.001 + 1e-5, "{a} vs {b}");
+                assert_eq!(f.intensity[i], g.intensity[i]);
+                // x/y/z: analytic position of laser k at its interpolated azimuth
+                let r = (i % (16 * f.columns)) / f.columns;
+                let c = i % f.columns;
+                let el = (g.elevation_deg[r] as f64).to_radians();
+                assert!((g.z[i] as f64 - b as f64 * el.sin()).abs() < 1e-4);
+                let xy = (g.x[i] as f64).hypot(g.y[i] as f64);
+                assert!((xy - b as f64 * el.cos()).abs() < 1e-4);
+                let az = (g.y[i] as f64).atan2(g.x[i] as f64).to_degrees().rem_euclid(360.0);
+                let lag = ((g.azimuth_deg[c] as f64 - az + 540.0).rem_euclid(360.0)) - 180.0;
+                assert!((-1e-3..=0.2 * 15.0 * 2.304 / 55.296 + 1e-3).contains(&lag), "lag {lag}");
+            }
+            assert!((f.time_offset[i] - g.time_offset[i]).abs() < 2e-6);
+        }
+        if dual {
+            assert!(g.return_type.iter().all(|&t| [0, rt::STRONGEST, rt::LAST].contains(&t)));
+        }
+    }
+}
+
+#[test]
+fn rs16_analytic_packet_and_round_trip() {
+    // hand-built MSOP packet: block b at azimuth 100.00° + 0.2°·b, channel k at 2 m + 0.25 m·k
+    let mut p = vec![0u8; robosense::PACKET_LEN];
+    p[..8].copy_from_slice(&robosense::MSOP_ID);
+    p[20..30].copy_from_slice(&[24, 5, 17, 10, 30, 15, 0x01, 0xF4, 0x00, 0x0A]); // 2024-05-17 10:30:15.500010
+    for b in 0..12 {
+        let o = 42 + b * 100;
+        p[o] = 0xFF;
+        p[o + 1] = 0xEE;
+        p[o + 2..o + 4].copy_from_slice(&(10000u16 + 20 * b as u16).to_be_bytes());
+        for ch in 0..32 {
+            let d = ((2.0 + 0.25 * (ch % 16) as f64) / 0.005) as u16;
+            p[o + 4 + 3 * ch..o + 6 + 3 * ch].copy_from_slice(&d.to_be_bytes());
+            p[o + 6 + 3 * ch] = ch as u8;
+        }
+    }
+    let f = decode_scan(Sensor::Rs16, None, &[&p], &[]).unwrap();
+    assert_eq!((f.columns, f.returns), (24, 1));
+    let t = 1_715_941_815.0 + 0.500_010; // seconds since 1970 of the header time
+    assert!((f.timestamp - t).abs() < 1e-6, "{}", f.timestamp);
+    assert_eq!(f.elevation_deg, (0..16).map(|r| -15.0 + 2.0 * r as f32).collect::<Vec<_>>());
+    for k in 0..16 {
+        let ring = if k < 8 { k } else { 23 - k };
+        let i = f.index(0, ring, 0);
+        let r = 2.0 + 0.25 * k as f32;
+        assert!((f.range[i] - r).abs() < 1e-5);
+        let el = robosense::DEFAULT_ELEVATION_DEG[k].to_radians();
+        let alpha = (100.0 + 0.2 * robosense::CHANNEL_US[k] as f32 / 111.0).to_radians();
+        assert!((f.x[i] - r * el.cos() * alpha.cos()).abs() < 1e-4);
+        assert!((f.y[i] + r * el.cos() * alpha.sin()).abs() < 1e-4);
+        assert!((f.z[i] - r * el.sin()).abs() < 1e-5);
+        assert_eq!(f.intensity[i], k as f32);
+    }
+    assert!((f.azimuth_deg[0] - 260.0).abs() < 1e-4 && (f.azimuth_deg[1] - 259.9).abs() < 1e-4);
+    // and back
+    let enc = encode::encode_packets(&f, Sensor::Rs16, None).unwrap();
+    assert_eq!(enc.len(), 1);
+    assert_eq!(&enc[0].payload[42..42 + 1200], &p[42..42 + 1200]);
+    assert_eq!(&enc[0].payload[20..30], &p[20..30]);
+}
+
+#[test]
+fn rs16_dual_through_pcap_with_difop() {
+    let cal = Sensor::Rs16.default_calibration();
+    let mut f = Frame::new(16, 36, 2).unwrap();
+    f.elevation_deg = cal.ring_elevations();
+    f.timestamp = 1_700_000_000.0;
+    for c in 0..36 {
+        f.azimuth_deg[c] = (300.0 - 0.1 * c as f32).rem_euclid(360.0);
+        for r in 0..16 {
+            let (i0, i1) = (f.index(0, r, c), f.index(1, r, c));
+            f.range[i0] = 3.0 + 0.01 * (r * 36 + c) as f32;
+            f.intensity[i0] = 50.0;
+            if (r + c) % 3 != 0 {
+                f.range[i1] = f.range[i0] + 1.5;
+                f.intensity[i1] = 20.0;
+            }
+            f.time_offset[i0] = c as f32 * 55.5e-6;
+            f.time_offset[i1] = f.time_offset[i0];
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("glassrs-rs16-{}.pcap", std::process::id()));
+    let n = encode::write_pcap(&dir, [&f], Sensor::Rs16, None).unwrap();
+    assert_eq!(n, 3);
+    let frames: Vec<Frame> =
+        CaptureFrames::open(&dir, None, None, None).unwrap().map(|x| x.unwrap()).collect();
+    let _ = std::fs::remove_file(&dir);
+    assert_eq!(frames.len(), 1);
+    let g = &frames[0];
+    assert_eq!((g.columns, g.returns), (36, 2));
+    for i in 0..f.range.len() {
+        let (a, b) = (f.range[i], g.range[i]);
+        assert_eq!(a.is_nan(), b.is_nan(), "{i}");
+        if a.is_finite() {
+            assert!((a - b).abs() <= 0.0025 + 1e-5);
+        }
+    }
+    let l0 = &g.return_type[..g.layer_len()];
+    assert!(l0.contains(&rt::STRONGEST) && l0.contains(&rt::STRONGEST_AND_LAST));
+}
+
+/// A classic pcap with one record per payload and the given link type / header bytes.
+fn pcap_of(linktype: u32, records: &[Vec<u8>]) -> Vec<u8> {
+    let mut v = Vec::new();
+    v.extend_from_slice(&0xA1B2C3D4u32.to_le_bytes());
+    v.extend_from_slice(&2u16.to_le_bytes());
+    v.extend_from_slice(&4u16.to_le_bytes());
+    v.extend_from_slice(&[0; 8]);
+    v.extend_from_slice(&65535u32.to_le_bytes());
+    v.extend_from_slice(&linktype.to_le_bytes());
+    for (n, r) in records.iter().enumerate() {
+        v.extend_from_slice(&(100 + n as u32).to_le_bytes());
+        v.extend_from_slice(&0u32.to_le_bytes());
+        v.extend_from_slice(&(r.len() as u32).to_le_bytes());
+        v.extend_from_slice(&(r.len() as u32).to_le_bytes());
+        v.extend_from_slice(r);
+    }
+    v
+}
+
+fn ipv4_udp(dst_port: u16, payload: &[u8]) -> Vec<u8> {
+    let mut ip = vec![0x45, 0, 0, 0, 0, 0, 0x40, 0, 64, 17, 0, 0, 10, 0, 0, 1, 10, 0, 0, 2];
+    let total = (28 + payload.len()) as u16;
+    ip[2..4].copy_from_slice(&total.to_be_bytes());
+    ip.extend_from_slice(&2368u16.to_be_bytes());
+    ip.extend_from_slice(&dst_port.to_be_bytes());
+    ip.extend_from_slice(&((8 + payload.len()) as u16).to_be_bytes());
+    ip.extend_from_slice(&[0, 0]);
+    ip.extend_from_slice(payload);
+    ip
+}
+
+#[test]
+fn link_types_and_counted_skips() {
+    let pkt = encode::encode_packets(&synthetic_vlp16(24, false, 3), Sensor::Vlp16, None)
+        .unwrap()
+        .remove(0)
+        .payload;
+    let ip = ipv4_udp(2368, &pkt);
+    let eth = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ip.clone()].concat();
+    let vlan = [vec![0xFF; 6], vec![2; 6], vec![0x81, 0x00, 0, 5, 0x08, 0x00], ip.clone()].concat();
+    let sll = [vec![0; 14], vec![0x08, 0x00], ip.clone()].concat();
+    let sll2 = [vec![0x08, 0x00], vec![0; 18], ip.clone()].concat();
+    let null = [2u32.to_le_bytes().to_vec(), ip.clone()].concat();
+    let mut ip6 = vec![0x60, 0, 0, 0];
+    ip6.extend_from_slice(&((8 + pkt.len()) as u16).to_be_bytes());
+    ip6.extend_from_slice(&[17, 64]);
+    ip6.extend_from_slice(&[0; 32]);
+    ip6.extend_from_slice(&ipv4_udp(2368, &pkt)[20..]);
+    for (lt, rec) in [
+        (1, eth.clone()),
+        (1, vlan),
+        (113, sll),
+        (276, sll2),
+        (0, null),
+        (101, ip.clone()),
+        (228, ip.clone()),
+        (229, ip6),
+    ] {
+        let bytes = pcap_of(lt, &[rec.clone(), rec]);
+        let r = super::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+        let mut it = CaptureFrames::new(r, None, None, None).unwrap();
+        let frames: Vec<Frame> = it.by_ref().map(|f| f.unwrap()).collect();
+        assert_eq!(it.stats().packets, 2, "link type {lt}");
+        assert_eq!(frames.iter().map(|f| f.columns).sum::<usize>(), 48);
+    }
+    // skips: ARP, other port, wrong size, truncated record, garbage payload, cut file tail
+    let arp = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x06], vec![0; 28]].concat();
+    let other = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ipv4_udp(8308, &[0; 512])].concat();
+    let small = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ipv4_udp(2368, &pkt[..1000])].concat();
+    let garbage = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ipv4_udp(2368, &[0xAB; 1206])].concat();
+    let cut = eth[..60].to_vec();
+    let mut bytes = pcap_of(1, &[eth.clone(), arp, other, small, garbage, cut, eth.clone()]);
+    bytes.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7]); // a record header cut short
+    let r = super::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+    let mut it = CaptureFrames::new(r, Some(Sensor::Vlp16), None, None).unwrap();
+    let n: usize = it.by_ref().map(|f| f.unwrap().columns).sum();
+    let s = it.stats();
+    assert_eq!(n, 48);
+    assert_eq!(
+        (s.packets, s.non_udp, s.other_port, s.wrong_size, s.bad_packets, s.truncated),
+        (2, 1, 1, 1, 1, 2)
+    );
+}
+
+#[test]
+fn pcapng_sections_and_resolutions() {
+    let pkt = encode::encode_packets(&synthetic_vlp16(24, false, 5), Sensor::Vlp16, None)
+        .unwrap()
+        .remove(0)
+        .payload;
+    let eth = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ipv4_udp(2368, &pkt)].concat();
+    let block = |t: u32, body: &[u8]| -> Vec<u8> {
+        let len = (12 + body.len()) as u32;
+        [t.to_le_bytes().to_vec(), len.to_le_bytes().to_vec(), body.to_vec(), len.to_le_bytes().to_vec()]
+            .concat()
+    };
+    let shb = block(
+        0x0A0D0D0A,
+        &[0x4D, 0x3C, 0x2B, 0x1A, 1, 0, 0, 0, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF],
+    );
+    // interface with nanosecond resolution (if_tsresol = 9)
+    let idb = block(1, &[1, 0, 0, 0, 0, 0, 0, 0, 9, 0, 1, 0, 9, 0, 0, 0, 0, 0, 0, 0]);
+    let ts: u64 = 1_600_000_000_123_456_789;
+    let mut epb_body = Vec::new();
+    epb_body.extend_from_slice(&0u32.to_le_bytes());
+    epb_body.extend_from_slice(&((ts >> 32) as u32).to_le_bytes());
+    epb_body.extend_from_slice(&(ts as u32).to_le_bytes());
+    epb_body.extend_from_slice(&(eth.len() as u32).to_le_bytes());
+    epb_body.extend_from_slice(&(eth.len() as u32).to_le_bytes());
+    epb_body.extend_from_slice(&eth);
+    while epb_body.len() % 4 != 0 {
+        epb_body.push(0);
+    }
+    let epb = block(6, &epb_body);
+    let stats = block(5, &[0; 20]);
+    let bytes = [shb.clone(), idb, stats, epb.clone(), epb].concat();
+    let mut r = super::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+    let d = r.next_datagram().unwrap().unwrap();
+    assert_eq!(d.payload, &pkt[..]);
+    assert!((d.time - 1_600_000_000.0 - 0.123_456_789).abs() < 1e-6);
+    assert!(r.next_datagram().unwrap().is_some());
+    assert!(r.next_datagram().unwrap().is_none());
+    // a packet block naming an interface that was never described is a counted skip
+    let bad = [shb, block(6, &epb_body)].concat();
+    let mut r = super::pcap::CaptureReader::new(std::io::Cursor::new(bad)).unwrap();
+    assert!(r.next_datagram().unwrap().is_none());
+    assert_eq!(r.stats.non_udp, 1);
+}
+
+#[test]
+fn broken_headers_are_format_errors() {
+    use super::pcap::CaptureReader;
+    let e = |b: &[u8]| CaptureReader::new(std::io::Cursor::new(b.to_vec())).err().map(|e| e.to_string());
+    assert!(e(b"").unwrap().contains("empty"));
+    assert!(e(b"\xd4\xc3").unwrap().contains("cut"));
+    assert!(e(b"GIF89a........................").unwrap().contains("magic"));
+    assert!(e(b"\xd4\xc3\xb2\xa1\x02\x00").unwrap().contains("cut"));
+    assert!(e(b"\xd4\xc3\xb2\xa1\x07\x00\x04\x00\0\0\0\0\0\0\0\0\xff\xff\0\0\x01\0\0\0")
+        .unwrap()
+        .contains("version"));
+    // a record claiming 1 GiB is refused, not allocated
+    let mut v = pcap_of(1, &[]);
+    v.extend_from_slice(&[0; 8]);
+    v.extend_from_slice(&(1u32 << 30).to_le_bytes());
+    v.extend_from_slice(&(1u32 << 30).to_le_bytes());
+    let mut r = CaptureReader::new(std::io::Cursor::new(v)).unwrap();
+    assert!(matches!(r.next_datagram(), Err(Error::Format(_))));
+    assert!(matches!(CaptureFrames::open("/nonexistent/x.pcap", None, None, None), Err(Error::Io { .. })));
+}
+
+mod fuzz {
+    use super::super::pcap::{CaptureFrames, CaptureReader};
+    use super::super::*;
+    use proptest::prelude::*;
+
+    fn valid_packet() -> Vec<u8> {
+        let f = super::synthetic_vlp16(24, false, 11);
+        encode::encode_packets(&f, Sensor::Vlp16, None).unwrap().remove(0).payload
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(
+            std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(4096)
+        ))]
+
+        #[test]
+        fn decoder_never_panics_on_random_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..1400), rs in any::<bool>()) {
+            let mut d = PacketDecoder::new(if rs { Sensor::Rs16 } else { Sensor::Vlp16 }, None).unwrap();
+            let _ = d.push(&bytes, 0.0);
+            let _ = d.finish();
+        }
+
+        #[test]
+        fn decoder_never_panics_on_mutated_packets(
+            edits in proptest::collection::vec((0usize..1206, any::<u8>()), 1..40),
+            t in prop_oneof![Just(f64::NAN), -1e12f64..1e12],
+            dual in any::<bool>(),
+        ) {
+            let mut p = valid_packet();
+            if dual { p[1204] = 0x39; }
+            for (i, v) in edits { p[i] = v; }
+            let mut d = PacketDecoder::new(Sensor::Vlp16, None).unwrap();
+            for _ in 0..3 {
+                if let Ok(frames) = d.push(&p, t) {
+                    for f in frames { prop_assert!(f.validate().is_ok()); }
+                }
+            }
+            if let Some(f) = d.finish() { prop_assert!(f.validate().is_ok()); }
+        }
+
+        #[test]
+        fn rs16_never_panics_on_mutated_packets(edits in proptest::collection::vec((0usize..1248, any::<u8>()), 0..40), difop in any::<bool>()) {
+            let mut p = vec![0u8; robosense::PACKET_LEN];
+            p[..8].copy_from_slice(if difop { &robosense::DIFOP_ID } else { &robosense::MSOP_ID });
+            for b in 0..12 { p[42 + 100 * b] = 0xFF; p[43 + 100 * b] = 0xEE; }
+            for (i, v) in edits { p[i] = v; }
+            let mut d = PacketDecoder::new(Sensor::Rs16, None).unwrap();
+            let _ = d.push(&p, 1.0);
+            if let Some(f) = d.finish() { prop_assert!(f.validate().is_ok()); }
+        }
+
+        #[test]
+        fn pcap_reader_never_panics(
+            head in 0usize..3,
+            cut in 0usize..3000,
+            edits in proptest::collection::vec((0usize..3000, any::<u8>()), 0..30),
+        ) {
+            let pkt = valid_packet();
+            let rec = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], super::ipv4_udp(2368, &pkt)].concat();
+            let lt = [1u32, 113, 101][head];
+            let mut bytes = super::pcap_of(lt, &[rec.clone(), rec]);
+            for (i, v) in edits { if i < bytes.len() { bytes[i] = v; } }
+            bytes.truncate(cut.max(1));
+            if let Ok(r) = CaptureReader::new(std::io::Cursor::new(bytes)) {
+                if let Ok(it) = CaptureFrames::new(r, None, None, None) {
+                    for f in it.take(10).flatten() { prop_assert!(f.validate().is_ok()); }
+                }
+            }
+        }
+
+        #[test]
+        fn pcapng_reader_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+            let mut v = vec![0x0A, 0x0D, 0x0D, 0x0A, 28, 0, 0, 0, 0x4D, 0x3C, 0x2B, 0x1A, 1, 0, 0, 0, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 28, 0, 0, 0];
+            v.extend_from_slice(&bytes);
+            if let Ok(mut r) = CaptureReader::new(std::io::Cursor::new(v)) {
+                for _ in 0..50 { match r.next_datagram() { Ok(Some(_)) => {}, _ => break } }
+            }
+        }
+    }
+}
