@@ -1,10 +1,21 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
+from collections.abc import Iterable
+from os import PathLike
 from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Frame", "__version__"]
+__all__ = [
+    "Frame",
+    "OccupancyGrid",
+    "__version__",
+    "ring_variance_calibrate",
+    "ring_variance_defaults",
+    "ring_variance_detect",
+    "ring_variance_detect_many",
+    "rolling_stats",
+]
 
 __version__: str
 
@@ -63,3 +74,68 @@ class Frame:
     @property
     def pose(self) -> npt.NDArray[np.float64] | None: ...
     def layer(self, index: int) -> dict[str, npt.NDArray[Any]]: ...
+
+# stats
+def rolling_stats(
+    a: npt.ArrayLike,
+    before: int = 5,
+    after: int = 5,
+    *,
+    min_count: int = 1,
+    ddof: int = 0,
+    edge: str = "truncate",
+    mean: bool = True,
+    std: bool = True,
+    float32: bool = False,
+) -> tuple[npt.NDArray[np.floating[Any]] | None, npt.NDArray[np.floating[Any]] | None]: ...
+
+# ring variance
+def ring_variance_defaults() -> dict[str, Any]: ...
+def ring_variance_detect(frame: Frame, config: dict[str, Any] | None = None) -> dict[str, Any]: ...
+def ring_variance_detect_many(
+    frames: Iterable[Frame], config: dict[str, Any] | None = None
+) -> list[dict[str, Any]]: ...
+def ring_variance_calibrate(
+    frames: Iterable[Frame], labels: Iterable[npt.ArrayLike], config: dict[str, Any] | None = None
+) -> dict[str, Any]: ...
+
+# grid
+@final
+class OccupancyGrid:
+    """A 2-D log-odds occupancy grid (row 0 = lowest y)."""
+
+    def __new__(
+        cls,
+        resolution: float,
+        origin: tuple[float, float],
+        width: int,
+        height: int,
+        *,
+        l_occ: float = 0.85,
+        l_free: float = ...,
+        l_min: float = ...,
+        l_max: float = 5.0,
+    ) -> OccupancyGrid: ...
+    @property
+    def resolution(self) -> float: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def shape(self) -> tuple[int, int]: ...
+    @property
+    def log_odds(self) -> npt.NDArray[np.float32]: ...
+    def probability(self) -> npt.NDArray[np.float32]: ...
+    def cell(self, x: float, y: float) -> tuple[int, int] | None: ...
+    def integrate(
+        self,
+        x: npt.ArrayLike,
+        y: npt.ArrayLike,
+        z: npt.ArrayLike,
+        pose: npt.ArrayLike,
+        *,
+        z_min: float = ...,
+        z_max: float = 1e9,
+        max_range: float = ...,
+    ) -> int: ...
+    def trinary_image(self, occupied_thresh: float = 0.65, free_thresh: float = 0.25) -> npt.NDArray[np.uint8]: ...
+    def save(self, stem: str | PathLike[str], occupied_thresh: float = 0.65, free_thresh: float = 0.25) -> None: ...

@@ -1,1 +1,279 @@
 //! Occupancy grids and grid ray casting.
+//!
+//! A 2-D log-odds occupancy grid in the world's x–y plane. Cell (row `i`, column `j`) covers
+//! x ∈ [origin_x + j·res, origin_x + (j+1)·res), y ∈ [origin_y + i·res, …): row 0 is the bottom
+//! (lowest y), as in a ROS OccupancyGrid. Each integrated point that lies in the z band is a ray
+//! from the sensor's position to the point: every cell the ray crosses before the end cell gets
+//! `l_free` (< 0), the end cell `l_occ` (> 0); log-odds are clamped to [l_min, l_max].
+//! Ray casting is the exact grid traversal of Amanatides & Woo (a DDA that visits every cell the
+//! segment crosses). Saved maps follow the ROS map_server format: a trinary binary PGM (254 free,
+//! 0 occupied, 205 unknown, first image row = top of the map) and a YAML file.
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::frame::Pose;
+
+/// A log-odds occupancy grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OccupancyGrid {
+    /// Cell size, m.
+    pub resolution: f64,
+    /// World x of the lower-left corner of cell (0, 0), m.
+    pub origin_x: f64,
+    /// World y of the lower-left corner of cell (0, 0), m.
+    pub origin_y: f64,
+    /// Columns (x).
+    pub width: usize,
+    /// Rows (y).
+    pub height: usize,
+    /// Log-odds per cell, row-major, row 0 = lowest y.
+    pub log_odds: Vec<f32>,
+    /// Increment of the end cell of a ray.
+    pub l_occ: f32,
+    /// Increment of every cell a ray crosses before its end (negative).
+    pub l_free: f32,
+    /// Clamp bounds.
+    pub l_min: f32,
+    pub l_max: f32,
+}
+
+impl OccupancyGrid {
+    /// An all-unknown grid (log-odds 0). Default increments: l_occ = 0.85, l_free = −0.4 (probability
+    /// 0.7 and 0.4), clamp ±5.
+    pub fn new(resolution: f64, origin_x: f64, origin_y: f64, width: usize, height: usize) -> Result<Self> {
+        if !(resolution.is_finite() && resolution > 0.0) {
+            return Err(Error::input("resolution", "a finite value > 0 m", resolution));
+        }
+        if !(origin_x.is_finite() && origin_y.is_finite()) {
+            return Err(Error::input("origin", "finite coordinates", format!("({origin_x}, {origin_y})")));
+        }
+        let n = width
+            .checked_mul(height)
+            .filter(|&n| n > 0 && n <= 1 << 30)
+            .ok_or_else(|| Error::input("width×height", "1 … 2^30 cells", format!("{width}×{height}")))?;
+        Ok(OccupancyGrid {
+            resolution,
+            origin_x,
+            origin_y,
+            width,
+            height,
+            log_odds: vec![0.0; n],
+            l_occ: 0.85,
+            l_free: -0.4,
+            l_min: -5.0,
+            l_max: 5.0,
+        })
+    }
+
+    /// Cell (row, column) of a world point, if inside.
+    pub fn cell(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let j = ((x - self.origin_x) / self.resolution).floor();
+        let i = ((y - self.origin_y) / self.resolution).floor();
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.height && (j as usize) < self.width)
+            .then_some((i as usize, j as usize))
+    }
+
+    fn bump(&mut self, i: usize, j: usize, d: f32) {
+        let v = &mut self.log_odds[i * self.width + j];
+        *v = (*v + d).clamp(self.l_min, self.l_max);
+    }
+
+    /// Cells crossed by the segment (x0, y0) → (x1, y1) in order, the end cell last (only cells
+    /// inside the grid are reported).
+    pub fn traverse(&self, x0: f64, y0: f64, x1: f64, y1: f64, mut visit: impl FnMut(usize, usize, bool)) {
+        let res = self.resolution;
+        let (gx0, gy0) = ((x0 - self.origin_x) / res, (y0 - self.origin_y) / res);
+        let (gx1, gy1) = ((x1 - self.origin_x) / res, (y1 - self.origin_y) / res);
+        let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
+        let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
+        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
+        let sx: i64 = if dx > 0.0 { 1 } else { -1 };
+        let sy: i64 = if dy > 0.0 { 1 } else { -1 };
+        let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
+        let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
+        let mut tmx = if dx > 0.0 {
+            (gx0.floor() + 1.0 - gx0) * tdx
+        } else if dx < 0.0 {
+            (gx0 - gx0.floor()) * tdx
+        } else {
+            f64::INFINITY
+        };
+        let mut tmy = if dy > 0.0 {
+            (gy0.floor() + 1.0 - gy0) * tdy
+        } else if dy < 0.0 {
+            (gy0 - gy0.floor()) * tdy
+        } else {
+            f64::INFINITY
+        };
+        let (w, h) = (self.width as i64, self.height as i64);
+        let max_steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs() + 1;
+        for _ in 0..=max_steps {
+            let end = cx == ex && cy == ey;
+            if cx >= 0 && cy >= 0 && cx < w && cy < h {
+                visit(cy as usize, cx as usize, end);
+            }
+            if end {
+                return;
+            }
+            if tmx < tmy {
+                tmx += tdx;
+                cx += sx;
+            } else {
+                tmy += tdy;
+                cy += sy;
+            }
+        }
+    }
+
+    /// Integrate points given in the sensor frame (`x`, `y`, `z` slices; non-finite = skipped)
+    /// seen from `pose` (sensor → world): each point whose world z lies in [z_min, z_max] clears
+    /// the cells along its ray and marks its end cell. Returns the number of rays cast.
+    #[allow(clippy::too_many_arguments)]
+    pub fn integrate(
+        &mut self,
+        x: &[f32],
+        y: &[f32],
+        z: &[f32],
+        pose: &Pose,
+        z_min: f64,
+        z_max: f64,
+        max_range: f64,
+    ) -> Result<usize> {
+        if x.len() != y.len() || x.len() != z.len() {
+            return Err(Error::input(
+                "x, y, z",
+                "slices of one length",
+                format!("{}, {}, {}", x.len(), y.len(), z.len()),
+            ));
+        }
+        if z_min.is_nan() || z_max.is_nan() || z_min > z_max {
+            return Err(Error::input("z band", "z_min ≤ z_max", format!("[{z_min}, {z_max}]")));
+        }
+        let o = pose.translation.vector;
+        let mut rays = 0;
+        let (lf, lo) = (self.l_free, self.l_occ);
+        let mut cells: Vec<(usize, usize, bool)> = Vec::new();
+        for k in 0..x.len() {
+            let p = nalgebra::Point3::new(x[k] as f64, y[k] as f64, z[k] as f64);
+            if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+                continue;
+            }
+            if (p.coords).norm() > max_range {
+                continue;
+            }
+            let q = pose * p;
+            if q.z < z_min || q.z > z_max {
+                continue;
+            }
+            rays += 1;
+            cells.clear();
+            self.traverse(o.x, o.y, q.x, q.y, |i, j, end| cells.push((i, j, end)));
+            for &(i, j, end) in &cells {
+                self.bump(i, j, if end { lo } else { lf });
+            }
+        }
+        Ok(rays)
+    }
+
+    /// Occupancy probability per cell (1 − 1/(1 + e^l)), row 0 = lowest y.
+    pub fn probability(&self) -> Vec<f32> {
+        self.log_odds.iter().map(|&l| 1.0 - 1.0 / (1.0 + l.exp())).collect()
+    }
+
+    /// Trinary map_server image, first row = top of the map: 0 occupied (p > occupied_thresh),
+    /// 254 free (p < free_thresh), 205 unknown.
+    pub fn trinary_image(&self, occupied_thresh: f64, free_thresh: f64) -> Vec<u8> {
+        let p = self.probability();
+        let mut img = vec![205u8; p.len()];
+        for i in 0..self.height {
+            let src = &p[i * self.width..(i + 1) * self.width];
+            let row = self.height - 1 - i;
+            for (j, &v) in src.iter().enumerate() {
+                let v = v as f64;
+                img[row * self.width + j] = if v > occupied_thresh {
+                    0
+                } else if v < free_thresh {
+                    254
+                } else {
+                    205
+                };
+            }
+        }
+        img
+    }
+
+    /// Save `<stem>.pgm` and `<stem>.yaml` (map_server format; `image` relative to the YAML).
+    pub fn save_map_server(&self, stem: &Path, occupied_thresh: f64, free_thresh: f64) -> Result<()> {
+        if !(0.0..=1.0).contains(&free_thresh)
+            || !(0.0..=1.0).contains(&occupied_thresh)
+            || free_thresh > occupied_thresh
+        {
+            return Err(Error::input(
+                "free_thresh, occupied_thresh",
+                "0 ≤ free ≤ occupied ≤ 1",
+                format!("{free_thresh}, {occupied_thresh}"),
+            ));
+        }
+        let pgm = stem.with_extension("pgm");
+        let yaml = stem.with_extension("yaml");
+        let name = pgm
+            .file_name()
+            .and_then(|n| n.to_str())
+            .ok_or_else(|| Error::input("path", "a file name in UTF-8", stem.display()))?;
+        let mut bytes = format!("P5\n{} {}\n255\n", self.width, self.height).into_bytes();
+        bytes.extend(self.trinary_image(occupied_thresh, free_thresh));
+        std::fs::write(&pgm, bytes).map_err(|e| Error::io(format!("writing {}", pgm.display()), e))?;
+        let mut f =
+            std::fs::File::create(&yaml).map_err(|e| Error::io(format!("writing {}", yaml.display()), e))?;
+        write!(
+            f,
+            "image: {name}\nmode: trinary\nresolution: {}\norigin: [{}, {}, 0.0]\nnegate: 0\noccupied_thresh: {occupied_thresh}\nfree_thresh: {free_thresh}\n",
+            self.resolution, self.origin_x, self.origin_y
+        )
+        .map_err(|e| Error::io(format!("writing {}", yaml.display()), e))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn traversal_visits_a_connected_path_ending_at_the_end_cell() {
+        let g = OccupancyGrid::new(0.1, -5.0, -5.0, 100, 100).unwrap();
+        let mut cells = vec![];
+        g.traverse(0.05, 0.05, 1.23, -0.77, |i, j, e| cells.push((i, j, e)));
+        assert_eq!(cells.first().unwrap(), &(50, 50, false));
+        let last = *cells.last().unwrap();
+        assert_eq!(
+            (last.0, last.1, last.2),
+            (g.cell(1.23, -0.77).unwrap().0, g.cell(1.23, -0.77).unwrap().1, true)
+        );
+        for w in cells.windows(2) {
+            let di = (w[0].0 as i64 - w[1].0 as i64).abs();
+            let dj = (w[0].1 as i64 - w[1].1 as i64).abs();
+            assert_eq!(di + dj, 1, "4-connected steps");
+        }
+    }
+
+    #[test]
+    fn a_wall_is_occupied_and_the_way_to_it_free() {
+        let mut g = OccupancyGrid::new(0.05, -1.0, -3.0, 200, 120).unwrap();
+        let ys: Vec<f32> = (0..200).map(|k| -2.0 + 4.0 * k as f32 / 200.0).collect();
+        let xs = vec![3.0f32; ys.len()];
+        let zs = vec![0.0f32; ys.len()];
+        g.integrate(&xs, &ys, &zs, &Pose::identity(), -0.5, 0.5, 100.0).unwrap();
+        let p = g.probability();
+        let (i, j) = g.cell(3.0, 0.0).unwrap();
+        assert!(p[i * g.width + j] > 0.65);
+        let (i, j) = g.cell(1.5, 0.0).unwrap();
+        assert!(p[i * g.width + j] < 0.25);
+        let img = g.trinary_image(0.65, 0.25);
+        let (i, j) = g.cell(3.0, 0.0).unwrap();
+        assert_eq!(img[(g.height - 1 - i) * g.width + j], 0);
+        assert!(OccupancyGrid::new(0.0, 0.0, 0.0, 1, 1).is_err());
+    }
+}

@@ -1,1 +1,543 @@
 //! Sliding-window statistics along rings: rolling mean and standard deviation, jumps.
+//!
+//! The data are `rows × cols` values in row-major order (a frame's rings × columns, or any 1-D
+//! or 2-D array); every statistic runs along a row. The window of column `c` holds the columns
+//! `c − before ..= c + after` ([`Window`]).
+//!
+//! - **Missing values.** A non-finite value (NaN = no return, ±Inf) is missing: the statistics of
+//!   a window are those of its finite samples. When fewer than `min_count` finite samples (or not
+//!   more than `ddof`) are in a window, the result is NaN.
+//! - **Edges.** [`Edge::Truncate`]: the window is cut at the ends of the row (fewer samples there;
+//!   a window longer than the row covers the whole row). [`Edge::Wrap`]: the row is a closed ring
+//!   (a full 360° rotation): the window continues across the seam; the window must then not be
+//!   longer than the row.
+//! - **Accuracy.** Running float64 sums over data shifted by a local anchor (the first finite
+//!   value of each block of at most 256 columns); every block starts from sums computed afresh
+//!   (re-anchoring), so rounding never accumulates over more than 256 steps. The error stays far
+//!   below 1e-9 of the data's spread, also on data offset by +1000 (where float32 running sums
+//!   lose the third digit).
+//! - **Cost.** O(n) per row independent of the window length; rows run in parallel on rayon; the
+//!   kernel is vectorised over 8 blocks of a row at once (AVX-512 / AVX2 chosen at run time).
+
+#![allow(clippy::needless_range_loop)]
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+
+/// How a window behaves at the ends of a row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Edge {
+    /// Cut the window at the row's ends.
+    Truncate,
+    /// The row is a closed ring: the window wraps around.
+    Wrap,
+}
+
+impl Edge {
+    /// Parse `"truncate"` or `"wrap"`.
+    pub fn parse(s: &str) -> Result<Edge> {
+        match s {
+            "truncate" => Ok(Edge::Truncate),
+            "wrap" => Ok(Edge::Wrap),
+            _ => Err(Error::input("edge", "\"truncate\" or \"wrap\"", format!("{s:?}"))),
+        }
+    }
+}
+
+/// A sliding window: `before` samples before the centre, `after` after it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// Samples before the centre (H of the paper).
+    pub before: usize,
+    /// Samples after the centre (J of the paper).
+    pub after: usize,
+    /// Fewest finite samples a window needs for a result (else NaN); at least 1.
+    pub min_count: usize,
+    /// Delta degrees of freedom of the standard deviation: divisor `count − ddof` (0: population,
+    /// as the paper's Eq. 5; 1: sample).
+    pub ddof: usize,
+    /// Edge handling.
+    pub edge: Edge,
+}
+
+impl Default for Window {
+    /// The paper's window: 5 + 1 + 5 = 11 samples, min_count 1, ddof 0, truncated edges.
+    fn default() -> Self {
+        Window { before: 5, after: 5, min_count: 1, ddof: 0, edge: Edge::Truncate }
+    }
+}
+
+impl Window {
+    /// Samples in a full window: `before + 1 + after`.
+    pub fn len(&self) -> usize {
+        self.before + 1 + self.after
+    }
+
+    /// Never true (a window holds at least its centre); present for clippy's `len` convention.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Check the window against a row length.
+    pub fn validate(&self, cols: usize) -> Result<()> {
+        if self.min_count == 0 {
+            return Err(Error::input("min_count", "at least 1", 0));
+        }
+        if self.before > 1 << 20 || self.after > 1 << 20 {
+            return Err(Error::input("before/after", "at most 2^20 samples", self.before.max(self.after)));
+        }
+        if self.edge == Edge::Wrap && self.len() > cols {
+            return Err(Error::input(
+                "window",
+                format!("at most the row length {cols} with edge=\"wrap\" (before + 1 + after)"),
+                format!("{} samples", self.len()),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// An input sample type (read as float64).
+pub trait Sample: Copy + Send + Sync {
+    fn to_f64(self) -> f64;
+}
+impl Sample for f32 {
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+impl Sample for f64 {
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// An output type: float64, or float32 (rounded once from the float64 statistics).
+pub trait Output: Copy + Send + Sync + Default {
+    const NAN: Self;
+    fn from_f64(v: f64) -> Self;
+}
+impl Output for f64 {
+    const NAN: Self = f64::NAN;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v
+    }
+}
+impl Output for f32 {
+    const NAN: Self = f32::NAN;
+    #[inline(always)]
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+}
+
+const LANES: usize = 8;
+const MAX_BLOCK: usize = 256;
+
+/// Scratch buffers of one worker (reused across rows).
+#[derive(Default)]
+struct Scratch {
+    x: Vec<f64>,
+    v: Vec<f64>,
+    s1: Vec<f64>,
+    num: Vec<f64>,
+    cnt: Vec<f64>,
+    mean: Vec<f64>,
+    out: Vec<f64>,
+}
+
+/// Rolling mean and/or standard deviation of every row of `data` (`rows × cols`, row-major).
+/// Writes into `mean` and `std` (each `rows × cols`, when given). See the module docs for missing
+/// values, edges and accuracy.
+pub fn rolling<T: Sample, O: Output>(
+    data: &[T],
+    rows: usize,
+    cols: usize,
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+) -> Result<()> {
+    let n = rows.checked_mul(cols).ok_or_else(|| Error::input("shape", "rows*cols to fit", "overflow"))?;
+    if data.len() != n {
+        return Err(Error::input("data", format!("{rows}×{cols} = {n} values"), data.len()));
+    }
+    for (name, o) in [("mean", &mean), ("std", &std)] {
+        if let Some(o) = o {
+            if o.len() != n {
+                return Err(Error::input(name, format!("{n} values"), o.len()));
+            }
+        }
+    }
+    if n == 0 {
+        return Ok(());
+    }
+    win.validate(cols)?;
+    // Rows per task: about 16k values, so one VLP-16 frame splits over two workers.
+    let rows_per_task = (16_384 / cols).max(1);
+    let data_chunks = data.chunks(rows_per_task * cols);
+    let mean_chunks: Vec<Option<&mut [O]>> = match mean {
+        Some(m) => m.chunks_mut(rows_per_task * cols).map(Some).collect(),
+        None => (0..data_chunks.len()).map(|_| None).collect(),
+    };
+    let std_chunks: Vec<Option<&mut [O]>> = match std {
+        Some(m) => m.chunks_mut(rows_per_task * cols).map(Some).collect(),
+        None => (0..data_chunks.len()).map(|_| None).collect(),
+    };
+    let tasks: Vec<_> = data_chunks.zip(mean_chunks).zip(std_chunks).map(|((d, m), s)| (d, m, s)).collect();
+    let run = |scratch: &mut Scratch, (d, mut m, mut s): (&[T], Option<&mut [O]>, Option<&mut [O]>)| {
+        for (r, row) in d.chunks(cols).enumerate() {
+            let mr = m.as_deref_mut().map(|m| &mut m[r * cols..(r + 1) * cols]);
+            let sr = s.as_deref_mut().map(|s| &mut s[r * cols..(r + 1) * cols]);
+            row_stats(row, win, mr, sr, scratch);
+        }
+    };
+    if tasks.len() == 1 {
+        let mut scratch = Scratch::default();
+        for t in tasks {
+            run(&mut scratch, t);
+        }
+    } else {
+        tasks.into_par_iter().for_each_init(Scratch::default, run);
+    }
+    Ok(())
+}
+
+/// Rolling standard deviation, float64 out.
+pub fn rolling_std<T: Sample>(data: &[T], rows: usize, cols: usize, win: &Window) -> Result<Vec<f64>> {
+    let mut out = vec![0.0; data.len()];
+    rolling(data, rows, cols, win, None, Some(&mut out))?;
+    Ok(out)
+}
+
+/// Rolling mean, float64 out.
+pub fn rolling_mean<T: Sample>(data: &[T], rows: usize, cols: usize, win: &Window) -> Result<Vec<f64>> {
+    let mut out = vec![0.0; data.len()];
+    rolling(data, rows, cols, win, Some(&mut out), None)?;
+    Ok(out)
+}
+
+/// One row: blocks of at most 256 columns, 8 blocks at a time in the SIMD lanes.
+fn row_stats<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mut mean: Option<&mut [O]>,
+    mut std: Option<&mut [O]>,
+    sc: &mut Scratch,
+) {
+    let n = row.len();
+    let blk = n.div_ceil(LANES).clamp(1, MAX_BLOCK);
+    let nblocks = n.div_ceil(blk);
+    let w = win.len();
+    let want_mean = mean.is_some();
+    let mut b0 = 0;
+    while b0 < nblocks {
+        let starts: [usize; LANES] = std::array::from_fn(|l| (b0 + l) * blk);
+        let anchors = prepare(row, win, blk, &starts, sc);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports the features the function is compiled for.
+                unsafe { slide_avx512(sc, w, blk, want_mean) };
+            } else if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: as above.
+                unsafe { slide_avx2(sc, w, blk, want_mean) };
+            } else {
+                slide(sc, w, blk, want_mean);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        slide(sc, w, blk, want_mean);
+        let minc = win.min_count.max(win.ddof + 1) as f64;
+        let ddof = win.ddof as f64;
+        // Finalise lane-interleaved, then scatter to the row.
+        if let Some(m) = mean.as_deref_mut() {
+            sc.mean.resize(blk * LANES, 0.0);
+            for i in 0..blk {
+                for l in 0..LANES {
+                    let j = i * LANES + l;
+                    let c = sc.cnt[j];
+                    sc.mean[j] = if c >= win.min_count as f64 { anchors[l] + sc.s1[j] / c } else { f64::NAN };
+                }
+            }
+            scatter(&sc.mean, &starts, blk, m, O::from_f64);
+        }
+        if let Some(s) = std.as_deref_mut() {
+            sc.out.resize(blk * LANES, 0.0);
+            for j in 0..blk * LANES {
+                let c = sc.cnt[j];
+                let num = sc.num[j].max(0.0);
+                sc.out[j] = if c >= minc { (num / (c * (c - ddof))).sqrt() } else { f64::NAN };
+            }
+            scatter(&sc.out, &starts, blk, s, O::from_f64);
+        }
+        b0 += LANES;
+    }
+}
+
+/// Lane-interleaved, anchored inputs of 8 blocks: `x[i*8 + l]` = value − anchor (0 if missing or
+/// outside a truncated row), `v` = 1 where present. Returns the anchors.
+fn prepare<T: Sample>(
+    row: &[T],
+    win: &Window,
+    blk: usize,
+    starts: &[usize; LANES],
+    sc: &mut Scratch,
+) -> [f64; LANES] {
+    let n = row.len();
+    let span = blk + win.len() - 1;
+    sc.x.clear();
+    sc.x.resize(span * LANES, 0.0);
+    sc.v.clear();
+    sc.v.resize(span * LANES, 0.0);
+    let mut anchors = [0.0; LANES];
+    for l in 0..LANES {
+        if starts[l] >= n {
+            continue;
+        }
+        // source column of input slot i: start + i − before
+        let first = starts[l] as isize - win.before as isize;
+        let col = |i: usize| -> Option<usize> {
+            let p = first + i as isize;
+            match win.edge {
+                Edge::Truncate => (p >= 0 && (p as usize) < n).then_some(p as usize),
+                Edge::Wrap => Some(p.rem_euclid(n as isize) as usize),
+            }
+        };
+        let anchor =
+            (0..span).filter_map(col).map(|c| row[c].to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
+        anchors[l] = anchor;
+        // contiguous fast path for the slots inside the row
+        let lo = (-first).max(0) as usize;
+        let hi = ((n as isize - first).max(0) as usize).min(span);
+        for i in 0..span {
+            let c = if i >= lo && i < hi { Some((first + i as isize) as usize) } else { col(i) };
+            if let Some(c) = c {
+                let a = row[c].to_f64();
+                if a.is_finite() {
+                    sc.x[i * LANES + l] = a - anchor;
+                    sc.v[i * LANES + l] = 1.0;
+                }
+            }
+        }
+    }
+    anchors
+}
+
+/// Running sums over the prepared lanes: for each output slot, the window's Σx (if wanted),
+/// count and `count·Σx² − (Σx)²`.
+#[inline(always)]
+fn slide(sc: &mut Scratch, w: usize, blk: usize, want_mean: bool) {
+    sc.s1.resize(blk * LANES, 0.0);
+    sc.num.resize(blk * LANES, 0.0);
+    sc.cnt.resize(blk * LANES, 0.0);
+    let (x, v) = (&sc.x[..], &sc.v[..]);
+    let mut s1 = [0.0f64; LANES];
+    let mut s2 = [0.0f64; LANES];
+    let mut cn = [0.0f64; LANES];
+    for i in 0..w - 1 {
+        for l in 0..LANES {
+            let a = x[i * LANES + l];
+            s1[l] += a;
+            s2[l] += a * a;
+            cn[l] += v[i * LANES + l];
+        }
+    }
+    let s1o = &mut sc.s1[..blk * LANES];
+    let numo = &mut sc.num[..blk * LANES];
+    let cnto = &mut sc.cnt[..blk * LANES];
+    for i in 0..blk {
+        let inp = &x[(i + w - 1) * LANES..(i + w) * LANES];
+        let inv = &v[(i + w - 1) * LANES..(i + w) * LANES];
+        let outp = &x[i * LANES..(i + 1) * LANES];
+        let outv = &v[i * LANES..(i + 1) * LANES];
+        let o1 = &mut s1o[i * LANES..(i + 1) * LANES];
+        let on = &mut numo[i * LANES..(i + 1) * LANES];
+        let oc = &mut cnto[i * LANES..(i + 1) * LANES];
+        for l in 0..LANES {
+            let a = inp[l];
+            s1[l] += a;
+            s2[l] += a * a;
+            cn[l] += inv[l];
+            if want_mean {
+                o1[l] = s1[l];
+            }
+            on[l] = cn[l] * s2[l] - s1[l] * s1[l];
+            oc[l] = cn[l];
+            let b = outp[l];
+            s1[l] -= b;
+            s2[l] -= b * b;
+            cn[l] -= outv[l];
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn slide_avx512(sc: &mut Scratch, w: usize, blk: usize, want_mean: bool) {
+    slide(sc, w, blk, want_mean)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn slide_avx2(sc: &mut Scratch, w: usize, blk: usize, want_mean: bool) {
+    slide(sc, w, blk, want_mean)
+}
+
+/// Lane-interleaved block results → the row.
+fn scatter<O: Output>(src: &[f64], starts: &[usize; LANES], blk: usize, dst: &mut [O], f: fn(f64) -> O) {
+    let n = dst.len();
+    for l in 0..LANES {
+        let s = starts[l];
+        if s >= n {
+            break;
+        }
+        let e = (s + blk).min(n);
+        for (i, d) in dst[s..e].iter_mut().enumerate() {
+            *d = f(src[i * LANES + l]);
+        }
+    }
+}
+
+/// Signed step of each sample from the previous finite sample of its row (`x[c] − x[p]`), NaN
+/// where `x[c]` is missing or no finite sample precedes it (with [`Edge::Wrap`] the search
+/// continues across the seam). Range and intensity jumps of the glass filter are such steps.
+pub fn step_from_previous<T: Sample>(data: &[T], rows: usize, cols: usize, edge: Edge) -> Result<Vec<f64>> {
+    if data.len() != rows * cols {
+        return Err(Error::input("data", format!("{rows}×{cols} values"), data.len()));
+    }
+    let mut out = vec![f64::NAN; data.len()];
+    for (row, o) in data.chunks(cols.max(1)).zip(out.chunks_mut(cols.max(1))) {
+        let mut prev = match edge {
+            Edge::Wrap => row.iter().rev().map(|v| v.to_f64()).find(|v| v.is_finite()),
+            Edge::Truncate => None,
+        };
+        for (c, v) in row.iter().enumerate() {
+            let v = v.to_f64();
+            if v.is_finite() {
+                if let Some(p) = prev {
+                    o[c] = v - p;
+                }
+                prev = Some(v);
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reference(row: &[f64], win: &Window) -> (Vec<f64>, Vec<f64>) {
+        let n = row.len() as isize;
+        let mut m = vec![f64::NAN; row.len()];
+        let mut s = vec![f64::NAN; row.len()];
+        for c in 0..n {
+            let mut vals = vec![];
+            for k in -(win.before as isize)..=(win.after as isize) {
+                let p = c + k;
+                let p = match win.edge {
+                    Edge::Truncate if p < 0 || p >= n => continue,
+                    Edge::Truncate => p,
+                    Edge::Wrap => p.rem_euclid(n),
+                };
+                let v = row[p as usize];
+                if v.is_finite() {
+                    vals.push(v);
+                }
+            }
+            let k = vals.len();
+            if k >= win.min_count {
+                let mu = vals.iter().sum::<f64>() / k as f64;
+                m[c as usize] = mu;
+                if k > win.ddof {
+                    let ss: f64 = vals.iter().map(|v| (v - mu) * (v - mu)).sum();
+                    s[c as usize] = (ss / (k - win.ddof) as f64).sqrt();
+                }
+            }
+        }
+        (m, s)
+    }
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn matches_two_pass_reference() {
+        let mut seed = 7;
+        for &(cols, before, after, edge, offset) in &[
+            (1800, 5, 5, Edge::Truncate, 0.0),
+            (1800, 5, 5, Edge::Wrap, 1000.0),
+            (37, 3, 9, Edge::Wrap, 0.0),
+            (5, 10, 10, Edge::Truncate, 0.0),
+            (3000, 0, 0, Edge::Truncate, 50.0),
+            (600, 20, 2, Edge::Truncate, 1000.0),
+        ] {
+            let rows = 3;
+            let data: Vec<f64> = (0..rows * cols)
+                .map(|_| {
+                    let u = lcg(&mut seed);
+                    if u < 0.1 {
+                        f64::NAN
+                    } else {
+                        offset + 10.0 * lcg(&mut seed)
+                    }
+                })
+                .collect();
+            let win = Window { before, after, min_count: 2, ddof: 0, edge };
+            let mut m = vec![0.0f64; data.len()];
+            let mut s = vec![0.0f64; data.len()];
+            rolling(&data, rows, cols, &win, Some(&mut m), Some(&mut s)).unwrap();
+            for r in 0..rows {
+                let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                for c in 0..cols {
+                    let (a, b) = (s[r * cols + c], rs[c]);
+                    assert!(a.is_nan() == b.is_nan(), "nan mismatch at {r},{c}: {a} {b}");
+                    if b.is_finite() {
+                        assert!((a - b).abs() <= 1e-9 * b.abs() + 1e-9, "std {cols} {r},{c}: {a} vs {b}");
+                        let (a, b) = (m[r * cols + c], rm[c]);
+                        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn constant_rows_give_exact_zero_and_all_nan_rows_nan() {
+        let data = vec![1234.5f32; 100];
+        let s = rolling_std(&data, 1, 100, &Window::default()).unwrap();
+        assert!(s.iter().all(|&v| v == 0.0));
+        let data = vec![f32::NAN; 50];
+        let s = rolling_std(&data, 2, 25, &Window::default()).unwrap();
+        assert!(s.iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn bad_windows_are_input_errors() {
+        let data = vec![1.0f32; 10];
+        let win = Window { edge: Edge::Wrap, ..Window::default() };
+        assert!(matches!(rolling_std(&data, 1, 10, &win), Err(Error::Input(_))));
+        let win = Window { min_count: 0, ..Window::default() };
+        assert!(matches!(rolling_std(&data, 1, 10, &win), Err(Error::Input(_))));
+        assert!(matches!(rolling_std(&data, 3, 10, &Window::default()), Err(Error::Input(_))));
+        assert!(Edge::parse("mirror").is_err());
+    }
+
+    #[test]
+    fn steps_skip_missing_samples() {
+        let d = [1.0, f64::NAN, 4.0, 2.0];
+        let s = step_from_previous(&d, 1, 4, Edge::Truncate).unwrap();
+        assert!(s[0].is_nan() && s[1].is_nan() && s[2] == 3.0 && s[3] == -2.0);
+        let s = step_from_previous(&d, 1, 4, Edge::Wrap).unwrap();
+        assert_eq!(s[0], -1.0);
+    }
+}

@@ -38,7 +38,7 @@ impl PyFrame {
     }
 }
 
-fn pose_from_py(obj: &Bound<'_, PyAny>) -> PyResult<Pose> {
+pub(crate) fn pose_from_py(obj: &Bound<'_, PyAny>) -> PyResult<Pose> {
     let a = array_of::<f64>(obj, "pose", "float64")?;
     if a.shape() != [4, 4] {
         return Err(input_error(

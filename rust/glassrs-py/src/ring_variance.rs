@@ -1,7 +1,244 @@
-//! Bindings: ring_variance.
+//! Bindings: ring_variance (the ring-variance glass filter and its calibration).
 
+use glassrs_core::frame::Frame;
+use glassrs_core::ring_variance::{self, Config, Correction, Detection, EdgeMode, IntensityMode};
+use glassrs_core::stats::Edge;
+use numpy::ndarray::Array2;
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
 
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+use crate::convert::{array_of, to_vec};
+use crate::errors::{input_error, IntoPyResult};
+use crate::frame::PyFrame;
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(ring_variance_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(ring_variance_detect, m)?)?;
+    m.add_function(wrap_pyfunction!(ring_variance_detect_many, m)?)?;
+    m.add_function(wrap_pyfunction!(ring_variance_calibrate, m)?)?;
     Ok(())
+}
+
+fn config_to_dict<'py>(py: Python<'py>, c: &Config) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("before", c.before)?;
+    d.set_item("after", c.after)?;
+    d.set_item("min_count", c.min_count)?;
+    d.set_item("threshold_m", c.threshold_m)?;
+    d.set_item(
+        "edge",
+        match c.edge {
+            EdgeMode::Auto => "auto",
+            EdgeMode::Truncate => "truncate",
+            EdgeMode::Wrap => "wrap",
+        },
+    )?;
+    d.set_item("jump_abs_m", c.jump_abs_m)?;
+    d.set_item("jump_rel", c.jump_rel)?;
+    d.set_item("intensity_step", c.intensity_step)?;
+    d.set_item(
+        "intensity",
+        match c.intensity {
+            IntensityMode::Auto => "auto",
+            IntensityMode::Use => "use",
+            IntensityMode::Ignore => "ignore",
+        },
+    )?;
+    d.set_item("min_candidate_fraction", c.min_candidate_fraction)?;
+    d.set_item("whole_span", c.whole_span)?;
+    d.set_item(
+        "correction",
+        match c.correction {
+            Correction::Beam => "beam",
+            Correction::Index => "index",
+        },
+    )?;
+    Ok(d)
+}
+
+fn choice<T: Copy>(key: &str, v: &Bound<'_, PyAny>, opts: &[(&str, T)]) -> PyResult<T> {
+    let s: String = v.extract().map_err(|_| input_error(key, "a string", v.to_string()))?;
+    let names: Vec<String> = opts.iter().map(|(n, _)| format!("{n:?}")).collect();
+    opts.iter()
+        .find(|(n, _)| *n == s)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| input_error(key, format!("one of {}", names.join(", ")), format!("{s:?}")))
+}
+
+fn config_from(config: Option<&Bound<'_, PyDict>>) -> PyResult<Config> {
+    let mut c = Config::default();
+    let Some(d) = config else { return Ok(c) };
+    for (k, v) in d.iter() {
+        let key: String = k.extract()?;
+        let num = |v: &Bound<'_, PyAny>| -> PyResult<f64> {
+            v.extract::<f64>().map_err(|_| input_error(&key, "a number", v.to_string()))
+        };
+        let int = |v: &Bound<'_, PyAny>| -> PyResult<usize> {
+            v.extract::<usize>().map_err(|_| input_error(&key, "an integer ≥ 0", v.to_string()))
+        };
+        match key.as_str() {
+            "before" => c.before = int(&v)?,
+            "after" => c.after = int(&v)?,
+            "min_count" => c.min_count = int(&v)?,
+            "threshold_m" => c.threshold_m = num(&v)?,
+            "jump_abs_m" => c.jump_abs_m = num(&v)?,
+            "jump_rel" => c.jump_rel = num(&v)?,
+            "intensity_step" => c.intensity_step = num(&v)?,
+            "min_candidate_fraction" => c.min_candidate_fraction = num(&v)?,
+            "whole_span" => {
+                c.whole_span = v.extract().map_err(|_| input_error(&key, "a bool", v.to_string()))?
+            }
+            "edge" => {
+                c.edge = choice(
+                    &key,
+                    &v,
+                    &[("auto", EdgeMode::Auto), ("truncate", EdgeMode::Truncate), ("wrap", EdgeMode::Wrap)],
+                )?
+            }
+            "intensity" => {
+                c.intensity = choice(
+                    &key,
+                    &v,
+                    &[
+                        ("auto", IntensityMode::Auto),
+                        ("use", IntensityMode::Use),
+                        ("ignore", IntensityMode::Ignore),
+                    ],
+                )?
+            }
+            "correction" => {
+                c.correction = choice(&key, &v, &[("beam", Correction::Beam), ("index", Correction::Index)])?
+            }
+            _ => {
+                return Err(input_error(
+                    "config",
+                    "keys of ring_variance_defaults()",
+                    format!("unknown key {key:?}"),
+                ))
+            }
+        }
+    }
+    c.validate().py_err()?;
+    Ok(c)
+}
+
+/// The filter's default parameters as a dict.
+#[pyfunction]
+fn ring_variance_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    config_to_dict(py, &Config::default())
+}
+
+fn grid<'py, T: numpy::Element>(
+    py: Python<'py>,
+    v: Vec<T>,
+    r: usize,
+    c: usize,
+) -> PyResult<Bound<'py, PyArray2<T>>> {
+    let a =
+        Array2::from_shape_vec((r, c), v).map_err(|e| input_error("result", "a rings×columns array", e))?;
+    Ok(PyArray2::from_owned_array(py, a))
+}
+
+fn detection_to_dict(py: Python<'_>, d: Detection) -> PyResult<Bound<'_, PyDict>> {
+    let (r, c) = (d.rings, d.columns);
+    let out = PyDict::new(py);
+    out.set_item("labels", grid(py, d.labels, r, c)?)?;
+    out.set_item("glass_prob", grid(py, d.glass_prob, r, c)?)?;
+    out.set_item("range_m", grid(py, d.range, r, c)?)?;
+    out.set_item("raw_range_m", grid(py, d.raw_range, r, c)?)?;
+    out.set_item("x", grid(py, d.x, r, c)?)?;
+    out.set_item("y", grid(py, d.y, r, c)?)?;
+    out.set_item("z", grid(py, d.z, r, c)?)?;
+    let rec: Vec<bool> = d.reconstructed.iter().map(|&v| v != 0).collect();
+    out.set_item("reconstructed", grid(py, rec, r, c)?)?;
+    out.set_item("sigma_m", grid(py, d.sigma, r, c)?)?;
+    let spans = PyDict::new(py);
+    let col = |f: &dyn Fn(&ring_variance::Span) -> i64| -> Vec<i64> { d.spans.iter().map(f).collect() };
+    let colf = |f: &dyn Fn(&ring_variance::Span) -> f32| -> Vec<f32> { d.spans.iter().map(f).collect() };
+    spans.set_item("ring", PyArray1::from_vec(py, col(&|s| s.ring as i64)))?;
+    spans.set_item("first_column", PyArray1::from_vec(py, col(&|s| s.first_column as i64)))?;
+    spans.set_item("last_column", PyArray1::from_vec(py, col(&|s| s.last_column as i64)))?;
+    spans.set_item("points", PyArray1::from_vec(py, col(&|s| s.points as i64)))?;
+    spans.set_item("d1_m", PyArray1::from_vec(py, colf(&|s| s.d1_m)))?;
+    spans.set_item("d2_m", PyArray1::from_vec(py, colf(&|s| s.d2_m)))?;
+    spans.set_item("width_m", PyArray1::from_vec(py, colf(&|s| s.width_m)))?;
+    spans.set_item("candidate_fraction", PyArray1::from_vec(py, colf(&|s| s.candidate_fraction)))?;
+    out.set_item("spans", spans)?;
+    out.set_item("edge", if d.edge == Edge::Wrap { "wrap" } else { "truncate" })?;
+    out.set_item("used_intensity", d.used_intensity)?;
+    Ok(out)
+}
+
+/// Run the filter on one frame; returns a dict of (rings, columns) arrays and the spans.
+#[pyfunction]
+#[pyo3(signature = (frame, config=None))]
+fn ring_variance_detect<'py>(
+    py: Python<'py>,
+    frame: &Bound<'py, PyFrame>,
+    config: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = config_from(config)?;
+    let f: &Frame = &frame.get().inner;
+    let d = py.detach(|| ring_variance::detect(f, &cfg)).py_err()?;
+    detection_to_dict(py, d)
+}
+
+fn frames_of<'py>(frames: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py, PyFrame>>> {
+    let mut v = Vec::new();
+    for (i, item) in frames.try_iter()?.enumerate() {
+        let item = item?;
+        let f = item.cast_into::<PyFrame>().map_err(|e| {
+            input_error(&format!("frames[{i}]"), "a glassrs.Frame", e.into_inner().get_type())
+        })?;
+        v.push(f);
+    }
+    Ok(v)
+}
+
+/// Run the filter on many frames in parallel; returns one dict per frame.
+#[pyfunction]
+#[pyo3(signature = (frames, config=None))]
+fn ring_variance_detect_many<'py>(
+    py: Python<'py>,
+    frames: &Bound<'py, PyAny>,
+    config: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyList>> {
+    let cfg = config_from(config)?;
+    let held = frames_of(frames)?;
+    let refs: Vec<&Frame> = held.iter().map(|f| &f.get().inner).collect();
+    let dets = py.detach(|| ring_variance::detect_many(&refs, &cfg)).py_err()?;
+    let list = PyList::empty(py);
+    for d in dets {
+        list.append(detection_to_dict(py, d)?)?;
+    }
+    Ok(list)
+}
+
+/// Calibrate the σ threshold (Eq. 1–3) from frames and their (rings, columns) label arrays.
+#[pyfunction]
+#[pyo3(signature = (frames, labels, config=None))]
+fn ring_variance_calibrate<'py>(
+    py: Python<'py>,
+    frames: &Bound<'py, PyAny>,
+    labels: &Bound<'py, PyAny>,
+    config: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = config_from(config)?;
+    let held = frames_of(frames)?;
+    let mut labs: Vec<Vec<u8>> = Vec::new();
+    for (i, l) in labels.try_iter()?.enumerate() {
+        let a = array_of::<u8>(&l?, &format!("labels[{i}]"), "uint8")?;
+        labs.push(to_vec(&a.as_array()));
+    }
+    let refs: Vec<&Frame> = held.iter().map(|f| &f.get().inner).collect();
+    let lrefs: Vec<&[u8]> = labs.iter().map(|v| v.as_slice()).collect();
+    let c = py.detach(|| ring_variance::calibrate(&refs, &lrefs, &cfg)).py_err()?;
+    let d = PyDict::new(py);
+    d.set_item("sigma_glass_m", c.sigma_glass_m)?;
+    d.set_item("sigma_object_m", c.sigma_object_m)?;
+    d.set_item("threshold_m", c.threshold_m)?;
+    d.set_item("glass_points", c.glass_points)?;
+    d.set_item("object_points", c.object_points)?;
+    Ok(d)
 }

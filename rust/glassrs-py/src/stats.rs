@@ -1,7 +1,104 @@
-//! Bindings: stats.
+//! Bindings: stats (rolling mean / standard deviation on any numpy array).
 
+use glassrs_core::stats::{self, Edge, Window};
+use numpy::ndarray::{Array, IxDyn};
+use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+use crate::convert::{array_of, to_vec};
+use crate::errors::{input_error, IntoPyResult};
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(rolling_stats, m)?)?;
     Ok(())
+}
+
+/// Input data as a flat row-major buffer: float32 and float64 arrays are read in place when
+/// C-contiguous (copied once when strided); any other dtype is converted once to float64.
+enum Data<'py> {
+    F32(numpy::PyReadonlyArrayDyn<'py, f32>),
+    F64(numpy::PyReadonlyArrayDyn<'py, f64>),
+    OwnedF32(Vec<f32>),
+    OwnedF64(Vec<f64>),
+}
+
+fn shape_of(s: &[usize]) -> PyResult<(usize, usize)> {
+    match s.len() {
+        0 => Err(input_error("a", "an array of 1 or more dimensions (rolling along the last)", "a scalar")),
+        _ => {
+            let cols = *s.last().unwrap_or(&0);
+            Ok((s[..s.len() - 1].iter().product(), cols))
+        }
+    }
+}
+
+/// Rolling mean and/or std along the last axis; returns (mean or None, std or None).
+#[pyfunction]
+#[pyo3(signature = (a, before=5, after=5, *, min_count=1, ddof=0, edge="truncate", mean=true, std=true, float32=false))]
+#[allow(clippy::too_many_arguments)]
+fn rolling_stats<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    before: usize,
+    after: usize,
+    min_count: usize,
+    ddof: usize,
+    edge: &str,
+    mean: bool,
+    std: bool,
+    float32: bool,
+) -> PyResult<(Option<Bound<'py, PyAny>>, Option<Bound<'py, PyAny>>)> {
+    let win = Window { before, after, min_count, ddof, edge: Edge::parse(edge).py_err()? };
+    let (data, shape) = if let Ok(x) = a.cast::<PyArrayDyn<f32>>() {
+        let r = x.readonly();
+        let shape = r.shape().to_vec();
+        if r.is_c_contiguous() {
+            (Data::F32(r), shape)
+        } else {
+            (Data::OwnedF32(to_vec(&r.as_array())), shape)
+        }
+    } else {
+        let r = array_of::<f64>(a, "a", "float64")?;
+        let shape = r.shape().to_vec();
+        if r.is_c_contiguous() {
+            (Data::F64(r), shape)
+        } else {
+            (Data::OwnedF64(to_vec(&r.as_array())), shape)
+        }
+    };
+    let (rows, cols) = shape_of(&shape)?;
+    let n = rows * cols;
+    macro_rules! run {
+        ($t:ty) => {{
+            let mut m: Option<Vec<$t>> = mean.then(|| vec![<$t>::default(); n]);
+            let mut s: Option<Vec<$t>> = std.then(|| vec![<$t>::default(); n]);
+            let res = {
+                let (mm, ss) = (m.as_deref_mut(), s.as_deref_mut());
+                match &data {
+                    Data::F32(r) => {
+                        let d = r.as_slice().map_err(|e| input_error("a", "contiguous", e))?;
+                        py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss))
+                    }
+                    Data::F64(r) => {
+                        let d = r.as_slice().map_err(|e| input_error("a", "contiguous", e))?;
+                        py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss))
+                    }
+                    Data::OwnedF32(d) => py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss)),
+                    Data::OwnedF64(d) => py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss)),
+                }
+            };
+            res.py_err()?;
+            let wrap = |v: Vec<$t>| -> PyResult<Bound<'py, PyAny>> {
+                let arr = Array::from_shape_vec(IxDyn(&shape), v)
+                    .map_err(|e| input_error("a", "a consistent shape", e))?;
+                Ok(PyArrayDyn::from_owned_array(py, arr).into_any())
+            };
+            (m.map(wrap).transpose()?, s.map(wrap).transpose()?)
+        }};
+    }
+    if float32 {
+        Ok(run!(f32))
+    } else {
+        Ok(run!(f64))
+    }
 }
