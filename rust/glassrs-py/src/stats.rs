@@ -32,6 +32,8 @@ fn shape_of(s: &[usize]) -> PyResult<(usize, usize)> {
     }
 }
 
+type MeanStd<'py> = (Option<Bound<'py, PyAny>>, Option<Bound<'py, PyAny>>);
+
 /// Rolling mean and/or std along the last axis; returns (mean or None, std or None).
 #[pyfunction]
 #[pyo3(signature = (a, before=5, after=5, *, min_count=1, ddof=0, edge="truncate", mean=true, std=true, float32=false))]
@@ -47,7 +49,7 @@ fn rolling_stats<'py>(
     mean: bool,
     std: bool,
     float32: bool,
-) -> PyResult<(Option<Bound<'py, PyAny>>, Option<Bound<'py, PyAny>>)> {
+) -> PyResult<MeanStd<'py>> {
     let win = Window { before, after, min_count, ddof, edge: Edge::parse(edge).py_err()? };
     let (data, shape) = if let Ok(x) = a.cast::<PyArrayDyn<f32>>() {
         let r = x.readonly();
