@@ -9,7 +9,10 @@ import numpy.typing as npt
 __all__ = [
     "Frame",
     "OccupancyGrid",
+    "UdpReceiver",
     "__version__",
+    "elevation_table",
+    "organize_cloud",
     "ring_variance_calibrate",
     "ring_variance_defaults",
     "ring_variance_detect",
@@ -143,3 +146,42 @@ class OccupancyGrid:
     def save(
         self, stem: str | PathLike[str], occupied_thresh: float = 0.65, free_thresh: float = 0.25
     ) -> None: ...
+
+# --- io: organising clouds, elevation tables, live UDP ---
+def organize_cloud(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    z: npt.ArrayLike,
+    *,
+    rings: int,
+    intensity: npt.ArrayLike | None = None,
+    ring: npt.ArrayLike | None = None,
+    time: npt.ArrayLike | None = None,
+    column: npt.ArrayLike | None = None,
+    columns: int | None = None,
+    resolution_deg: float = 0.2,
+    elevation_table_deg: npt.ArrayLike | None = None,
+    returns: int = 1,
+    timestamp: float = 0.0,
+) -> tuple[Frame, dict[str, Any]]: ...
+def elevation_table(sensor: str) -> npt.NDArray[np.float32]: ...
+
+@final
+class UdpReceiver:
+    """Live UDP receiver: a Rust thread fills a bounded queue (oldest dropped and counted)."""
+
+    def __new__(
+        cls, address: str, *, capacity: int = 1024, max_datagram: int = 2048, poll: float = 0.05
+    ) -> UdpReceiver: ...
+    def recv(self, timeout: float | None = None) -> tuple[bytes, float] | None: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+    @property
+    def local_addr(self) -> tuple[str, int]: ...
+    @property
+    def capacity(self) -> int: ...
+    @property
+    def running(self) -> bool: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> UdpReceiver: ...
+    def __exit__(self, *_args: object) -> bool: ...
