@@ -14,7 +14,7 @@ The window of sample ``c`` holds samples ``c - before ... c + after`` (the paper
 - **Edges**: ``edge="truncate"`` cuts windows at the row's ends (a window longer than the row covers the
   whole row); ``edge="wrap"`` treats each row as a closed ring (a full 360° rotation), which needs
   ``before + 1 + after <= row length`` (else :class:`glassrs.InputError`).
-- **Accuracy**: float64 running sums on locally re-anchored data, restarted every 256 samples: the error
+- **Accuracy**: float64 running sums on locally re-anchored data, restarted every 64 samples: the error
   stays below 1e-9 of the data's spread, also on data offset by +1000.
 - The kernel releases the GIL and runs rows in parallel (rayon; ``RAYON_NUM_THREADS`` caps threads).
 """

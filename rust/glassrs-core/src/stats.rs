@@ -12,8 +12,8 @@
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
 //! - **Accuracy.** Running float64 sums over data shifted by a local anchor (the first finite
-//!   value of each block of at most 256 columns); every block starts from sums computed afresh
-//!   (re-anchoring), so rounding never accumulates over more than 256 steps. Windows whose spread
+//!   value of each block of at most 64 columns); every block starts from sums computed afresh
+//!   (re-anchoring), so rounding never accumulates over more than 64 steps. Windows whose spread
 //!   is below 1e-3 of their distance from the anchor (where one-pass sums would cancel) are
 //!   recomputed exactly with two passes. The result matches a two-pass float64 reference to about
 //!   1e-12 relative, also on data offset by +1000 (where float32 running sums lose the third digit).
@@ -120,12 +120,18 @@ impl Sample for f64 {
 pub trait Output: Copy + Send + Sync + Default {
     const NAN: Self;
     fn from_f64(v: f64) -> Self;
+    /// `sqrt(num / den)`, float32 outputs divide and take the root in float32.
+    fn std_of(num: f64, den: f64) -> Self;
 }
 impl Output for f64 {
     const NAN: Self = f64::NAN;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v
+    }
+    #[inline(always)]
+    fn std_of(num: f64, den: f64) -> Self {
+        (num / den).sqrt()
     }
 }
 impl Output for f32 {
@@ -134,21 +140,30 @@ impl Output for f32 {
     fn from_f64(v: f64) -> Self {
         v as f32
     }
+    #[inline(always)]
+    fn std_of(num: f64, den: f64) -> Self {
+        (num as f32 / den as f32).sqrt()
+    }
 }
 
 const LANES: usize = 8;
-const MAX_BLOCK: usize = 256;
+const MAX_BLOCK: usize = 64;
 
 /// Scratch buffers of one worker (reused across rows).
-#[derive(Default)]
-struct Scratch {
+struct Scratch<O> {
     x: Vec<f64>,
     v: Vec<f64>,
     s1: Vec<f64>,
     num: Vec<f64>,
     cnt: Vec<f64>,
     mean: Vec<f64>,
-    out: Vec<f64>,
+    out: Vec<O>,
+}
+
+impl<O> Default for Scratch<O> {
+    fn default() -> Self {
+        Scratch { x: vec![], v: vec![], s1: vec![], num: vec![], cnt: vec![], mean: vec![], out: vec![] }
+    }
 }
 
 /// Rolling mean and/or standard deviation of every row of `data` (`rows × cols`, row-major).
@@ -189,7 +204,7 @@ pub fn rolling<T: Sample, O: Output>(
         None => (0..data_chunks.len()).map(|_| None).collect(),
     };
     let tasks: Vec<_> = data_chunks.zip(mean_chunks).zip(std_chunks).map(|((d, m), s)| (d, m, s)).collect();
-    let run = |scratch: &mut Scratch, (d, mut m, mut s): (&[T], Option<&mut [O]>, Option<&mut [O]>)| {
+    let run = |scratch: &mut Scratch<O>, (d, mut m, mut s): (&[T], Option<&mut [O]>, Option<&mut [O]>)| {
         for (r, row) in d.chunks(cols).enumerate() {
             let mr = m.as_deref_mut().map(|m| &mut m[r * cols..(r + 1) * cols]);
             let sr = s.as_deref_mut().map(|s| &mut s[r * cols..(r + 1) * cols]);
@@ -197,7 +212,7 @@ pub fn rolling<T: Sample, O: Output>(
         }
     };
     if tasks.len() == 1 {
-        let mut scratch = Scratch::default();
+        let mut scratch = Scratch::<O>::default();
         for t in tasks {
             run(&mut scratch, t);
         }
@@ -221,186 +236,249 @@ pub fn rolling_mean<T: Sample>(data: &[T], rows: usize, cols: usize, win: &Windo
     Ok(out)
 }
 
-/// One row: blocks of at most 256 columns, 8 blocks at a time in the SIMD lanes.
+/// One row: blocks of at most 64 columns, 8 blocks at a time in the SIMD lanes; the widest
+/// instruction set of the CPU is picked at run time.
 fn row_stats<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut Scratch<O>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            unsafe { row_stats_avx512(row, win, mean, std, sc) };
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: as above.
+            unsafe { row_stats_avx2(row, win, mean, std, sc) };
+            return;
+        }
+    }
+    row_stats_body(row, win, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn row_stats_avx512<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut Scratch<O>,
+) {
+    row_stats_body(row, win, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn row_stats_avx2<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut Scratch<O>,
+) {
+    row_stats_body(row, win, mean, std, sc)
+}
+
+#[inline(always)]
+fn row_stats_body<T: Sample, O: Output>(
     row: &[T],
     win: &Window,
     mut mean: Option<&mut [O]>,
     mut std: Option<&mut [O]>,
-    sc: &mut Scratch,
+    sc: &mut Scratch<O>,
 ) {
     let n = row.len();
-    let blk = n.div_ceil(LANES).clamp(1, MAX_BLOCK);
+    // groups of 8 blocks of at most 64 columns (the working set stays in L1), evenly sized
+    let groups = n.div_ceil(LANES * MAX_BLOCK).max(1);
+    let blk = n.div_ceil(LANES * groups).max(1);
     let nblocks = n.div_ceil(blk);
     let w = win.len();
+    let minc = win.min_count.max(win.ddof + 1) as f64;
+    let ddof = win.ddof as f64;
     let mut b0 = 0;
     while b0 < nblocks {
         let starts: [usize; LANES] = std::array::from_fn(|l| (b0 + l) * blk);
         let anchors = prepare(row, win, blk, &starts, sc);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports the features the function is compiled for.
-                unsafe { slide_avx512(sc, w, blk) };
-            } else if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: as above.
-                unsafe { slide_avx2(sc, w, blk) };
-            } else {
-                slide(sc, w, blk);
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
         slide(sc, w, blk);
-        let minc = win.min_count.max(win.ddof + 1) as f64;
-        let ddof = win.ddof as f64;
+        let m = blk * LANES;
         // Finalise lane-interleaved, then scatter to the row.
-        if let Some(m) = mean.as_deref_mut() {
-            sc.mean.resize(blk * LANES, 0.0);
+        if let Some(mo) = mean.as_deref_mut() {
+            sc.mean.resize(m, 0.0);
+            let minm = win.min_count as f64;
             for i in 0..blk {
                 for l in 0..LANES {
                     let j = i * LANES + l;
                     let c = sc.cnt[j];
-                    sc.mean[j] = if c >= win.min_count as f64 { anchors[l] + sc.s1[j] / c } else { f64::NAN };
+                    let v = anchors[l] + sc.s1[j] / c;
+                    sc.mean[j] = if c >= minm { v } else { f64::NAN };
                 }
             }
-            scatter(&sc.mean, &starts, blk, m, O::from_f64);
+            scatter(&sc.mean, &starts, blk, mo, O::from_f64);
         }
-        if let Some(s) = std.as_deref_mut() {
-            sc.out.resize(blk * LANES, 0.0);
-            for j in 0..blk * LANES {
-                let c = sc.cnt[j];
-                let num = sc.num[j].max(0.0);
-                sc.out[j] = if c >= minc { (num / (c * (c - ddof))).sqrt() } else { f64::NAN };
-            }
-            // Where the window's spread is tiny against its distance from the anchor, the
-            // one-pass sums cancel: recompute those windows exactly (two passes).
-            for j in 0..blk * LANES {
-                let (c, s1) = (sc.cnt[j], sc.s1[j]);
-                if c >= minc && sc.num[j] * 1e6 < s1 * s1 {
-                    let (i, l) = (j / LANES, j % LANES);
-                    let slots = (i..i + w).map(|k| k * LANES + l).filter(|&k| sc.v[k] != 0.0);
-                    let mu = slots.clone().map(|k| sc.x[k]).sum::<f64>() / c;
-                    let ss: f64 = slots.map(|k| (sc.x[k] - mu) * (sc.x[k] - mu)).sum();
-                    sc.out[j] = (ss / (c - ddof)).sqrt();
+        if let Some(so) = std.as_deref_mut() {
+            sc.out.resize(m, O::NAN);
+            let mut flagged = 0usize;
+            {
+                let (cnt, num, s1, out) = (&sc.cnt[..m], &sc.num[..m], &sc.s1[..m], &mut sc.out[..m]);
+                for j in 0..m {
+                    let (c, nu, s) = (cnt[j], num[j].max(0.0), s1[j]);
+                    let ok = c >= minc;
+                    let v = O::std_of(nu, c * (c - ddof));
+                    out[j] = if ok { v } else { O::NAN };
+                    flagged += usize::from(ok & (nu * 1e6 < s * s));
                 }
             }
-            scatter(&sc.out, &starts, blk, s, O::from_f64);
+            if flagged > 0 {
+                // Where the window's spread is tiny against its distance from the anchor, the
+                // one-pass sums cancel: recompute those windows exactly (two passes).
+                for j in 0..m {
+                    let (c, s1) = (sc.cnt[j], sc.s1[j]);
+                    if c >= minc && sc.num[j].max(0.0) * 1e6 < s1 * s1 {
+                        let (i, l) = (j / LANES, j % LANES);
+                        let slots = (i..i + w).map(|k| k * LANES + l).filter(|&k| sc.v[k] != 0.0);
+                        let mu = slots.clone().map(|k| sc.x[k]).sum::<f64>() / c;
+                        let ss: f64 = slots.map(|k| (sc.x[k] - mu) * (sc.x[k] - mu)).sum();
+                        sc.out[j] = O::std_of(ss, c - ddof);
+                    }
+                }
+            }
+            scatter(&sc.out, &starts, blk, so, |v| v);
         }
         b0 += LANES;
     }
 }
 
 /// Lane-interleaved, anchored inputs of 8 blocks: `x[i*8 + l]` = value − anchor (0 if missing or
-/// outside a truncated row), `v` = 1 where present. Returns the anchors.
-fn prepare<T: Sample>(
+/// outside a truncated row), `v` = 1 where present; `blk + window` slots per lane (one spare for
+/// the last slide step). Returns the anchors.
+#[inline(always)]
+fn prepare<T: Sample, O>(
     row: &[T],
     win: &Window,
     blk: usize,
     starts: &[usize; LANES],
-    sc: &mut Scratch,
+    sc: &mut Scratch<O>,
 ) -> [f64; LANES] {
     let n = row.len();
-    let span = blk + win.len() - 1;
+    let span = blk + win.len();
     sc.x.clear();
     sc.x.resize(span * LANES, 0.0);
     sc.v.clear();
     sc.v.resize(span * LANES, 0.0);
+    let (xs, vs) = (&mut sc.x[..], &mut sc.v[..]);
     let mut anchors = [0.0; LANES];
+    let firsts: [isize; LANES] = std::array::from_fn(|l| starts[l] as isize - win.before as isize);
+    let all_inside = firsts[0] >= 0 && firsts[LANES - 1] + span as isize <= n as isize;
+    if all_inside {
+        // Fast path: every lane's slots lie inside the row; gather 8 streams per slot.
+        for l in 0..LANES {
+            let f = firsts[l] as usize;
+            anchors[l] = row[f..f + span].iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
+        }
+        let base: [usize; LANES] = std::array::from_fn(|l| firsts[l] as usize);
+        for ((i, xa), va) in xs.chunks_exact_mut(LANES).enumerate().zip(vs.chunks_exact_mut(LANES)) {
+            let xa: &mut [f64; LANES] = xa.try_into().expect("lane chunk");
+            let va: &mut [f64; LANES] = va.try_into().expect("lane chunk");
+            let a: [f64; LANES] = std::array::from_fn(|l| row[base[l] + i].to_f64());
+            for l in 0..LANES {
+                let ok = a[l].is_finite();
+                xa[l] = if ok { a[l] - anchors[l] } else { 0.0 };
+                va[l] = if ok { 1.0 } else { 0.0 };
+            }
+        }
+        return anchors;
+    }
     for l in 0..LANES {
         if starts[l] >= n {
             continue;
         }
         // source column of input slot i: start + i − before
-        let first = starts[l] as isize - win.before as isize;
-        let col = |i: usize| -> Option<usize> {
-            let p = first + i as isize;
-            match win.edge {
-                Edge::Truncate => (p >= 0 && (p as usize) < n).then_some(p as usize),
-                Edge::Wrap => Some(p.rem_euclid(n as isize) as usize),
-            }
-        };
-        let anchor =
-            (0..span).filter_map(col).map(|c| row[c].to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
-        anchors[l] = anchor;
-        // contiguous fast path for the slots inside the row
+        let first = firsts[l];
         let lo = (-first).max(0) as usize;
         let hi = ((n as isize - first).max(0) as usize).min(span);
-        for i in 0..span {
-            let c = if i >= lo && i < hi { Some((first + i as isize) as usize) } else { col(i) };
-            if let Some(c) = c {
-                let a = row[c].to_f64();
-                if a.is_finite() {
-                    sc.x[i * LANES + l] = a - anchor;
-                    sc.v[i * LANES + l] = 1.0;
-                }
+        let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
+        let anchor = inside.iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
+        anchors[l] = anchor;
+        let xl = &mut xs[l..];
+        let vl = &mut vs[l..];
+        for (k, a) in inside.iter().enumerate() {
+            let a = a.to_f64();
+            let ok = a.is_finite();
+            let i = (lo + k) * LANES;
+            xl[i] = if ok { a - anchor } else { 0.0 };
+            vl[i] = if ok { 1.0 } else { 0.0 };
+        }
+        if win.edge == Edge::Wrap {
+            for i in (0..lo).chain(hi..span) {
+                let a = row[(first + i as isize).rem_euclid(n as isize) as usize].to_f64();
+                let ok = a.is_finite();
+                xl[i * LANES] = if ok { a - anchor } else { 0.0 };
+                vl[i * LANES] = if ok { 1.0 } else { 0.0 };
             }
         }
     }
     anchors
 }
 
-/// Running sums over the prepared lanes: for each output slot, the window's Σx,
-/// count and `count·Σx² − (Σx)²`.
+/// Running sums over the prepared lanes: for each output slot, the window's Σx, count and
+/// `count·Σx² − (Σx)²`. One add per sum on the dependency chain per step.
 #[inline(always)]
-fn slide(sc: &mut Scratch, w: usize, blk: usize) {
-    sc.s1.resize(blk * LANES, 0.0);
-    sc.num.resize(blk * LANES, 0.0);
-    sc.cnt.resize(blk * LANES, 0.0);
+fn slide<O>(sc: &mut Scratch<O>, w: usize, blk: usize) {
+    let m = blk * LANES;
+    sc.s1.resize(m, 0.0);
+    sc.num.resize(m, 0.0);
+    sc.cnt.resize(m, 0.0);
     let (x, v) = (&sc.x[..], &sc.v[..]);
     let mut s1 = [0.0f64; LANES];
     let mut s2 = [0.0f64; LANES];
     let mut cn = [0.0f64; LANES];
-    for i in 0..w - 1 {
+    for (xa, va) in x[..w * LANES].chunks_exact(LANES).zip(v[..w * LANES].chunks_exact(LANES)) {
         for l in 0..LANES {
-            let a = x[i * LANES + l];
-            s1[l] += a;
-            s2[l] += a * a;
-            cn[l] += v[i * LANES + l];
+            s1[l] += xa[l];
+            s2[l] += xa[l] * xa[l];
+            cn[l] += va[l];
         }
     }
-    let s1o = &mut sc.s1[..blk * LANES];
-    let numo = &mut sc.num[..blk * LANES];
-    let cnto = &mut sc.cnt[..blk * LANES];
-    for i in 0..blk {
-        let inp = &x[(i + w - 1) * LANES..(i + w) * LANES];
-        let inv = &v[(i + w - 1) * LANES..(i + w) * LANES];
-        let outp = &x[i * LANES..(i + 1) * LANES];
-        let outv = &v[i * LANES..(i + 1) * LANES];
-        let o1 = &mut s1o[i * LANES..(i + 1) * LANES];
-        let on = &mut numo[i * LANES..(i + 1) * LANES];
-        let oc = &mut cnto[i * LANES..(i + 1) * LANES];
+    let ins = x[w * LANES..].chunks_exact(LANES).zip(v[w * LANES..].chunks_exact(LANES));
+    let outs = x.chunks_exact(LANES).zip(v.chunks_exact(LANES));
+    let dst = sc.s1[..m]
+        .chunks_exact_mut(LANES)
+        .zip(sc.num[..m].chunks_exact_mut(LANES))
+        .zip(sc.cnt[..m].chunks_exact_mut(LANES));
+    for (((o1, on), oc), ((xi, vi), (xo, vo))) in dst.zip(ins.zip(outs)) {
+        let o1: &mut [f64; LANES] = o1.try_into().expect("lane chunk");
+        let on: &mut [f64; LANES] = on.try_into().expect("lane chunk");
+        let oc: &mut [f64; LANES] = oc.try_into().expect("lane chunk");
+        let xi: &[f64; LANES] = xi.try_into().expect("lane chunk");
+        let vi: &[f64; LANES] = vi.try_into().expect("lane chunk");
+        let xo: &[f64; LANES] = xo.try_into().expect("lane chunk");
+        let vo: &[f64; LANES] = vo.try_into().expect("lane chunk");
         for l in 0..LANES {
-            let a = inp[l];
-            s1[l] += a;
-            s2[l] += a * a;
-            cn[l] += inv[l];
             o1[l] = s1[l];
             on[l] = cn[l] * s2[l] - s1[l] * s1[l];
             oc[l] = cn[l];
-            let b = outp[l];
-            s1[l] -= b;
-            s2[l] -= b * b;
-            cn[l] -= outv[l];
+            s1[l] += xi[l] - xo[l];
+            s2[l] += (xi[l] - xo[l]) * (xi[l] + xo[l]);
+            cn[l] += vi[l] - vo[l];
         }
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn slide_avx512(sc: &mut Scratch, w: usize, blk: usize) {
-    slide(sc, w, blk)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn slide_avx2(sc: &mut Scratch, w: usize, blk: usize) {
-    slide(sc, w, blk)
-}
-
 /// Lane-interleaved block results → the row.
-fn scatter<O: Output>(src: &[f64], starts: &[usize; LANES], blk: usize, dst: &mut [O], f: fn(f64) -> O) {
+#[inline(always)]
+fn scatter<S: Copy, O: Output>(
+    src: &[S],
+    starts: &[usize; LANES],
+    blk: usize,
+    dst: &mut [O],
+    f: impl Fn(S) -> O,
+) {
     let n = dst.len();
     for l in 0..LANES {
         let s = starts[l];

@@ -1,0 +1,38 @@
+"""The whole ring-variance filter on one VLP-16 frame (16 × 1800), median per frame.
+Run: ``RAYON_NUM_THREADS=1 python benches/ring_variance.py`` (and ``=2``)."""
+
+from __future__ import annotations
+
+import os
+import sys
+import timeit
+from pathlib import Path
+
+import numpy as np
+from glassrs import _core
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from test_ring_variance import room  # noqa: E402  (the analytic glass-wall room of the tests)
+
+
+def median_us(fn, number=100, repeat=15):
+    fn()
+    return 1e6 * float(np.median(timeit.repeat(fn, number=number, repeat=repeat))) / number
+
+
+def main() -> None:
+    frame, labels, _ = room(3)
+    cfg = {"threshold_m": 0.035}
+    det = _core.ring_variance_detect(frame, cfg)
+    share = float((det["labels"] == 3).mean())
+    frames = [room(s)[0] for s in range(8)]
+    t_one = median_us(lambda: _core.ring_variance_detect(frame, cfg))
+    t_many = median_us(lambda: _core.ring_variance_detect_many(frames, cfg), number=20) / len(frames)
+    print(f"RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}")
+    print(f"ring-variance filter, one VLP-16 frame 16 x 1800 ({100 * share:.1f} % through glass)")
+    print(f"  detect(frame)              {t_one:8.1f} us per frame")
+    print(f"  detect_many(8 frames)      {t_many:8.1f} us per frame")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""Rolling std on one VLP-16 frame of ranges (16 × 1800 float32, window 11) against
+bottleneck.move_std, in the same run; accuracies on data offset by +1000 against a float64 two-pass
+reference. Run: ``RAYON_NUM_THREADS=1 python benches/stats.py`` (and ``=2``)."""
+
+from __future__ import annotations
+
+import os
+import platform
+import timeit
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import bottleneck as bn  # noqa: E402
+import numpy as np
+from glassrs.stats import rolling_std
+from numpy.lib.stride_tricks import sliding_window_view
+
+
+def median_us(fn, number=200, repeat=15):
+    fn()
+    return 1e6 * float(np.median(timeit.repeat(fn, number=number, repeat=repeat))) / number
+
+
+def reference_trailing(a, w):
+    """float64 two-pass std of the trailing window (bottleneck's alignment)."""
+    v = sliding_window_view(a.astype(np.float64), w, axis=-1)
+    out = np.full(a.shape, np.nan)
+    out[..., w - 1 :] = v.std(axis=-1)
+    return out
+
+
+def main() -> None:
+    rng = np.random.default_rng(0)
+    w = 11
+    ranges = rng.uniform(0.5, 30.0, (16, 1800)).astype(np.float32)
+    offset = (1000.0 + rng.normal(0.0, 1.0, (16, 1800))).astype(np.float32)
+    threads = os.environ.get("RAYON_NUM_THREADS", "all")
+
+    # same alignment for both: trailing window of 11 (before=10, after=0), min_count = window
+    t_bn = median_us(lambda: bn.move_std(ranges, w, axis=-1))
+    t_f64 = median_us(lambda: rolling_std(ranges, w - 1, 0, min_count=w))
+    t_f32 = median_us(lambda: rolling_std(ranges, w - 1, 0, min_count=w, dtype=np.float32))
+    t_centred = median_us(lambda: rolling_std(ranges, 5, 5, dtype=np.float32))
+
+    ref = reference_trailing(offset, w)
+    err_bn = float(np.nanmax(np.abs(bn.move_std(offset, w, axis=-1).astype(np.float64) - ref)))
+    err_gl = float(np.nanmax(np.abs(rolling_std(offset, w - 1, 0, min_count=w) - ref)))
+    err_gl32 = float(np.nanmax(np.abs(rolling_std(offset, w - 1, 0, min_count=w, dtype=np.float32) - ref)))
+
+    print(f"machine: {platform.processor() or platform.machine()}, RAYON_NUM_THREADS={threads}")
+    print("rolling std, 16 x 1800 float32, window 11 (median us per call)")
+    print(f"  bottleneck.move_std (float32 out)        {t_bn:8.1f}")
+    print(f"  glassrs rolling_std float32 out          {t_f32:8.1f}   ratio {t_bn / t_f32:5.1f}x")
+    print(f"  glassrs rolling_std float64 out          {t_f64:8.1f}   ratio {t_bn / t_f64:5.1f}x")
+    print(f"  glassrs rolling_std centred 5+1+5, f32   {t_centred:8.1f}")
+    print("max abs error on data offset by +1000 (std ~1), vs float64 two-pass")
+    print(f"  bottleneck {err_bn:.3g}   glassrs float64 {err_gl:.3g}   glassrs float32 out {err_gl32:.3g}")
+
+
+if __name__ == "__main__":
+    main()
