@@ -154,15 +154,25 @@ struct Scratch<O> {
     x: Vec<f64>,
     v: Vec<f64>,
     s1: Vec<f64>,
-    num: Vec<f64>,
-    cnt: Vec<f64>,
-    mean: Vec<f64>,
+    s2: Vec<f64>,
+    cn: Vec<f64>,
+    anchors: Vec<f64>,
     out: Vec<O>,
+    mean: Vec<O>,
 }
 
 impl<O> Default for Scratch<O> {
     fn default() -> Self {
-        Scratch { x: vec![], v: vec![], s1: vec![], num: vec![], cnt: vec![], mean: vec![], out: vec![] }
+        Scratch {
+            x: vec![],
+            v: vec![],
+            s1: vec![],
+            s2: vec![],
+            cn: vec![],
+            anchors: vec![],
+            out: vec![],
+            mean: vec![],
+        }
     }
 }
 
@@ -289,205 +299,155 @@ fn row_stats_avx2<T: Sample, O: Output>(
 fn row_stats_body<T: Sample, O: Output>(
     row: &[T],
     win: &Window,
-    mut mean: Option<&mut [O]>,
-    mut std: Option<&mut [O]>,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
     sc: &mut Scratch<O>,
 ) {
     let n = row.len();
-    // groups of 8 blocks of at most 64 columns (the working set stays in L1), evenly sized
-    let groups = n.div_ceil(LANES * MAX_BLOCK).max(1);
-    let blk = n.div_ceil(LANES * groups).max(1);
-    let nblocks = n.div_ceil(blk);
     let w = win.len();
+    // The row is cut into `lanes` blocks of `blk` columns (at most 64: the working set stays in
+    // L1); lane l holds the window inputs of block l, lane-interleaved (slot i of lane l at
+    // `i*lanes + l`, column `l*blk + i − before`), so every step below is a contiguous vector loop.
+    let lanes = LANES * n.div_ceil(LANES * MAX_BLOCK).max(1);
+    let blk = n.div_ceil(lanes).max(1);
+    let span = blk + w;
+    prepare(row, win, lanes, blk, span, sc);
     let minc = win.min_count.max(win.ddof + 1) as f64;
+    let minm = win.min_count as f64;
     let ddof = win.ddof as f64;
-    let mut b0 = 0;
-    while b0 < nblocks {
-        let starts: [usize; LANES] = std::array::from_fn(|l| (b0 + l) * blk);
-        let anchors = prepare(row, win, blk, &starts, sc);
-        slide(sc, w, blk);
-        let m = blk * LANES;
-        // Finalise lane-interleaved, then scatter to the row.
-        if let Some(mo) = mean.as_deref_mut() {
-            sc.mean.resize(m, 0.0);
-            let minm = win.min_count as f64;
-            for i in 0..blk {
-                for l in 0..LANES {
-                    let j = i * LANES + l;
-                    let c = sc.cnt[j];
-                    let v = anchors[l] + sc.s1[j] / c;
-                    sc.mean[j] = if c >= minm { v } else { f64::NAN };
-                }
-            }
-            scatter(&sc.mean, &starts, blk, mo, O::from_f64);
-        }
-        if let Some(so) = std.as_deref_mut() {
-            sc.out.resize(m, O::NAN);
-            let mut flagged = 0usize;
-            {
-                let (cnt, num, s1, out) = (&sc.cnt[..m], &sc.num[..m], &sc.s1[..m], &mut sc.out[..m]);
-                for j in 0..m {
-                    let (c, nu, s) = (cnt[j], num[j].max(0.0), s1[j]);
-                    let ok = c >= minc;
-                    let v = O::std_of(nu, c * (c - ddof));
-                    out[j] = if ok { v } else { O::NAN };
-                    flagged += usize::from(ok & (nu * 1e6 < s * s));
-                }
-            }
-            if flagged > 0 {
-                // Where the window's spread is tiny against its distance from the anchor, the
-                // one-pass sums cancel: recompute those windows exactly (two passes).
-                for j in 0..m {
-                    let (c, s1) = (sc.cnt[j], sc.s1[j]);
-                    if c >= minc && sc.num[j].max(0.0) * 1e6 < s1 * s1 {
-                        let (i, l) = (j / LANES, j % LANES);
-                        let slots = (i..i + w).map(|k| k * LANES + l).filter(|&k| sc.v[k] != 0.0);
-                        let mu = slots.clone().map(|k| sc.x[k]).sum::<f64>() / c;
-                        let ss: f64 = slots.map(|k| (sc.x[k] - mu) * (sc.x[k] - mu)).sum();
-                        sc.out[j] = O::std_of(ss, c - ddof);
-                    }
-                }
-            }
-            scatter(&sc.out, &starts, blk, so, |v| v);
-        }
-        b0 += LANES;
+    let (want_mean, want_std) = (mean.is_some(), std.is_some());
+    let m = blk * lanes;
+    sc.out.clear();
+    sc.out.resize(if want_std { m } else { 0 }, O::NAN);
+    sc.mean.clear();
+    sc.mean.resize(if want_mean { m } else { 0 }, O::NAN);
+    for b in [&mut sc.s1, &mut sc.s2, &mut sc.cn] {
+        b.clear();
+        b.resize(lanes, 0.0);
     }
-}
-
-/// Lane-interleaved, anchored inputs of 8 blocks: `x[i*8 + l]` = value − anchor (0 if missing or
-/// outside a truncated row), `v` = 1 where present; `blk + window` slots per lane (one spare for
-/// the last slide step). Returns the anchors.
-#[inline(always)]
-fn prepare<T: Sample, O>(
-    row: &[T],
-    win: &Window,
-    blk: usize,
-    starts: &[usize; LANES],
-    sc: &mut Scratch<O>,
-) -> [f64; LANES] {
-    let n = row.len();
-    let span = blk + win.len();
-    sc.x.clear();
-    sc.x.resize(span * LANES, 0.0);
-    sc.v.clear();
-    sc.v.resize(span * LANES, 0.0);
-    let (xs, vs) = (&mut sc.x[..], &mut sc.v[..]);
-    let mut anchors = [0.0; LANES];
-    let firsts: [isize; LANES] = std::array::from_fn(|l| starts[l] as isize - win.before as isize);
-    let all_inside = firsts[0] >= 0 && firsts[LANES - 1] + span as isize <= n as isize;
-    if all_inside {
-        // Fast path: every lane's slots lie inside the row; gather 8 streams per slot.
-        for l in 0..LANES {
-            let f = firsts[l] as usize;
-            anchors[l] = row[f..f + span].iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
-        }
-        let base: [usize; LANES] = std::array::from_fn(|l| firsts[l] as usize);
-        for ((i, xa), va) in xs.chunks_exact_mut(LANES).enumerate().zip(vs.chunks_exact_mut(LANES)) {
-            let xa: &mut [f64; LANES] = xa.try_into().expect("lane chunk");
-            let va: &mut [f64; LANES] = va.try_into().expect("lane chunk");
-            let a: [f64; LANES] = std::array::from_fn(|l| row[base[l] + i].to_f64());
-            for l in 0..LANES {
-                let ok = a[l].is_finite();
-                xa[l] = if ok { a[l] - anchors[l] } else { 0.0 };
-                va[l] = if ok { 1.0 } else { 0.0 };
-            }
-        }
-        return anchors;
-    }
-    for l in 0..LANES {
-        if starts[l] >= n {
-            continue;
-        }
-        // source column of input slot i: start + i − before
-        let first = firsts[l];
-        let lo = (-first).max(0) as usize;
-        let hi = ((n as isize - first).max(0) as usize).min(span);
-        let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
-        let anchor = inside.iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
-        anchors[l] = anchor;
-        let xl = &mut xs[l..];
-        let vl = &mut vs[l..];
-        for (k, a) in inside.iter().enumerate() {
-            let a = a.to_f64();
-            let ok = a.is_finite();
-            let i = (lo + k) * LANES;
-            xl[i] = if ok { a - anchor } else { 0.0 };
-            vl[i] = if ok { 1.0 } else { 0.0 };
-        }
-        if win.edge == Edge::Wrap {
-            for i in (0..lo).chain(hi..span) {
-                let a = row[(first + i as isize).rem_euclid(n as isize) as usize].to_f64();
-                let ok = a.is_finite();
-                xl[i * LANES] = if ok { a - anchor } else { 0.0 };
-                vl[i * LANES] = if ok { 1.0 } else { 0.0 };
-            }
-        }
-    }
-    anchors
-}
-
-/// Running sums over the prepared lanes: for each output slot, the window's Σx, count and
-/// `count·Σx² − (Σx)²`. One add per sum on the dependency chain per step.
-#[inline(always)]
-fn slide<O>(sc: &mut Scratch<O>, w: usize, blk: usize) {
-    let m = blk * LANES;
-    sc.s1.resize(m, 0.0);
-    sc.num.resize(m, 0.0);
-    sc.cnt.resize(m, 0.0);
-    let (x, v) = (&sc.x[..], &sc.v[..]);
-    let mut s1 = [0.0f64; LANES];
-    let mut s2 = [0.0f64; LANES];
-    let mut cn = [0.0f64; LANES];
-    for (xa, va) in x[..w * LANES].chunks_exact(LANES).zip(v[..w * LANES].chunks_exact(LANES)) {
-        for l in 0..LANES {
+    let (s1, s2, cn) = (&mut sc.s1[..lanes], &mut sc.s2[..lanes], &mut sc.cn[..lanes]);
+    let (x, v, anchors) = (&sc.x[..], &sc.v[..], &sc.anchors[..lanes]);
+    for i in 0..w {
+        let (xa, va) = (&x[i * lanes..(i + 1) * lanes], &v[i * lanes..(i + 1) * lanes]);
+        for l in 0..lanes {
             s1[l] += xa[l];
             s2[l] += xa[l] * xa[l];
             cn[l] += va[l];
         }
     }
-    let ins = x[w * LANES..].chunks_exact(LANES).zip(v[w * LANES..].chunks_exact(LANES));
-    let outs = x.chunks_exact(LANES).zip(v.chunks_exact(LANES));
-    let dst = sc.s1[..m]
-        .chunks_exact_mut(LANES)
-        .zip(sc.num[..m].chunks_exact_mut(LANES))
-        .zip(sc.cnt[..m].chunks_exact_mut(LANES));
-    for (((o1, on), oc), ((xi, vi), (xo, vo))) in dst.zip(ins.zip(outs)) {
-        let o1: &mut [f64; LANES] = o1.try_into().expect("lane chunk");
-        let on: &mut [f64; LANES] = on.try_into().expect("lane chunk");
-        let oc: &mut [f64; LANES] = oc.try_into().expect("lane chunk");
-        let xi: &[f64; LANES] = xi.try_into().expect("lane chunk");
-        let vi: &[f64; LANES] = vi.try_into().expect("lane chunk");
-        let xo: &[f64; LANES] = xo.try_into().expect("lane chunk");
-        let vo: &[f64; LANES] = vo.try_into().expect("lane chunk");
-        for l in 0..LANES {
-            o1[l] = s1[l];
-            on[l] = cn[l] * s2[l] - s1[l] * s1[l];
-            oc[l] = cn[l];
-            s1[l] += xi[l] - xo[l];
-            s2[l] += (xi[l] - xo[l]) * (xi[l] + xo[l]);
+    let mut flagged = 0usize;
+    for i in 0..blk {
+        let (xo, vo) = (&x[i * lanes..(i + 1) * lanes], &v[i * lanes..(i + 1) * lanes]);
+        let (xi, vi) = (&x[(i + w) * lanes..(i + w + 1) * lanes], &v[(i + w) * lanes..(i + w + 1) * lanes]);
+        if want_std {
+            let out = &mut sc.out[i * lanes..(i + 1) * lanes];
+            for l in 0..lanes {
+                let c = cn[l];
+                let nu = (c * s2[l] - s1[l] * s1[l]).max(0.0);
+                let ok = c >= minc;
+                let val = O::std_of(nu, c * (c - ddof));
+                out[l] = if ok { val } else { O::NAN };
+                // (a single sample has exactly zero spread: never flagged)
+                flagged += usize::from(ok & (c > 1.5) & (nu * 1e6 < s1[l] * s1[l]));
+            }
+        }
+        if want_mean {
+            let out = &mut sc.mean[i * lanes..(i + 1) * lanes];
+            for l in 0..lanes {
+                let c = cn[l];
+                let val = O::from_f64(anchors[l] + s1[l] / c);
+                out[l] = if c >= minm { val } else { O::NAN };
+            }
+        }
+        for l in 0..lanes {
+            let d = xi[l] - xo[l];
+            s1[l] += d;
+            s2[l] += d * (xi[l] + xo[l]);
             cn[l] += vi[l] - vo[l];
+        }
+    }
+    if flagged > 0 {
+        // Where the window's spread is tiny against its distance from the anchor, the one-pass
+        // sums cancel: recompute those windows exactly (two passes).
+        for i in 0..blk {
+            for l in (0..lanes).take_while(|&l| l * blk + i < n) {
+                let slots = (i..i + w).map(|k| k * lanes + l).filter(|&k| v[k] != 0.0);
+                let c = slots.clone().count() as f64;
+                if c < minc {
+                    continue;
+                }
+                let sum = slots.clone().map(|k| x[k]).sum::<f64>();
+                let mu = sum / c;
+                let ss: f64 = slots.map(|k| (x[k] - mu) * (x[k] - mu)).sum();
+                if ss * c * 1e6 < sum * sum * c || ss == 0.0 {
+                    sc.out[i * lanes + l] = O::std_of(ss, c - ddof);
+                }
+            }
+        }
+    }
+    if let Some(so) = std {
+        scatter(&sc.out, lanes, blk, so);
+    }
+    if let Some(mo) = mean {
+        scatter(&sc.mean, lanes, blk, mo);
+    }
+}
+
+/// Lane-interleaved, anchored inputs: `x[i*lanes + l]` = value − anchor of lane l (0 if missing
+/// or outside a truncated row), `v` = 1 where present.
+#[inline(always)]
+fn prepare<T: Sample, O>(
+    row: &[T],
+    win: &Window,
+    lanes: usize,
+    blk: usize,
+    span: usize,
+    sc: &mut Scratch<O>,
+) {
+    let n = row.len();
+    sc.x.clear();
+    sc.x.resize(span * lanes, 0.0);
+    sc.v.clear();
+    sc.v.resize(span * lanes, 0.0);
+    sc.anchors.clear();
+    sc.anchors.resize(lanes, 0.0);
+    let (xs, vs) = (&mut sc.x[..], &mut sc.v[..]);
+    for l in 0..lanes {
+        let start = l * blk;
+        if start >= n {
+            break;
+        }
+        let first = start as isize - win.before as isize;
+        let lo = (-first).max(0) as usize;
+        let hi = ((n as isize - first).max(0) as usize).min(span);
+        let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
+        let anchor = inside.iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
+        sc.anchors[l] = anchor;
+        let xl = xs[l + lo * lanes..].iter_mut().step_by(lanes);
+        let vl = vs[l + lo * lanes..].iter_mut().step_by(lanes);
+        for ((xd, vd), a) in xl.zip(vl).zip(inside) {
+            let a = a.to_f64();
+            let ok = a.is_finite();
+            *xd = if ok { a - anchor } else { 0.0 };
+            *vd = if ok { 1.0 } else { 0.0 };
+        }
+        if win.edge == Edge::Wrap {
+            for i in (0..lo).chain(hi..span) {
+                let a = row[(first + i as isize).rem_euclid(n as isize) as usize].to_f64();
+                let ok = a.is_finite();
+                xs[i * lanes + l] = if ok { a - anchor } else { 0.0 };
+                vs[i * lanes + l] = if ok { 1.0 } else { 0.0 };
+            }
         }
     }
 }
 
 /// Lane-interleaved block results → the row.
 #[inline(always)]
-fn scatter<S: Copy, O: Output>(
-    src: &[S],
-    starts: &[usize; LANES],
-    blk: usize,
-    dst: &mut [O],
-    f: impl Fn(S) -> O,
-) {
-    let n = dst.len();
-    for l in 0..LANES {
-        let s = starts[l];
-        if s >= n {
-            break;
-        }
-        let e = (s + blk).min(n);
-        for (i, d) in dst[s..e].iter_mut().enumerate() {
-            *d = f(src[i * LANES + l]);
+fn scatter<O: Output>(src: &[O], lanes: usize, blk: usize, dst: &mut [O]) {
+    for (l, d) in dst.chunks_mut(blk).enumerate() {
+        for (o, v) in d.iter_mut().zip(src[l..].iter().step_by(lanes)) {
+            *o = *v;
         }
     }
 }
