@@ -1,10 +1,20 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
+import os
 from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Frame", "__version__"]
+__all__ = [
+    "Frame",
+    "SimScene",
+    "__version__",
+    "sim_builtin_scenes",
+    "sim_default_physics",
+    "sim_default_sensor",
+    "sim_read_tum",
+    "sim_write_tum",
+]
 
 __version__: str
 
@@ -63,3 +73,54 @@ class Frame:
     @property
     def pose(self) -> npt.NDArray[np.float64] | None: ...
     def layer(self, index: int) -> dict[str, npt.NDArray[Any]]: ...
+
+@final
+class SimScene:
+    """A simulator scene (compiled objects)."""
+
+    @staticmethod
+    def builtin(name: str) -> SimScene: ...
+    @staticmethod
+    def from_toml(text: str) -> SimScene: ...
+    @staticmethod
+    def from_json(text: str) -> SimScene: ...
+    @staticmethod
+    def load(path: os.PathLike[str] | str) -> SimScene: ...
+    @staticmethod
+    def random(
+        seed: int,
+        objects: int = 20,
+        glass_fraction: float = 0.3,
+        room_min_m: float = 8.0,
+        room_max_m: float = 25.0,
+    ) -> SimScene: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def pane_count(self) -> int: ...
+    @property
+    def object_count(self) -> int: ...
+    def to_toml(self) -> str: ...
+    def to_json(self) -> str: ...
+    def default_trajectory(
+        self, frames: int, rate_hz: float = 10.0, t0: float = 0.0
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def simulate_lidar(
+        self,
+        poses: npt.ArrayLike,
+        *,
+        sensor: str = "VLP-16",
+        timestamps: npt.ArrayLike | None = None,
+        seed: int = 0,
+        return_mode: str = "strongest",
+        physics: dict[str, Any] | None = None,
+        sensor_params: dict[str, Any] | None = None,
+    ) -> tuple[list[Frame], dict[str, Any]]: ...
+
+def sim_builtin_scenes() -> list[str]: ...
+def sim_default_physics() -> dict[str, Any]: ...
+def sim_default_sensor(sensor: str = "VLP-16") -> dict[str, Any]: ...
+def sim_read_tum(
+    path: os.PathLike[str] | str,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def sim_write_tum(path: os.PathLike[str] | str, timestamps: npt.ArrayLike, poses: npt.ArrayLike) -> None: ...

@@ -1,0 +1,297 @@
+//! One laser pulse through a scene: the surfaces it meets, the echoes they send back, and what
+//! the receiver makes of them (DESIGN.md §4). Shared by the spinning LiDAR and the 2-D scanner.
+
+use super::physics::{GlassPhysics, SensorModel};
+use super::raycast::{Hit, Tracer};
+use super::rng::BeamRng;
+use super::scene::MaterialKind;
+use crate::labels::Label;
+
+/// Most surfaces one pulse is followed through (panes + the final opaque surface).
+const MAX_SURFACES: usize = 12;
+/// Most echoes kept per pulse.
+const MAX_ECHOES: usize = 8;
+
+/// One echo as reported by the receiver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Echo {
+    /// Measured range, m (noise, glass bias and quantisation included).
+    pub range: f64,
+    /// Reported intensity on the sensor's scale.
+    pub intensity: f64,
+    /// Received amplitude (relative, speckle included); decides "strongest".
+    pub amplitude: f64,
+    pub label: Label,
+    /// Pane the echo comes from (GLASS), or −1.
+    pub pane_id: i16,
+}
+
+/// What one pulse produced, with its ground truth.
+#[derive(Debug, Clone, Copy)]
+pub struct BeamResult {
+    /// Strongest echo.
+    pub strongest: Option<Echo>,
+    /// Last (farthest) echo.
+    pub last: Option<Echo>,
+    /// Second strongest echo (reported by dual-return sensors when strongest = last).
+    pub second: Option<Echo>,
+    /// True range to the first pane along the beam (NaN if none within range).
+    pub glass_range: f64,
+    /// First pane along the beam, −1 if none.
+    pub pane_id: i16,
+    /// True range to the first non-glass surface along the beam (NaN if none within range).
+    pub true_range: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Raw {
+    range: f64,
+    /// amplitude before speckle
+    amp: f64,
+    /// range-compensated strength (ρ·cosθ·T²) for the intensity; NaN = use `fixed_intensity`
+    strength: f64,
+    fixed_intensity: f64,
+    sigma: f64,
+    label: Label,
+    pane_id: i16,
+}
+
+#[inline]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Everything needed to trace pulses in one scene.
+pub struct BeamContext<'a> {
+    pub tracer: &'a Tracer,
+    pub physics: &'a GlassPhysics,
+    pub sensor: &'a SensorModel,
+    /// Every object index (mirrored ghost rays leave the beam's sector).
+    pub all: &'a [u32],
+}
+
+impl BeamContext<'_> {
+    /// Follow one pulse from `origin` along unit `dir` (world frame) and return its echoes.
+    /// `candidates` lists the objects that can lie along the beam.
+    pub fn trace(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        candidates: &[u32],
+        rng: &mut BeamRng,
+    ) -> BeamResult {
+        let ph = self.physics;
+        let sm = self.sensor;
+        let max_t = sm.max_range_m * 1.05 + 1.0;
+        let mut raws = [Raw {
+            range: 0.0,
+            amp: 0.0,
+            strength: 0.0,
+            fixed_intensity: 0.0,
+            sigma: 0.0,
+            label: Label::None,
+            pane_id: -1,
+        }; MAX_ECHOES];
+        let mut nraw = 0usize;
+        let mut push = |raws: &mut [Raw; MAX_ECHOES], r: Raw| {
+            if nraw < MAX_ECHOES {
+                raws[nraw] = r;
+                nraw += 1;
+            }
+        };
+        let mut t = 0.0f64;
+        let mut t2 = 1.0f64; // round-trip power transmittance of the panes crossed so far
+        let mut bias = 0.0f64; // extra apparent range picked up in the panes
+        let mut first_pane: Option<(i16, f64)> = None;
+        let mut true_range = f64::NAN;
+        let mut skip: Option<usize> = None;
+        let mut p = origin;
+        for _ in 0..MAX_SURFACES {
+            let Some(Hit { object, t: dt, normal }) =
+                self.tracer.nearest(p, dir, max_t - t, candidates, skip)
+            else {
+                break;
+            };
+            let r = t + dt;
+            let ob = &self.tracer.objects[object];
+            let cos_t = (-dot(dir, normal)).clamp(0.0, 1.0);
+            let theta = cos_t.acos();
+            let theta_deg = theta.to_degrees();
+            match ob.material {
+                MaterialKind::Glass => {
+                    if first_pane.is_none() {
+                        first_pane = Some((ob.pane_id, r));
+                    }
+                    let rr = r + bias;
+                    let vis = ph.visibility_deg(r);
+                    if theta_deg <= vis {
+                        // specular return from the sheet, peaked at the normal
+                        let x = theta_deg / vis.max(1e-9);
+                        let inten = ph.glass_peak_intensity * (1.0 - ph.glass_peak_falloff * x * x) * t2;
+                        let q = sm.ref_range_m / r.max(1e-3);
+                        push(
+                            &mut raws,
+                            Raw {
+                                range: rr,
+                                amp: inten / sm.intensity_white.max(1e-9) * q * q,
+                                strength: f64::NAN,
+                                fixed_intensity: inten,
+                                sigma: ph.glass_sigma(r, theta_deg),
+                                label: Label::Glass,
+                                pane_id: ob.pane_id,
+                            },
+                        );
+                    } else if ph.glass_diffuse_reflectivity > 0.0 {
+                        let s = ph.glass_diffuse_reflectivity * cos_t * t2;
+                        let a = sm.lambert_amplitude(ph.glass_diffuse_reflectivity, cos_t, t2, r);
+                        push(
+                            &mut raws,
+                            Raw {
+                                range: rr,
+                                amp: a,
+                                strength: s,
+                                fixed_intensity: 0.0,
+                                sigma: sm.range_sigma(a),
+                                label: Label::Glass,
+                                pane_id: ob.pane_id,
+                            },
+                        );
+                    }
+                    let hit_p = [p[0] + dir[0] * dt, p[1] + dir[1] * dt, p[2] + dir[2] * dt];
+                    if ph.ghosts {
+                        // the part mirrored by the sheet (two faces), returning along the same path
+                        let rf = 1.0 - (1.0 - ph.face_reflectance(theta)).powi(2);
+                        let k = 2.0 * dot(dir, normal);
+                        let md = [dir[0] - k * normal[0], dir[1] - k * normal[1], dir[2] - k * normal[2]];
+                        if let Some(g) = self.tracer.nearest(hit_p, md, max_t - r, self.all, Some(object)) {
+                            let go = &self.tracer.objects[g.object];
+                            if go.material != MaterialKind::Glass {
+                                let gc = (-dot(md, g.normal)).clamp(0.0, 1.0);
+                                let gr = r + g.t;
+                                let s = go.reflectivity * gc * t2 * rf * rf;
+                                let a = sm.lambert_amplitude(go.reflectivity, gc, t2 * rf * rf, gr);
+                                push(
+                                    &mut raws,
+                                    Raw {
+                                        range: gr + bias,
+                                        amp: a,
+                                        strength: s,
+                                        fixed_intensity: 0.0,
+                                        sigma: sm.range_sigma(a),
+                                        label: Label::Reflection,
+                                        pane_id: -1,
+                                    },
+                                );
+                            }
+                        }
+                    }
+                    let tr = ph.sheet_transmittance(theta);
+                    t2 *= tr * tr;
+                    bias += ph.sheet_range_bias(theta, ob.thickness);
+                    t = r;
+                    p = hit_p;
+                    skip = Some(object);
+                }
+                MaterialKind::Opaque | MaterialKind::Metal => {
+                    true_range = r;
+                    let mut s = ob.reflectivity * cos_t * t2;
+                    if ob.material == MaterialKind::Metal && ph.metal_peak_intensity > 0.0 {
+                        let z = theta_deg / ph.metal_lobe_deg;
+                        s += ph.metal_peak_intensity / sm.intensity_white.max(1e-9)
+                            * (-0.5 * z * z).exp()
+                            * t2;
+                    }
+                    let q = sm.ref_range_m / r.max(1e-3);
+                    let a = s * q * q;
+                    push(
+                        &mut raws,
+                        Raw {
+                            range: r + bias,
+                            amp: a,
+                            strength: s,
+                            fixed_intensity: 0.0,
+                            sigma: sm.range_sigma(a),
+                            label: if first_pane.is_some() { Label::BehindGlass } else { Label::Opaque },
+                            pane_id: -1,
+                        },
+                    );
+                    break;
+                }
+            }
+        }
+        let (pane_id, glass_range) = match first_pane {
+            Some((id, r)) if r <= sm.max_range_m => (id, r),
+            _ => (-1, f64::NAN),
+        };
+        if true_range > sm.max_range_m {
+            true_range = f64::NAN;
+        }
+        // the receiver: speckle, detection, noise, merging of close echoes
+        let mut echoes: [Echo; MAX_ECHOES] =
+            [Echo { range: 0.0, intensity: 0.0, amplitude: 0.0, label: Label::None, pane_id: -1 };
+                MAX_ECHOES];
+        let mut ne = 0usize;
+        raws[..nraw].sort_by(|a, b| a.range.total_cmp(&b.range));
+        for raw in &raws[..nraw] {
+            let sp = (sm.speckle_sigma * rng.normal() - 0.5 * sm.speckle_sigma * sm.speckle_sigma).exp();
+            let noise = rng.normal();
+            let a = raw.amp * sp;
+            if a < sm.detect_threshold {
+                continue;
+            }
+            let range = raw.range + raw.sigma * noise;
+            let inten = if raw.strength.is_nan() {
+                raw.fixed_intensity.clamp(0.0, sm.intensity_max)
+            } else {
+                sm.intensity(raw.strength * sp, raw.range)
+            };
+            let e = Echo { range, intensity: inten, amplitude: a, label: raw.label, pane_id: raw.pane_id };
+            if ne > 0 && (range - echoes[ne - 1].range).abs() < sm.echo_merge_m {
+                // one pulse: amplitude-weighted range, the label of the dominant part
+                let prev = echoes[ne - 1];
+                let w = prev.amplitude + a;
+                let merged = Echo {
+                    range: (prev.range * prev.amplitude + range * a) / w,
+                    intensity: (prev.intensity + inten).min(sm.intensity_max),
+                    amplitude: w,
+                    label: if prev.amplitude >= a { prev.label } else { e.label },
+                    pane_id: if prev.amplitude >= a { prev.pane_id } else { e.pane_id },
+                };
+                echoes[ne - 1] = merged;
+            } else {
+                echoes[ne] = e;
+                ne += 1;
+            }
+        }
+        // range window and quantisation
+        let mut kept = [echoes[0]; MAX_ECHOES];
+        let mut nk = 0;
+        for e in &echoes[..ne] {
+            if e.range >= sm.min_range_m && e.range <= sm.max_range_m {
+                let mut e = *e;
+                if sm.range_resolution_m > 0.0 {
+                    e.range = (e.range / sm.range_resolution_m).round() * sm.range_resolution_m;
+                }
+                e.intensity = e.intensity.round();
+                kept[nk] = e;
+                nk += 1;
+            }
+        }
+        let kept = &kept[..nk];
+        let strongest_i = (0..nk).max_by(|&a, &b| kept[a].amplitude.total_cmp(&kept[b].amplitude));
+        let second = strongest_i.and_then(|s| {
+            (0..nk)
+                .filter(|&i| i != s)
+                .max_by(|&a, &b| kept[a].amplitude.total_cmp(&kept[b].amplitude))
+                .map(|i| kept[i])
+        });
+        BeamResult {
+            strongest: strongest_i.map(|i| kept[i]),
+            last: kept.last().copied(),
+            second,
+            glass_range,
+            pane_id,
+            true_range,
+        }
+    }
+}

@@ -1,0 +1,443 @@
+//! Spinning 16-line LiDARs (VLP-16, RS-16): beam geometry, firing timing, return modes, and the
+//! simulation of frames with per-point ground truth.
+
+use rayon::prelude::*;
+
+use super::beam::{BeamContext, BeamResult, Echo};
+use super::physics::{GlassPhysics, SensorModel};
+use super::raycast::Tracer;
+use super::rng::BeamRng;
+use super::scene::Scene;
+use crate::error::{Error, Result};
+use crate::frame::{return_type, Frame, Pose};
+use crate::labels::Label;
+
+/// Which echoes a sensor reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReturnMode {
+    /// The strongest echo (VLP-16 0x37).
+    Strongest,
+    /// The last echo (VLP-16 0x38).
+    Last,
+    /// Both: layer 0 strongest, layer 1 last (or second strongest when they coincide) (0x39).
+    Dual,
+}
+
+impl ReturnMode {
+    /// Parse "strongest" / "last" / "dual" (case-insensitive).
+    pub fn parse(s: &str) -> Result<ReturnMode> {
+        match s.to_ascii_lowercase().as_str() {
+            "strongest" => Ok(ReturnMode::Strongest),
+            "last" => Ok(ReturnMode::Last),
+            "dual" => Ok(ReturnMode::Dual),
+            _ => Err(Error::input("return_mode", "\"strongest\", \"last\" or \"dual\"", format!("{s:?}"))),
+        }
+    }
+}
+
+/// A spinning multi-beam LiDAR.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LidarModel {
+    /// "VLP-16" or "RS-16" (or a custom name).
+    pub name: String,
+    /// Per ring (ascending): elevation, degrees.
+    pub elevation_deg: Vec<f64>,
+    /// Per ring: position of its laser in the firing sequence (time offset = slot·`laser_dt_s`).
+    pub fire_slot: Vec<usize>,
+    /// Time between two lasers of one firing sequence, s (VLP-16 2.304 µs, RS-16 3 µs).
+    pub laser_dt_s: f64,
+    /// Period of one firing sequence = one column, s (VLP-16 55.296 µs; RS-16 1/18000 s).
+    pub firing_period_s: f64,
+    /// Rotation rate, Hz (10 Hz → 0.2° columns).
+    pub rotation_hz: f64,
+    /// Sense of rotation seen from above: true = clockwise (both sensors), so the ROS azimuth
+    /// (counter-clockwise from +x) decreases from column to column.
+    pub clockwise: bool,
+    /// Receiver model: noise, detection, intensity scale, range window.
+    pub sensor: SensorModel,
+    pub return_mode: ReturnMode,
+}
+
+impl LidarModel {
+    /// Velodyne VLP-16: elevations −15…+15° by 2°; laser ids interleaved by elevation (even ids
+    /// −15, −13, …, −1°; odd ids +1, …, +15°), fired in id order 2.304 µs apart, one sequence per
+    /// 55.296 µs; 100 m; 2 mm range unit; calibrated reflectivity 0–255 (100 = white diffuse).
+    pub fn vlp16() -> LidarModel {
+        let elevation_deg: Vec<f64> = (0..16).map(|i| -15.0 + 2.0 * i as f64).collect();
+        // ring i (elevation −15 + 2i): ids 0,2,..,14 for −15..−1, 1,3,..,15 for +1..+15
+        let fire_slot = (0..16).map(|i| if i < 8 { 2 * i } else { 2 * (i - 8) + 1 }).collect();
+        LidarModel {
+            name: "VLP-16".into(),
+            elevation_deg,
+            fire_slot,
+            laser_dt_s: 2.304e-6,
+            firing_period_s: 55.296e-6,
+            rotation_hz: 10.0,
+            clockwise: true,
+            sensor: SensorModel::default(),
+            return_mode: ReturnMode::Strongest,
+        }
+    }
+
+    /// RoboSense RS-LiDAR-16: channels 0–7 = −15…−1°, 8–15 = +15…+1° (not interleaved), fired
+    /// in channel order 3 µs apart, 18 000 sequences per second (0.2° at 10 Hz); 0.4–150 m
+    /// (packets allow up to 230 m); 5 mm range unit; intensity 0–255.
+    pub fn rs16() -> LidarModel {
+        let elevation_deg: Vec<f64> = (0..16).map(|i| -15.0 + 2.0 * i as f64).collect();
+        // ring i < 8: channel i; ring i ≥ 8 (elevation 2i − 15 = +1..+15): channel 23 − i
+        let fire_slot = (0..16).map(|i| if i < 8 { i } else { 23 - i }).collect();
+        let sensor = SensorModel { max_range_m: 150.0, range_resolution_m: 0.005, ..SensorModel::default() };
+        LidarModel {
+            name: "RS-16".into(),
+            elevation_deg,
+            fire_slot,
+            laser_dt_s: 3e-6,
+            firing_period_s: 1.0 / 18_000.0,
+            rotation_hz: 10.0,
+            clockwise: true,
+            sensor,
+            return_mode: ReturnMode::Strongest,
+        }
+    }
+
+    /// A model by name: "VLP-16" / "vlp16" or "RS-16" / "rs16" (case-insensitive).
+    pub fn by_name(name: &str) -> Result<LidarModel> {
+        let k: String =
+            name.chars().filter(|c| c.is_ascii_alphanumeric()).collect::<String>().to_ascii_lowercase();
+        match k.as_str() {
+            "vlp16" => Ok(LidarModel::vlp16()),
+            "rs16" | "rslidar16" => Ok(LidarModel::rs16()),
+            _ => Err(Error::input("sensor", "\"VLP-16\" or \"RS-16\"", format!("{name:?}"))),
+        }
+    }
+
+    /// Azimuth step between columns, degrees.
+    pub fn azimuth_step_deg(&self) -> f64 {
+        360.0 * self.rotation_hz * self.firing_period_s
+    }
+
+    /// Columns of one full rotation.
+    pub fn columns(&self) -> usize {
+        (1.0 / (self.rotation_hz * self.firing_period_s)).floor() as usize
+    }
+
+    /// Check the model's values; errors name the field.
+    pub fn validate(&self) -> Result<()> {
+        let r = self.elevation_deg.len();
+        if r == 0 || self.fire_slot.len() != r {
+            return Err(Error::input(
+                "fire_slot",
+                format!("{r} values (one per ring)"),
+                self.fire_slot.len(),
+            ));
+        }
+        for w in self.elevation_deg.windows(2) {
+            if w[0] >= w[1] || w[0].is_nan() || w[1].is_nan() {
+                return Err(Error::input(
+                    "elevation_deg",
+                    "strictly ascending finite values",
+                    format!("{:?}", self.elevation_deg),
+                ));
+            }
+        }
+        if self.elevation_deg.iter().any(|e| !(e.is_finite() && e.abs() < 90.0)) {
+            return Err(Error::input(
+                "elevation_deg",
+                "finite angles within (−90°, 90°)",
+                format!("{:?}", self.elevation_deg),
+            ));
+        }
+        for (name, v) in [
+            ("laser_dt_s", self.laser_dt_s),
+            ("firing_period_s", self.firing_period_s),
+            ("rotation_hz", self.rotation_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::input(name, "a finite number > 0", v));
+            }
+        }
+        let c = 1.0 / (self.rotation_hz * self.firing_period_s);
+        if !(1.0..=1_000_000.0).contains(&c) {
+            return Err(Error::input("rotation_hz × firing_period_s", "1 to 10⁶ columns per rotation", c));
+        }
+        self.sensor.validate()
+    }
+}
+
+/// Ground truth of a run of frames; every per-point array is `frames × rings × columns`,
+/// row-major, for the primary return layer (strongest, or last in last-return mode).
+#[derive(Debug, Clone, Default)]
+pub struct LidarTruth {
+    pub frames: usize,
+    pub rings: usize,
+    pub columns: usize,
+    /// [`Label`] ids of the reported return.
+    pub labels: Vec<u8>,
+    /// Simulated measured range, m (NaN = no return); equals the frame's range.
+    pub range_m: Vec<f32>,
+    /// True range to the first glass pane along the beam, m (NaN = none).
+    pub glass_range_m: Vec<f32>,
+    /// True range to the first non-glass surface along the beam, noise free, m (NaN = none).
+    pub true_range_m: Vec<f32>,
+    /// First pane along the beam (−1 none).
+    pub pane_id: Vec<i16>,
+    /// Per frame and column: azimuth, degrees (ROS, counter-clockwise from +x).
+    pub azimuth_deg: Vec<f32>,
+    /// Per ring: elevation, degrees.
+    pub elevation_deg: Vec<f32>,
+    /// Per frame: start time, s.
+    pub timestamp_s: Vec<f64>,
+    /// Per frame: sensor → world.
+    pub poses: Vec<Pose>,
+    /// Dual return only: labels and ranges of layer 1 (last / second strongest).
+    pub labels_second: Option<Vec<u8>>,
+    pub range_second_m: Option<Vec<f32>>,
+}
+
+/// Per-column object candidate lists (CSR), from the xy angular spans seen from the origin.
+pub(crate) fn column_candidates(
+    tracer: &Tracer,
+    origin: [f64; 3],
+    dirs_lo_hi: &[([f64; 3], [f64; 3])],
+    margin: f64,
+) -> (Vec<u32>, Vec<u32>) {
+    let spans = tracer.spans(origin);
+    let mut offsets = Vec::with_capacity(dirs_lo_hi.len() + 1);
+    let mut items = Vec::with_capacity(dirs_lo_hi.len() * 6);
+    offsets.push(0u32);
+    let all_idx: Vec<u32> = (0..tracer.objects.len() as u32).collect();
+    for (d0, d1) in dirs_lo_hi {
+        let n0 = d0[0].hypot(d0[1]);
+        let n1 = d1[0].hypot(d1[1]);
+        if n0 < 0.05 || n1 < 0.05 {
+            items.extend_from_slice(&all_idx);
+        } else {
+            let a = d0[1].atan2(d0[0]);
+            let mut db = d1[1].atan2(d1[0]) - a;
+            db = (db + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            let (lo, hi) = if db >= 0.0 { (a, a + db) } else { (a + db, a) };
+            for (i, s) in spans.iter().enumerate() {
+                if s.meets(lo - margin, hi + margin) {
+                    items.push(i as u32);
+                }
+            }
+        }
+        offsets.push(items.len() as u32);
+    }
+    (offsets, items)
+}
+
+#[inline]
+fn rot(p: &Pose, v: [f64; 3]) -> [f64; 3] {
+    let w = p.rotation * nalgebra::Vector3::new(v[0], v[1], v[2]);
+    [w.x, w.y, w.z]
+}
+
+/// One simulated frame and its truth (frame-local arrays, rings × columns).
+pub struct FrameOutput {
+    pub frame: Frame,
+    pub labels: Vec<u8>,
+    pub glass_range_m: Vec<f32>,
+    pub true_range_m: Vec<f32>,
+    pub pane_id: Vec<i16>,
+    pub labels_second: Option<Vec<u8>>,
+}
+
+/// Simulate one full rotation from `pose` (sensor → world, held for the frame).
+/// `start_azimuth_deg` is the ROS azimuth of column 0; the RNG streams are keyed by
+/// (`seed`, `frame_index`, beam), so the result does not depend on the thread count.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_frame(
+    tracer: &Tracer,
+    model: &LidarModel,
+    physics: &GlassPhysics,
+    pose: &Pose,
+    timestamp: f64,
+    start_azimuth_deg: f64,
+    seed: u64,
+    frame_index: u64,
+) -> Result<FrameOutput> {
+    model.validate()?;
+    physics.validate()?;
+    let rings = model.elevation_deg.len();
+    let cols = model.columns();
+    let step = model.azimuth_step_deg();
+    let sign = if model.clockwise { -1.0 } else { 1.0 };
+    let az_col: Vec<f64> =
+        (0..cols).map(|c| (start_azimuth_deg + sign * step * c as f64).rem_euclid(360.0)).collect();
+    let fire_span = model.fire_slot.iter().copied().max().unwrap_or(0) as f64 * model.laser_dt_s;
+    let laser_az =
+        |ring: usize| sign * 360.0 * model.rotation_hz * model.fire_slot[ring] as f64 * model.laser_dt_s;
+    let dir_s = |az_deg: f64, el_deg: f64| {
+        let (sa, ca) = az_deg.to_radians().sin_cos();
+        let (se, ce) = el_deg.to_radians().sin_cos();
+        [ce * ca, ce * sa, se]
+    };
+    let origin = [pose.translation.x, pose.translation.y, pose.translation.z];
+    let lo_hi: Vec<([f64; 3], [f64; 3])> = az_col
+        .iter()
+        .map(|&a| {
+            (rot(pose, dir_s(a, model.elevation_deg[0])), rot(pose, dir_s(a, model.elevation_deg[rings - 1])))
+        })
+        .collect();
+    let margin = (0.5 + 360.0 * model.rotation_hz * fire_span + step).to_radians();
+    let (offs, items) = column_candidates(tracer, origin, &lo_hi, margin);
+    let all: Vec<u32> = (0..tracer.objects.len() as u32).collect();
+    let ctx = BeamContext { tracer, physics, sensor: &model.sensor, all: &all };
+    let dual = model.return_mode == ReturnMode::Dual;
+    let layers = if dual { 2 } else { 1 };
+    let mut frame = Frame::new(rings, cols, layers)?;
+    frame.azimuth_deg = az_col.iter().map(|&a| a as f32).collect();
+    frame.elevation_deg = model.elevation_deg.iter().map(|&e| e as f32).collect();
+    frame.timestamp = timestamp;
+    frame.pose = Some(*pose);
+    let n = rings * cols;
+    // trace ring by ring in parallel; each ring fills its own row
+    let rows: Vec<Vec<BeamResult>> = (0..rings)
+        .into_par_iter()
+        .map(|ring| {
+            let el = model.elevation_deg[ring];
+            let daz = laser_az(ring);
+            (0..cols)
+                .map(|c| {
+                    let ds = dir_s(az_col[c] + daz, el);
+                    let dw = rot(pose, ds);
+                    let cands = &items[offs[c] as usize..offs[c + 1] as usize];
+                    let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
+                    ctx.trace(origin, dw, cands, &mut rng)
+                })
+                .collect()
+        })
+        .collect();
+    let mut labels = vec![0u8; n];
+    let mut glass_range = vec![f32::NAN; n];
+    let mut true_range = vec![f32::NAN; n];
+    let mut pane = vec![-1i16; n];
+    let mut labels2 = if dual { Some(vec![0u8; n]) } else { None };
+    for (ring, row) in rows.iter().enumerate() {
+        let el = model.elevation_deg[ring];
+        let daz = laser_az(ring);
+        let toff = model.fire_slot[ring] as f64 * model.laser_dt_s;
+        for (c, b) in row.iter().enumerate() {
+            let i = ring * cols + c;
+            glass_range[i] = b.glass_range as f32;
+            true_range[i] = b.true_range as f32;
+            pane[i] = b.pane_id;
+            let ds = dir_s(az_col[c] + daz, el);
+            let t = (c as f64 * model.firing_period_s + toff) as f32;
+            let mut put = |layer: usize, e: Option<Echo>, rt: u8| {
+                let k = layer * n + i;
+                frame.time_offset[k] = t;
+                if let Some(e) = e {
+                    frame.range[k] = e.range as f32;
+                    frame.intensity[k] = e.intensity as f32;
+                    frame.x[k] = (e.range * ds[0]) as f32;
+                    frame.y[k] = (e.range * ds[1]) as f32;
+                    frame.z[k] = (e.range * ds[2]) as f32;
+                    frame.return_type[k] = rt;
+                }
+            };
+            match model.return_mode {
+                ReturnMode::Strongest => {
+                    put(0, b.strongest, return_type::STRONGEST);
+                    labels[i] = b.strongest.map_or(Label::None, |e| e.label) as u8;
+                }
+                ReturnMode::Last => {
+                    put(0, b.last, return_type::LAST);
+                    labels[i] = b.last.map_or(Label::None, |e| e.label) as u8;
+                }
+                ReturnMode::Dual => {
+                    let same = matches!((b.strongest, b.last), (Some(s), Some(l)) if s == l);
+                    if same {
+                        put(0, b.strongest, return_type::STRONGEST_AND_LAST);
+                        put(1, b.second, return_type::SECOND_STRONGEST);
+                        if let Some(l2) = labels2.as_mut() {
+                            l2[i] = b.second.map_or(Label::None, |e| e.label) as u8;
+                        }
+                    } else {
+                        put(0, b.strongest, return_type::STRONGEST);
+                        put(1, b.last, return_type::LAST);
+                        if let Some(l2) = labels2.as_mut() {
+                            l2[i] = b.last.map_or(Label::None, |e| e.label) as u8;
+                        }
+                    }
+                    labels[i] = b.strongest.map_or(Label::None, |e| e.label) as u8;
+                }
+            }
+        }
+    }
+    Ok(FrameOutput {
+        frame,
+        labels,
+        glass_range_m: glass_range,
+        true_range_m: true_range,
+        pane_id: pane,
+        labels_second: labels2,
+    })
+}
+
+/// Simulate one frame per pose. `timestamps` (one per pose) are the frame start times.
+pub fn simulate(
+    scene: &Scene,
+    model: &LidarModel,
+    physics: &GlassPhysics,
+    poses: &[Pose],
+    timestamps: &[f64],
+    seed: u64,
+) -> Result<(Vec<Frame>, LidarTruth)> {
+    if poses.len() != timestamps.len() {
+        return Err(Error::input(
+            "timestamps",
+            format!("{} values (one per pose)", poses.len()),
+            timestamps.len(),
+        ));
+    }
+    if let Some((i, _)) = timestamps.iter().enumerate().find(|(_, t)| !t.is_finite()) {
+        return Err(Error::input(&format!("timestamps[{i}]"), "a finite time", timestamps[i]));
+    }
+    for (i, p) in poses.iter().enumerate() {
+        let ok = p.translation.vector.iter().all(|v| v.is_finite())
+            && p.rotation.coords.iter().all(|v| v.is_finite());
+        if !ok {
+            return Err(Error::input(&format!("poses[{i}]"), "a finite rigid transform", format!("{p}")));
+        }
+    }
+    model.validate()?;
+    physics.validate()?;
+    let tracer = Tracer::new(scene);
+    let rings = model.elevation_deg.len();
+    let cols = model.columns();
+    let mut truth = LidarTruth {
+        frames: poses.len(),
+        rings,
+        columns: cols,
+        elevation_deg: model.elevation_deg.iter().map(|&e| e as f32).collect(),
+        timestamp_s: timestamps.to_vec(),
+        poses: poses.to_vec(),
+        ..Default::default()
+    };
+    let dual = model.return_mode == ReturnMode::Dual;
+    if dual {
+        truth.labels_second = Some(Vec::new());
+        truth.range_second_m = Some(Vec::new());
+    }
+    let mut frames = Vec::with_capacity(poses.len());
+    for (fi, (pose, &ts)) in poses.iter().zip(timestamps).enumerate() {
+        let out = simulate_frame(&tracer, model, physics, pose, ts, 0.0, seed, fi as u64)?;
+        let n = rings * cols;
+        truth.labels.extend_from_slice(&out.labels);
+        truth.range_m.extend_from_slice(&out.frame.range[..n]);
+        truth.glass_range_m.extend_from_slice(&out.glass_range_m);
+        truth.true_range_m.extend_from_slice(&out.true_range_m);
+        truth.pane_id.extend_from_slice(&out.pane_id);
+        truth.azimuth_deg.extend_from_slice(&out.frame.azimuth_deg);
+        if let (Some(l2), Some(r2), Some(o2)) =
+            (truth.labels_second.as_mut(), truth.range_second_m.as_mut(), out.labels_second.as_ref())
+        {
+            l2.extend_from_slice(o2);
+            r2.extend_from_slice(&out.frame.range[n..2 * n]);
+        }
+        frames.push(out.frame);
+    }
+    Ok((frames, truth))
+}
