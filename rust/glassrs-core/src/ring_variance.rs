@@ -8,12 +8,15 @@
 //!    `before + 1 + after` (paper: 5 + 1 + 5) of every point ([`crate::stats`]); σ > threshold
 //!    makes the point a glass candidate (PCoG), otherwise it is opaque (PCoO).
 //! 2. **Filter 2** (Algorithm 2): along the ring's sequence of returns (no-return samples are
-//!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and
-//!    intensity falls, and ends where range falls by that much and intensity rises. A span is
+//!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and ends
+//!    where range falls by that much; intensity must fall into the span and rise out of it (the
+//!    span's median intensity below the medians of the `before` returns ahead and the `after`
+//!    returns behind it, by more than `intensity_step`). A span is
 //!    accepted when at least `min_candidate_fraction` of its interior points (those more than
 //!    `after` / `before` samples from its ends, whose windows do not straddle the jumps) are
-//!    candidates; for each end the earliest start whose span passes is taken (so a glass span
-//!    containing a farther object keeps its outer ends). Candidates outside accepted spans go back
+//!    candidates; for each end the earliest open start whose span passes is taken, and a fall that
+//!    closes no span leaves the starts open (so objects seen through the pane at other ranges do not
+//!    split the span). Candidates outside accepted spans go back
 //!    to opaque. With `whole_span` every return of an accepted span is judged through glass (the
 //!    paper keeps only the candidates: `whole_span = false`).
 //! 3. **Correction** (Eq. 6, Algorithm 3): the span's ends D1 (the last return before the rise)
@@ -397,12 +400,10 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let rise = |p: usize, c: usize| -> bool {
         let (rp, rc) = (inp.range[p] as f64, inp.range[c] as f64);
         rc - rp > cfg.jump_abs_m + cfg.jump_rel * rp
-            && (!use_int || (inp.intensity[c] as f64) < inp.intensity[p] as f64 - cfg.intensity_step)
     };
     let fall = |p: usize, c: usize| -> bool {
         let (rp, rc) = (inp.range[p] as f64, inp.range[c] as f64);
         rp - rc > cfg.jump_abs_m + cfg.jump_rel * rc
-            && (!use_int || (inp.intensity[c] as f64) > inp.intensity[p] as f64 + cfg.intensity_step)
     };
     // The sequence of returns scanned: linear, or for a closed ring rotated to start at the first
     // return after a fall, with that return repeated at the end.
@@ -439,18 +440,40 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     b = k;
                 }
                 let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
-                if q >= cfg.min_candidate_fraction && q > 0.0 {
+                if q >= cfg.min_candidate_fraction
+                    && q > 0.0
+                    && (!use_int || intensity_dips(&inp, cfg, &seq, s, k))
+                {
                     accepted = Some((s, q));
                     break;
                 }
             }
-            starts.clear();
+            // A fall that closes no span (e.g. onto a nearer object seen through the pane) leaves
+            // the starts open for a later fall.
             if let Some((s, q)) = accepted {
+                starts.clear();
                 apply_span(&inp, cfg, &seq, s, k, q, &is_cand, f1, &mut out);
             }
         }
     }
     out
+}
+
+/// Filter 2's intensity condition at span level: the median intensity inside the span is below
+/// the medians of the `before` returns ahead of it and of the `after` returns behind it (intensity
+/// falls at the start and rises at the end). Comparing medians rather than the two samples at each
+/// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
+/// edge.
+fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> bool {
+    let med = |a: usize, b: usize| -> f64 {
+        let mut v: Vec<f32> = seq[a..b].iter().map(|&c| inp.intensity[c]).collect();
+        let mid = v.len() / 2;
+        *v.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
+    };
+    let inside = med(s, e);
+    let before = med(s.saturating_sub(cfg.before.max(1)), s);
+    let after = med(e, (e + cfg.after.max(1)).min(seq.len()));
+    inside < before - cfg.intensity_step && inside < after - cfg.intensity_step
 }
 
 #[allow(clippy::too_many_arguments)]
