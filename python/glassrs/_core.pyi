@@ -1,6 +1,6 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Sequence
 from os import PathLike
 from typing import Any, final
 
@@ -10,10 +10,15 @@ import numpy.typing as npt
 __all__ = [
     "Frame",
     "OccupancyGrid",
+    "PacketDecoder",
+    "PcapFrames",
     "SimScene",
     "UdpReceiver",
     "__version__",
+    "decode_scan",
+    "default_calibration",
     "elevation_table",
+    "encode_packets",
     "organize_cloud",
     "ring_variance_calibrate",
     "ring_variance_defaults",
@@ -25,6 +30,7 @@ __all__ = [
     "sim_default_sensor",
     "sim_read_tum",
     "sim_write_tum",
+    "write_pcap",
 ]
 
 __version__: str
@@ -243,3 +249,45 @@ def sim_read_tum(
     path: os.PathLike[str] | str,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def sim_write_tum(path: os.PathLike[str] | str, timestamps: npt.ArrayLike, poses: npt.ArrayLike) -> None: ...
+
+@final
+class PacketDecoder:
+    """Streaming decoder: UDP payloads in, frames out."""
+
+    def __new__(cls, sensor: str = "VLP-16", calibration: Any = None) -> PacketDecoder: ...
+    def push(self, payload: bytes, timestamp: float = ...) -> list[Frame]: ...
+    def finish(self) -> list[Frame]: ...
+    @property
+    def sensor(self) -> str: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+
+@final
+class PcapFrames:
+    """Frames of a pcap / pcapng capture, decoded lazily."""
+
+    def __new__(
+        cls,
+        path: str | PathLike[str],
+        sensor: str = "auto",
+        port: int | None = None,
+        calibration: Any = None,
+    ) -> PcapFrames: ...
+    def __iter__(self) -> Iterator[Frame]: ...
+    def __next__(self) -> Frame: ...
+    @property
+    def sensor(self) -> str | None: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+
+def decode_scan(
+    packets: Sequence[bytes],
+    stamps: npt.ArrayLike | None = None,
+    sensor: str = "VLP-16",
+    calibration: Any = None,
+) -> Frame: ...
+def encode_packets(frame: Frame, sensor: str = "VLP-16", calibration: Any = None) -> list[bytes]: ...
+def write_pcap(
+    path: str | PathLike[str], frames: Iterable[Frame], sensor: str = "VLP-16", calibration: Any = None
+) -> int: ...
+def default_calibration(sensor: str = "VLP-16") -> dict[str, list[float]]: ...
