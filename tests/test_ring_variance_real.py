@@ -1,0 +1,37 @@
+"""The filter on every real VLP-16 capture of the shared data set (read with glassrs.open). There are
+no labels: the share of returns it flags is its false-alarm level on scenes without known glass."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from glassrs import Label, open
+from glassrs.detectors.ring_variance import RingVarianceDetector
+
+CONFIG: dict = {}
+
+CAPTURES = [
+    ("veloview_vlp16", "vlp-16-test-90deg-1-50-frames.pcap"),
+    ("vlp16_pcap_small", "rust-lidar-utils_velodyne_vlp16.pcap"),
+    ("vlp16_pcap_small", "ScanParser_my.pcap"),
+    ("vlp16_pcap_small", "gadomski_single.pcap"),
+    ("nebula_vlp16", "1673400471837873222"),
+]
+
+
+@pytest.mark.parametrize("folder, name", CAPTURES)
+def test_flag_share_on_real_captures(shared_data, folder, name):
+    path = shared_data(folder, name)
+    frames = list(open(path))
+    assert frames, path
+    dets = RingVarianceDetector(**CONFIG).detect_many(frames)
+    flagged = sum(int((d.labels == Label.BEHIND_GLASS).sum()) for d in dets)
+    returns = sum(int((d.labels != Label.NONE).sum()) for d in dets)
+    share = flagged / max(1, returns)
+    print(f"\n{folder}/{name}: {len(frames)} frames, {returns} returns, {100 * share:.2f} % flagged")
+    for d, f in zip(dets, frames, strict=True):
+        valid = np.isfinite(np.asarray(f.range))
+        assert (d.labels[~valid] == Label.NONE).all() and (d.labels[valid] != Label.NONE).all()
+        assert (d.range_m[valid] <= d.raw_range_m[valid]).all()
+    # measured with the default config: 3.3 %, 23.5 %, 0.0 %, 0.4 %, 20.6 % (docs/ring_variance.md)
+    assert share < 0.3
