@@ -10,6 +10,7 @@ __all__ = [
     "SimScene",
     "__version__",
     "sim_builtin_scenes",
+    "sim_default_depth_camera",
     "sim_default_physics",
     "sim_default_sensor",
     "sim_read_tum",
@@ -116,8 +117,18 @@ class SimScene:
         physics: dict[str, Any] | None = None,
         sensor_params: dict[str, Any] | None = None,
     ) -> tuple[list[Frame], dict[str, Any]]: ...
+    def simulate_depth(
+        self,
+        pose: npt.ArrayLike,
+        *,
+        camera: str = "640x480",
+        camera_params: dict[str, Any] | None = None,
+        seed: int = 0,
+        frame: int = 0,
+    ) -> dict[str, npt.NDArray[Any]]: ...
 
 def sim_builtin_scenes() -> list[str]: ...
+def sim_default_depth_camera(camera: str = "640x480") -> dict[str, Any]: ...
 def sim_default_physics() -> dict[str, Any]: ...
 def sim_default_sensor(sensor: str = "VLP-16") -> dict[str, Any]: ...
 def sim_read_tum(

@@ -27,9 +27,11 @@ from ._core import Frame
 from .errors import FormatError, InputError
 
 __all__ = [
+    "DepthImage",
     "Scene",
     "SceneBuilder",
     "Truth",
+    "default_depth_camera",
     "default_physics",
     "default_sensor",
     "list_scenes",
@@ -40,7 +42,7 @@ __all__ = [
     "write_tum",
 ]
 
-SENSORS = ("VLP-16", "RS-16")
+SENSORS = ("VLP-16", "RS-16", "UTM-30LX")
 
 _TRUTH_ARRAYS = (
     "labels",
@@ -68,6 +70,23 @@ def default_physics() -> dict[str, Any]:
 def default_sensor(sensor: str = "VLP-16") -> dict[str, Any]:
     """Default receiver parameters of a sensor (pass overrides as ``sensor_params={...}``)."""
     return dict(_core.sim_default_sensor(sensor))
+
+
+def default_depth_camera(camera: str = "640x480") -> dict[str, Any]:
+    """Default depth-camera parameters of a preset ("640x480" or "1280x720")."""
+    return dict(_core.sim_default_depth_camera(camera))
+
+
+@dataclass
+class DepthImage:
+    """A simulated depth image and its truth, all (H, W): ``depth_m`` measured (0 = hole),
+    ``true_depth_m`` of the first surface (glass included), ``background_depth_m`` of the first
+    non-glass surface, ``glass_mask`` 1 where the ray meets glass first."""
+
+    depth_m: npt.NDArray[np.float32]
+    true_depth_m: npt.NDArray[np.float32]
+    background_depth_m: npt.NDArray[np.float32]
+    glass_mask: npt.NDArray[np.uint8]
 
 
 @dataclass
@@ -214,7 +233,8 @@ class Scene:
 
         ``poses``: None (the scene's default trajectory, ``frames`` long, default 1), an
         (N, 4, 4) array of sensor → world matrices, or (N, 7) rows ``tx ty tz qx qy qz qw``.
-        ``timestamps`` (N,) default to i / 10 Hz. ``return_mode``: "strongest", "last" or "dual".
+        ``sensor``: "VLP-16", "RS-16" or "UTM-30LX" (a 2-D scanner: one-ring frames).
+        ``timestamps`` (N,) default to i / the rotation rate. ``return_mode``: "strongest", "last" or "dual".
         The same ``seed`` gives the same frames, whatever the thread count.
         """
         if poses is None:
@@ -243,6 +263,22 @@ class Scene:
             sensor_params=sensor_params,
         )
         return list(fr), Truth._from_core(d, self.name)
+
+    def simulate_depth(
+        self,
+        pose: npt.ArrayLike,
+        camera: str = "640x480",
+        seed: int = 0,
+        *,
+        camera_params: dict[str, Any] | None = None,
+        frame: int = 0,
+    ) -> DepthImage:
+        """Render a D435-like depth image from ``pose`` ((4, 4) camera → world, ROS axes with x
+        along the optical axis, or (7,) ``tx ty tz qx qy qz qw``)."""
+        d = self._core.simulate_depth(
+            pose, camera=camera, camera_params=camera_params, seed=int(seed), frame=int(frame)
+        )
+        return DepthImage(**d)
 
     def __repr__(self) -> str:
         return f"Scene({self.name!r}, panes={self.pane_count})"

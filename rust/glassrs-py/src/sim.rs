@@ -2,6 +2,7 @@
 //! ground truth, trajectories. No algorithm lives here.
 
 use glassrs_core::frame::Pose;
+use glassrs_core::sim::depth::{self, DepthCamera};
 use glassrs_core::sim::{self, file, lidar, scenes, trajectory, GlassPhysics, LidarModel, ReturnMode, Scene};
 use numpy::ndarray::{Array, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn, PyUntypedArrayMethods};
@@ -18,6 +19,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim_default_physics, m)?)?;
     m.add_function(wrap_pyfunction!(sim_default_sensor, m)?)?;
     m.add_function(wrap_pyfunction!(sim_read_tum, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_default_depth_camera, m)?)?;
     m.add_function(wrap_pyfunction!(sim_write_tum, m)?)?;
     Ok(())
 }
@@ -250,6 +252,42 @@ impl PySimScene {
         Ok((list, d))
     }
 
+    /// Render a depth image (RealSense D435-like) from one pose ((4, 4) or (7,)). `camera`:
+    /// "640x480" (fx = fy = 615) or "1280x720" (the ClearGrasp D435 intrinsics); `camera_params`:
+    /// a dict overriding `sim_default_depth_camera(camera)`. Returns a dict of (H, W) arrays:
+    /// depth_m (0 = hole), true_depth_m, background_depth_m (float32), glass_mask (uint8).
+    #[pyo3(signature = (pose, *, camera="640x480", camera_params=None, seed=0, frame=0))]
+    fn simulate_depth<'py>(
+        &self,
+        py: Python<'py>,
+        pose: &Bound<'py, PyAny>,
+        camera: &str,
+        camera_params: Option<&Bound<'py, PyAny>>,
+        seed: u64,
+        frame: u64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let base = depth_preset(camera)?;
+        let cam: DepthCamera = with_overrides(py, &base, camera_params, "camera_params")?;
+        let a = array_of::<f64>(pose, "pose", "float64")?;
+        let shape = a.shape().to_vec();
+        let v = to_vec(&a.as_array());
+        let poses_arr = match shape.as_slice() {
+            [4, 4] => Array::from_shape_vec(IxDyn(&[1, 4, 4]), v).expect("shape"),
+            [7] => Array::from_shape_vec(IxDyn(&[1, 7]), v).expect("shape"),
+            _ => return Err(input_error("pose", "shape (4, 4) or (7,)", format!("{shape:?}"))),
+        };
+        let p = poses_from_py(poses_arr.into_pyarray(py).as_any())?[0];
+        let scene = &self.inner;
+        let o = py.detach(|| depth::simulate_depth(scene, &cam, &p, seed, frame)).py_err()?;
+        let (h, w) = (o.height, o.width);
+        let d = PyDict::new(py);
+        d.set_item("depth_m", arr(py, o.depth_m, &[h, w]))?;
+        d.set_item("true_depth_m", arr(py, o.true_depth_m, &[h, w]))?;
+        d.set_item("background_depth_m", arr(py, o.background_depth_m, &[h, w]))?;
+        d.set_item("glass_mask", arr(py, o.glass_mask, &[h, w]))?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "SimScene(name={:?}, objects={}, panes={})",
@@ -319,4 +357,19 @@ fn sim_write_tum(
         return Err(input_error("timestamps", format!("{} values (one per pose)", p.len()), t.len()));
     }
     trajectory::Trajectory { timestamps: t, poses: p }.write_tum(&path).py_err()
+}
+
+fn depth_preset(name: &str) -> PyResult<DepthCamera> {
+    match name {
+        "640x480" => Ok(DepthCamera::default()),
+        "1280x720" => Ok(DepthCamera::d435_1280()),
+        _ => Err(input_error("camera", "\"640x480\" or \"1280x720\"", format!("{name:?}"))),
+    }
+}
+
+/// The default depth-camera parameters of a preset ("640x480" or "1280x720").
+#[pyfunction]
+#[pyo3(signature = (camera="640x480"))]
+fn sim_default_depth_camera(py: Python<'_>, camera: &str) -> PyResult<Py<PyAny>> {
+    dict_of(py, &depth_preset(camera)?)
 }

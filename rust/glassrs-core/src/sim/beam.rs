@@ -48,9 +48,8 @@ struct Raw {
     range: f64,
     /// amplitude before speckle
     amp: f64,
-    /// range-compensated strength (ρ·cosθ·T²) for the intensity; NaN = use `fixed_intensity`
+    /// range-compensated strength (ρ·cosθ·T² for a Lambertian surface) for the intensity
     strength: f64,
-    fixed_intensity: f64,
     sigma: f64,
     label: Label,
     pane_id: i16,
@@ -83,15 +82,9 @@ impl BeamContext<'_> {
         let ph = self.physics;
         let sm = self.sensor;
         let max_t = sm.max_range_m * 1.05 + 1.0;
-        let mut raws = [Raw {
-            range: 0.0,
-            amp: 0.0,
-            strength: 0.0,
-            fixed_intensity: 0.0,
-            sigma: 0.0,
-            label: Label::None,
-            pane_id: -1,
-        }; MAX_ECHOES];
+        let mut raws =
+            [Raw { range: 0.0, amp: 0.0, strength: 0.0, sigma: 0.0, label: Label::None, pane_id: -1 };
+                MAX_ECHOES];
         let mut nraw = 0usize;
         let mut push = |raws: &mut [Raw; MAX_ECHOES], r: Raw| {
             if nraw < MAX_ECHOES {
@@ -115,10 +108,10 @@ impl BeamContext<'_> {
             let r = t + dt;
             let ob = &self.tracer.objects[object];
             let cos_t = (-dot(dir, normal)).clamp(0.0, 1.0);
-            let theta = cos_t.acos();
-            let theta_deg = theta.to_degrees();
             match ob.material {
                 MaterialKind::Glass => {
+                    let theta = cos_t.acos();
+                    let theta_deg = theta.to_degrees();
                     if first_pane.is_none() {
                         first_pane = Some((ob.pane_id, r));
                     }
@@ -127,15 +120,14 @@ impl BeamContext<'_> {
                     if theta_deg <= vis {
                         // specular return from the sheet, peaked at the normal
                         let x = theta_deg / vis.max(1e-9);
-                        let inten = ph.glass_peak_intensity * (1.0 - ph.glass_peak_falloff * x * x) * t2;
+                        let strength = ph.glass_peak_gain * (1.0 - ph.glass_peak_falloff * x * x) * t2;
                         let q = sm.ref_range_m / r.max(1e-3);
                         push(
                             &mut raws,
                             Raw {
                                 range: rr,
-                                amp: inten / sm.intensity_white.max(1e-9) * q * q,
-                                strength: f64::NAN,
-                                fixed_intensity: inten,
+                                amp: strength * q * q,
+                                strength,
                                 sigma: ph.glass_sigma(r, theta_deg),
                                 label: Label::Glass,
                                 pane_id: ob.pane_id,
@@ -150,7 +142,6 @@ impl BeamContext<'_> {
                                 range: rr,
                                 amp: a,
                                 strength: s,
-                                fixed_intensity: 0.0,
                                 sigma: sm.range_sigma(a),
                                 label: Label::Glass,
                                 pane_id: ob.pane_id,
@@ -176,7 +167,6 @@ impl BeamContext<'_> {
                                         range: gr + bias,
                                         amp: a,
                                         strength: s,
-                                        fixed_intensity: 0.0,
                                         sigma: sm.range_sigma(a),
                                         label: Label::Reflection,
                                         pane_id: -1,
@@ -195,11 +185,9 @@ impl BeamContext<'_> {
                 MaterialKind::Opaque | MaterialKind::Metal => {
                     true_range = r;
                     let mut s = ob.reflectivity * cos_t * t2;
-                    if ob.material == MaterialKind::Metal && ph.metal_peak_intensity > 0.0 {
-                        let z = theta_deg / ph.metal_lobe_deg;
-                        s += ph.metal_peak_intensity / sm.intensity_white.max(1e-9)
-                            * (-0.5 * z * z).exp()
-                            * t2;
+                    if ob.material == MaterialKind::Metal && ph.metal_peak_gain > 0.0 {
+                        let z = cos_t.acos().to_degrees() / ph.metal_lobe_deg;
+                        s += ph.metal_peak_gain * (-0.5 * z * z).exp() * t2;
                     }
                     let q = sm.ref_range_m / r.max(1e-3);
                     let a = s * q * q;
@@ -209,7 +197,6 @@ impl BeamContext<'_> {
                             range: r + bias,
                             amp: a,
                             strength: s,
-                            fixed_intensity: 0.0,
                             sigma: sm.range_sigma(a),
                             label: if first_pane.is_some() { Label::BehindGlass } else { Label::Opaque },
                             pane_id: -1,
@@ -231,7 +218,14 @@ impl BeamContext<'_> {
             [Echo { range: 0.0, intensity: 0.0, amplitude: 0.0, label: Label::None, pane_id: -1 };
                 MAX_ECHOES];
         let mut ne = 0usize;
-        raws[..nraw].sort_by(|a, b| a.range.total_cmp(&b.range));
+        // insertion sort by range (a handful of echoes)
+        for i in 1..nraw {
+            let mut j = i;
+            while j > 0 && raws[j - 1].range > raws[j].range {
+                raws.swap(j - 1, j);
+                j -= 1;
+            }
+        }
         for raw in &raws[..nraw] {
             let sp = (sm.speckle_sigma * rng.normal() - 0.5 * sm.speckle_sigma * sm.speckle_sigma).exp();
             let noise = rng.normal();
@@ -240,11 +234,7 @@ impl BeamContext<'_> {
                 continue;
             }
             let range = raw.range + raw.sigma * noise;
-            let inten = if raw.strength.is_nan() {
-                raw.fixed_intensity.clamp(0.0, sm.intensity_max)
-            } else {
-                sm.intensity(raw.strength * sp, raw.range)
-            };
+            let inten = sm.intensity(raw.strength * sp, raw.range);
             let e = Echo { range, intensity: inten, amplitude: a, label: raw.label, pane_id: raw.pane_id };
             if ne > 0 && (range - echoes[ne - 1].range).abs() < sm.echo_merge_m {
                 // one pulse: amplitude-weighted range, the label of the dominant part

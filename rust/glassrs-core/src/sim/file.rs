@@ -41,7 +41,44 @@ pub fn scene_from_toml(text: &str) -> Result<Scene> {
             Error::Format(full)
         }
     })?;
-    Scene::from_spec(&spec)
+    Scene::from_spec(&spec).map_err(|e| match e {
+        Error::Input(m) => Error::Input(with_line(text, &m)),
+        other => other,
+    })
+}
+
+/// Prefix a value error `object[i]: field…` with the line of that field in the TOML text (the
+/// i-th `[[object]]` table; the key's own line when it is written there).
+fn with_line(text: &str, msg: &str) -> String {
+    let line = (|| {
+        let rest = msg.strip_prefix("object[")?;
+        let (idx, rest) = rest.split_once("]: ")?;
+        let idx: usize = idx.parse().ok()?;
+        let key: String = rest.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
+        let lines: Vec<&str> = text.lines().collect();
+        let headers: Vec<usize> = lines
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.trim_start().starts_with("[[object]]"))
+            .map(|(i, _)| i)
+            .collect();
+        let start = *headers.get(idx)?;
+        let end = lines
+            .iter()
+            .enumerate()
+            .skip(start + 1)
+            .find(|(_, l)| l.trim_start().starts_with('['))
+            .map_or(lines.len(), |(i, _)| i);
+        let found = (start + 1..end).find(|&i| {
+            let l = lines[i].trim_start();
+            l.strip_prefix(key.as_str()).is_some_and(|r| r.trim_start().starts_with('='))
+        });
+        Some(found.unwrap_or(start) + 1)
+    })();
+    match line {
+        Some(l) => format!("scene file, line {l}: {msg}"),
+        None => format!("scene file: {msg}"),
+    }
 }
 
 /// Parse a JSON scene (the same fields; objects under `"object"`).

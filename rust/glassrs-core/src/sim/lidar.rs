@@ -56,6 +56,9 @@ pub struct LidarModel {
     /// Receiver model: noise, detection, intensity scale, range window.
     pub sensor: SensorModel,
     pub return_mode: ReturnMode,
+    /// A scanner with a limited field of view: (ROS azimuth of the first column, degrees;
+    /// number of columns). None = a full rotation starting at azimuth 0.
+    pub field_of_view: Option<(f64, usize)>,
 }
 
 impl LidarModel {
@@ -76,6 +79,7 @@ impl LidarModel {
             clockwise: true,
             sensor: SensorModel::default(),
             return_mode: ReturnMode::Strongest,
+            field_of_view: None,
         }
     }
 
@@ -97,6 +101,7 @@ impl LidarModel {
             clockwise: true,
             sensor,
             return_mode: ReturnMode::Strongest,
+            field_of_view: None,
         }
     }
 
@@ -107,7 +112,8 @@ impl LidarModel {
         match k.as_str() {
             "vlp16" => Ok(LidarModel::vlp16()),
             "rs16" | "rslidar16" => Ok(LidarModel::rs16()),
-            _ => Err(Error::input("sensor", "\"VLP-16\" or \"RS-16\"", format!("{name:?}"))),
+            "utm30lx" | "hokuyo" | "hokuyoutm30lx" => Ok(LidarModel::utm30lx()),
+            _ => Err(Error::input("sensor", "\"VLP-16\", \"RS-16\" or \"UTM-30LX\"", format!("{name:?}"))),
         }
     }
 
@@ -116,9 +122,17 @@ impl LidarModel {
         360.0 * self.rotation_hz * self.firing_period_s
     }
 
-    /// Columns of one full rotation.
+    /// Columns of one frame: a full rotation, or the field of view.
     pub fn columns(&self) -> usize {
-        (1.0 / (self.rotation_hz * self.firing_period_s)).floor() as usize
+        match self.field_of_view {
+            Some((_, n)) => n,
+            None => (1.0 / (self.rotation_hz * self.firing_period_s)).floor() as usize,
+        }
+    }
+
+    /// ROS azimuth of column 0, degrees.
+    pub fn start_azimuth_deg(&self) -> f64 {
+        self.field_of_view.map_or(0.0, |(a, _)| a)
     }
 
     /// Check the model's values; errors name the field.
@@ -159,6 +173,15 @@ impl LidarModel {
         let c = 1.0 / (self.rotation_hz * self.firing_period_s);
         if !(1.0..=1_000_000.0).contains(&c) {
             return Err(Error::input("rotation_hz × firing_period_s", "1 to 10⁶ columns per rotation", c));
+        }
+        if let Some((a, n)) = self.field_of_view {
+            if !a.is_finite() || n == 0 || n as f64 > c + 1.0 {
+                return Err(Error::input(
+                    "field_of_view",
+                    format!("a finite start azimuth and 1..={} columns", c.floor() + 1.0),
+                    format!("({a}, {n})"),
+                ));
+            }
         }
         self.sensor.validate()
     }
@@ -233,6 +256,60 @@ fn rot(p: &Pose, v: [f64; 3]) -> [f64; 3] {
     [w.x, w.y, w.z]
 }
 
+/// One reported echo of a beam, as the frame stores it.
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    range: f32,
+    intensity: f32,
+    label: u8,
+    return_type: u8,
+}
+
+/// What the frame keeps of one beam: up to two layers, the geometry truth, the direction.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    layers: [Slot; 2],
+    glass_range: f32,
+    true_range: f32,
+    pane_id: i16,
+    dir: [f32; 3],
+}
+
+impl Cell {
+    fn of(b: &BeamResult, mode: ReturnMode, ds: [f64; 3]) -> Cell {
+        let slot = |e: Option<Echo>, rt: u8| match e {
+            Some(e) => Slot {
+                range: e.range as f32,
+                intensity: e.intensity as f32,
+                label: e.label as u8,
+                return_type: rt,
+            },
+            None => Slot::default(),
+        };
+        let layers = match mode {
+            ReturnMode::Strongest => [slot(b.strongest, return_type::STRONGEST), Slot::default()],
+            ReturnMode::Last => [slot(b.last, return_type::LAST), Slot::default()],
+            ReturnMode::Dual => {
+                if matches!((b.strongest, b.last), (Some(s), Some(l)) if s == l) {
+                    [
+                        slot(b.strongest, return_type::STRONGEST_AND_LAST),
+                        slot(b.second, return_type::SECOND_STRONGEST),
+                    ]
+                } else {
+                    [slot(b.strongest, return_type::STRONGEST), slot(b.last, return_type::LAST)]
+                }
+            }
+        };
+        Cell {
+            layers,
+            glass_range: b.glass_range as f32,
+            true_range: b.true_range as f32,
+            pane_id: b.pane_id,
+            dir: [ds[0] as f32, ds[1] as f32, ds[2] as f32],
+        }
+    }
+}
+
 /// One simulated frame and its truth (frame-local arrays, rings × columns).
 pub struct FrameOutput {
     pub frame: Frame,
@@ -282,6 +359,7 @@ pub fn simulate_frame(
         .collect();
     let margin = (0.5 + 360.0 * model.rotation_hz * fire_span + step).to_radians();
     let (offs, items) = column_candidates(tracer, origin, &lo_hi, margin);
+    let az_sc: Vec<(f64, f64)> = az_col.iter().map(|a| a.to_radians().sin_cos()).collect();
     let all: Vec<u32> = (0..tracer.objects.len() as u32).collect();
     let ctx = BeamContext { tracer, physics, sensor: &model.sensor, all: &all };
     let dual = model.return_mode == ReturnMode::Dual;
@@ -293,18 +371,23 @@ pub fn simulate_frame(
     frame.pose = Some(*pose);
     let n = rings * cols;
     // trace ring by ring in parallel; each ring fills its own row
-    let rows: Vec<Vec<BeamResult>> = (0..rings)
+    let mode = model.return_mode;
+    // trace ring by ring in parallel; each beam is reduced at once to what the frame keeps
+    let rows: Vec<Vec<Cell>> = (0..rings)
         .into_par_iter()
         .map(|ring| {
-            let el = model.elevation_deg[ring];
-            let daz = laser_az(ring);
+            let (se, ce) = model.elevation_deg[ring].to_radians().sin_cos();
+            let (sd, cd) = laser_az(ring).to_radians().sin_cos();
             (0..cols)
                 .map(|c| {
-                    let ds = dir_s(az_col[c] + daz, el);
+                    // sin/cos of (column azimuth + laser offset) by the addition formulas
+                    let (sa, ca) = az_sc[c];
+                    let (s, co) = (sa * cd + ca * sd, ca * cd - sa * sd);
+                    let ds = [ce * co, ce * s, se];
                     let dw = rot(pose, ds);
                     let cands = &items[offs[c] as usize..offs[c + 1] as usize];
                     let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
-                    ctx.trace(origin, dw, cands, &mut rng)
+                    Cell::of(&ctx.trace(origin, dw, cands, &mut rng), mode, ds)
                 })
                 .collect()
         })
@@ -315,53 +398,27 @@ pub fn simulate_frame(
     let mut pane = vec![-1i16; n];
     let mut labels2 = if dual { Some(vec![0u8; n]) } else { None };
     for (ring, row) in rows.iter().enumerate() {
-        let el = model.elevation_deg[ring];
-        let daz = laser_az(ring);
         let toff = model.fire_slot[ring] as f64 * model.laser_dt_s;
-        for (c, b) in row.iter().enumerate() {
+        for (c, cell) in row.iter().enumerate() {
             let i = ring * cols + c;
-            glass_range[i] = b.glass_range as f32;
-            true_range[i] = b.true_range as f32;
-            pane[i] = b.pane_id;
-            let ds = dir_s(az_col[c] + daz, el);
+            glass_range[i] = cell.glass_range;
+            true_range[i] = cell.true_range;
+            pane[i] = cell.pane_id;
+            labels[i] = cell.layers[0].label;
+            if let Some(l2) = labels2.as_mut() {
+                l2[i] = cell.layers[1].label;
+            }
             let t = (c as f64 * model.firing_period_s + toff) as f32;
-            let mut put = |layer: usize, e: Option<Echo>, rt: u8| {
+            for (layer, e) in cell.layers.iter().enumerate().take(layers) {
                 let k = layer * n + i;
                 frame.time_offset[k] = t;
-                if let Some(e) = e {
-                    frame.range[k] = e.range as f32;
-                    frame.intensity[k] = e.intensity as f32;
-                    frame.x[k] = (e.range * ds[0]) as f32;
-                    frame.y[k] = (e.range * ds[1]) as f32;
-                    frame.z[k] = (e.range * ds[2]) as f32;
-                    frame.return_type[k] = rt;
-                }
-            };
-            match model.return_mode {
-                ReturnMode::Strongest => {
-                    put(0, b.strongest, return_type::STRONGEST);
-                    labels[i] = b.strongest.map_or(Label::None, |e| e.label) as u8;
-                }
-                ReturnMode::Last => {
-                    put(0, b.last, return_type::LAST);
-                    labels[i] = b.last.map_or(Label::None, |e| e.label) as u8;
-                }
-                ReturnMode::Dual => {
-                    let same = matches!((b.strongest, b.last), (Some(s), Some(l)) if s == l);
-                    if same {
-                        put(0, b.strongest, return_type::STRONGEST_AND_LAST);
-                        put(1, b.second, return_type::SECOND_STRONGEST);
-                        if let Some(l2) = labels2.as_mut() {
-                            l2[i] = b.second.map_or(Label::None, |e| e.label) as u8;
-                        }
-                    } else {
-                        put(0, b.strongest, return_type::STRONGEST);
-                        put(1, b.last, return_type::LAST);
-                        if let Some(l2) = labels2.as_mut() {
-                            l2[i] = b.last.map_or(Label::None, |e| e.label) as u8;
-                        }
-                    }
-                    labels[i] = b.strongest.map_or(Label::None, |e| e.label) as u8;
+                if e.label != Label::None as u8 {
+                    frame.range[k] = e.range;
+                    frame.intensity[k] = e.intensity;
+                    frame.x[k] = e.range * cell.dir[0];
+                    frame.y[k] = e.range * cell.dir[1];
+                    frame.z[k] = e.range * cell.dir[2];
+                    frame.return_type[k] = e.return_type;
                 }
             }
         }
@@ -423,7 +480,8 @@ pub fn simulate(
     }
     let mut frames = Vec::with_capacity(poses.len());
     for (fi, (pose, &ts)) in poses.iter().zip(timestamps).enumerate() {
-        let out = simulate_frame(&tracer, model, physics, pose, ts, 0.0, seed, fi as u64)?;
+        let out =
+            simulate_frame(&tracer, model, physics, pose, ts, model.start_azimuth_deg(), seed, fi as u64)?;
         let n = rings * cols;
         truth.labels.extend_from_slice(&out.labels);
         truth.range_m.extend_from_slice(&out.frame.range[..n]);

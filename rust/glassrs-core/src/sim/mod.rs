@@ -12,11 +12,13 @@
 //! gives the same frames for the same seed whatever the thread count.
 
 pub mod beam;
+pub mod depth;
 pub mod file;
 pub mod lidar;
 pub mod physics;
 pub mod raycast;
 pub mod rng;
+pub mod scanner2d;
 pub mod scene;
 pub mod scenes;
 pub mod trajectory;

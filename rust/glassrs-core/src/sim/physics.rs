@@ -27,9 +27,10 @@ pub struct GlassPhysics {
     pub glass_sigma_per_m: f64,
     pub glass_sigma_per_deg: f64,
     pub glass_sigma_m: f64,
-    /// Reported intensity of a specular glass return at exact normal incidence (sensor scale;
-    /// far above white paper ≈ 100, in the retro-reflector band 101–255 of the VLP-16).
-    pub glass_peak_intensity: f64,
+    /// Strength of a specular glass return at exact normal incidence, as a multiple of a white
+    /// Lambertian target's (2.5: 250 on the VLP-16 scale, far above white paper ≈ 100, in its
+    /// retro-reflector band 101–255).
+    pub glass_peak_gain: f64,
     /// Fractional drop of the specular intensity from the normal to the edge of the cone:
     /// I = peak·(1 − falloff·(θ/θ_vis)²).
     pub glass_peak_falloff: f64,
@@ -42,12 +43,14 @@ pub struct GlassPhysics {
     /// Diffuse backscatter reflectivity of a glass face (clean float glass: ~0.2 %): the weak
     /// off-normal glass echo that competes with the attenuated echo from behind.
     pub glass_diffuse_reflectivity: f64,
-    /// Trace specular ghosts: the beam mirrored about the glass plane returning from elsewhere.
+    /// Trace specular ghosts: the beam mirrored about the glass plane returning from elsewhere
+    /// (off by default: one more ray cast against every object per glass hit).
     pub ghosts: bool,
-    /// Specular lobe of metal (frames, pillars): peak intensity added at normal incidence, and the
-    /// lobe's angular width (Gaussian σ, degrees). Metal is bright at many angles because curved
-    /// or bent metal shows some facet near the normal.
-    pub metal_peak_intensity: f64,
+    /// Specular lobe of metal (frames, pillars): peak strength added at normal incidence (a
+    /// multiple of a white Lambertian target's), and the lobe's angular width (Gaussian σ,
+    /// degrees). Metal is bright at many angles because curved or bent metal shows some facet
+    /// near the normal.
+    pub metal_peak_gain: f64,
     pub metal_lobe_deg: f64,
 }
 
@@ -62,13 +65,13 @@ impl Default for GlassPhysics {
             glass_sigma_per_m: 0.00135,
             glass_sigma_per_deg: 0.0015,
             glass_sigma_m: 0.00105,
-            glass_peak_intensity: 250.0,
+            glass_peak_gain: 2.5,
             glass_peak_falloff: 0.6,
             refractive_index: 1.52,
             internal_transmittance: 0.8,
             glass_diffuse_reflectivity: 0.002,
-            ghosts: true,
-            metal_peak_intensity: 160.0,
+            ghosts: false,
+            metal_peak_gain: 1.6,
             metal_lobe_deg: 8.0,
         }
     }
@@ -131,9 +134,9 @@ impl GlassPhysics {
             ("glass_sigma_per_m", self.glass_sigma_per_m),
             ("glass_sigma_per_deg", self.glass_sigma_per_deg),
             ("glass_sigma_m", self.glass_sigma_m),
-            ("glass_peak_intensity", self.glass_peak_intensity),
+            ("glass_peak_gain", self.glass_peak_gain),
             ("glass_diffuse_reflectivity", self.glass_diffuse_reflectivity),
-            ("metal_peak_intensity", self.metal_peak_intensity),
+            ("metal_peak_gain", self.metal_peak_gain),
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -238,7 +241,12 @@ impl SensorModel {
     /// Range noise σ (m) of an echo of amplitude `a`.
     #[inline]
     pub fn range_sigma(&self, a: f64) -> f64 {
-        let j = self.jitter_m * a.max(1e-12).powf(-self.jitter_exponent);
+        let a = a.max(1e-12);
+        let j = if self.jitter_exponent == 0.5 {
+            self.jitter_m / a.sqrt()
+        } else {
+            self.jitter_m * a.powf(-self.jitter_exponent)
+        };
         (self.range_noise_m * self.range_noise_m + j * j).sqrt()
     }
 

@@ -22,13 +22,8 @@ macro_rules! checked_f64 {
         pub struct $name(pub f64);
         impl<'de> Deserialize<'de> for $name {
             fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-                let v = f64::deserialize(d)?;
-                let ok: fn(f64) -> bool = $ok;
-                if ok(v) {
-                    Ok($name(v))
-                } else {
-                    Err(serde::de::Error::custom(format!(concat!("expected ", $want, ", got {}"), v)))
-                }
+                // checked by `check` when the object is compiled, where the field is named
+                Ok($name(f64::deserialize(d)?))
             }
         }
         impl $name {
