@@ -74,11 +74,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _write_capture(path: Path, frames: list, sensor: str) -> None:
-    try:
-        from ..sensors import write_pcap  # type: ignore[attr-defined]
-    except ImportError as e:
-        raise InputError(
-            "--out: writing a pcap needs the packet encoder (glassrs.sensors.write_pcap), "
-            "which this build lacks; use --truth alone"
-        ) from e
+    from ..sensors import write_pcap
+
     write_pcap(path, frames, sensor)

@@ -19,7 +19,7 @@ pub struct Echo {
     pub range: f64,
     /// Reported intensity on the sensor's scale.
     pub intensity: f64,
-    /// Received amplitude (relative, speckle included); decides "strongest".
+    /// Received amplitude (relative, speckle included).
     pub amplitude: f64,
     pub label: Label,
     /// Pane the echo comes from (GLASS), or −1.
@@ -268,12 +268,13 @@ impl BeamContext<'_> {
             }
         }
         let kept = &kept[..nk];
-        let strongest_i = (0..nk).max_by(|&a, &b| kept[a].amplitude.total_cmp(&kept[b].amplitude));
+        // "strongest" as the sensor reports it: the highest intensity byte (what a dual-return
+        // packet's block order encodes), the nearer echo on a tie (VLP-16 convention)
+        let stronger =
+            |a: &Echo, b: &Echo| a.intensity.total_cmp(&b.intensity).then(b.range.total_cmp(&a.range));
+        let strongest_i = (0..nk).max_by(|&a, &b| stronger(&kept[a], &kept[b]));
         let second = strongest_i.and_then(|s| {
-            (0..nk)
-                .filter(|&i| i != s)
-                .max_by(|&a, &b| kept[a].amplitude.total_cmp(&kept[b].amplitude))
-                .map(|i| kept[i])
+            (0..nk).filter(|&i| i != s).max_by(|&a, &b| stronger(&kept[a], &kept[b])).map(|i| kept[i])
         });
         BeamResult {
             strongest: strongest_i.map(|i| kept[i]),
