@@ -254,20 +254,19 @@ impl BeamContext<'_> {
             }
         }
         // range window and quantisation
-        let mut kept = [echoes[0]; MAX_ECHOES];
         let mut nk = 0;
-        for e in &echoes[..ne] {
+        for j in 0..ne {
+            let mut e = echoes[j];
             if e.range >= sm.min_range_m && e.range <= sm.max_range_m {
-                let mut e = *e;
                 if sm.range_resolution_m > 0.0 {
                     e.range = (e.range / sm.range_resolution_m).round() * sm.range_resolution_m;
                 }
                 e.intensity = e.intensity.round();
-                kept[nk] = e;
+                echoes[nk] = e;
                 nk += 1;
             }
         }
-        let kept = &kept[..nk];
+        let kept = &echoes[..nk];
         // "strongest" as the sensor reports it: the highest intensity byte (what a dual-return
         // packet's block order encodes), the nearer echo on a tie (VLP-16 convention)
         let stronger =

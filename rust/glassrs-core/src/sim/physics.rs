@@ -242,12 +242,12 @@ impl SensorModel {
     #[inline]
     pub fn range_sigma(&self, a: f64) -> f64 {
         let a = a.max(1e-12);
-        let j = if self.jitter_exponent == 0.5 {
-            self.jitter_m / a.sqrt()
+        let j2 = if self.jitter_exponent == 0.5 {
+            self.jitter_m * self.jitter_m / a
         } else {
-            self.jitter_m * a.powf(-self.jitter_exponent)
+            (self.jitter_m * a.powf(-self.jitter_exponent)).powi(2)
         };
-        (self.range_noise_m * self.range_noise_m + j * j).sqrt()
+        (self.range_noise_m * self.range_noise_m + j2).sqrt()
     }
 
     /// Reported intensity of an echo whose range-compensated strength is `s` (= A·(r/r_ref)²,

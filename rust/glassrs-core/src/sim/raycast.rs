@@ -201,7 +201,8 @@ impl Tracer {
             let mut t0 = 0.0f32;
             let mut t1 = best;
             let mut miss = false;
-            for k in 0..3 {
+            // z first: it rejects floor and ceiling slabs at once
+            for k in [2, 0, 1] {
                 let a = (ob.min[k] - o[k]) * inv[k];
                 let b = (ob.max[k] - o[k]) * inv[k];
                 let (lo, hi) = if a < b { (a, b) } else { (b, a) };
@@ -308,7 +309,7 @@ fn slab_hit(
     let mut t0 = f32::NEG_INFINITY;
     let mut t1 = f32::INFINITY;
     let (mut k0, mut k1) = (0usize, 0usize);
-    for k in 0..3 {
+    for k in [2, 0, 1] {
         if d[k] == 0.0 {
             if o[k] < mn[k] || o[k] > mx[k] {
                 return None;
