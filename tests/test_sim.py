@@ -133,6 +133,9 @@ def test_poses_as_tum_rows_and_matrices_agree(tmp_path):
     a = s.simulate("VLP-16", poses=m[None], seed=3)[1]
     b = s.simulate("VLP-16", poses=np.array([[0.5, -0.2, 0.9, *q]]), seed=3)[1]
     np.testing.assert_allclose(np.nan_to_num(a.true_range_m), np.nan_to_num(b.true_range_m), atol=1e-4)
+    c = s.simulate("VLP-16", poses=np.array([[2.5, 0.5, -0.2, 0.9, *q]]), seed=3)[1]
+    np.testing.assert_array_equal(c.timestamp_s, [2.5])
+    np.testing.assert_allclose(np.nan_to_num(c.true_range_m), np.nan_to_num(b.true_range_m), atol=1e-4)
     p = tmp_path / "traj.txt"
     sim.write_tum(p, [0.25], m[None])
     t, poses = sim.read_tum(p)

@@ -232,7 +232,8 @@ class Scene:
         """Simulate LiDAR frames with ground truth.
 
         ``poses``: None (the scene's default trajectory, ``frames`` long, default 1), an
-        (N, 4, 4) array of sensor → world matrices, or (N, 7) rows ``tx ty tz qx qy qz qw``.
+        (N, 4, 4) array of sensor → world matrices, (N, 7) rows ``tx ty tz qx qy qz qw`` or
+        (N, 8) TUM rows ``t tx ty tz qx qy qz qw`` (their times become the timestamps).
         ``sensor``: "VLP-16", "RS-16" or "UTM-30LX" (a 2-D scanner: one-ring frames).
         ``timestamps`` (N,) default to i / the rotation rate. ``return_mode``: "strongest", "last" or "dual".
         The same ``seed`` gives the same frames, whatever the thread count.
@@ -247,6 +248,10 @@ class Scene:
             poses = pz
         else:
             poses = np.asarray(poses, dtype=np.float64)
+            if poses.ndim == 2 and poses.shape[1] == 8:  # TUM rows t tx ty tz qx qy qz qw
+                if timestamps is None:
+                    timestamps = poses[:, 0].copy()
+                poses = poses[:, 1:]
             if frames is not None and poses.ndim >= 1 and int(frames) != poses.shape[0]:
                 raise InputError(
                     f"frames: expected {poses.shape[0]} (the number of poses) or None, got {frames}"
