@@ -8,6 +8,8 @@ import glassrs.sim as sim
 import numpy as np
 import pytest
 from glassrs.cli import main
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 @pytest.mark.parametrize("sensor", ["VLP-16", "RS-16"])
@@ -126,3 +128,50 @@ def test_depth_camera_holes_and_noise():
     assert abs(np.std(err) - 1.55**2 * 0.08 / (615 * 0.05)) < 0.001
     with pytest.raises(glassrs.InputError, match="camera"):
         b.build().simulate_depth(np.eye(4), camera="4k")
+
+
+def test_builder_names_non_finite_values():
+    with pytest.raises(glassrs.InputError, match=r"object\[0\]\.size\[2\]"):
+        sim.SceneBuilder().box([0, 0, 0], [1, 1, float("nan")]).build()
+
+
+_TOKENS = [
+    "[[object]]\n",
+    'kind = "box"\n',
+    'kind = "pane"\n',
+    'kind = "wall"\n',
+    'kind = "cylinder"\n',
+    'kind = "curved_pane"\n',
+    "center = [1, 0, 0.5]\n",
+    "center = [1, 0]\n",
+    "size = [1, 1, 1]\n",
+    "size = [-1, 1e308, 0]\n",
+    "from = [0, 0]\n",
+    "to = [1, 0]\n",
+    "to = [0, 0]\n",
+    "height = 2\n",
+    "height = -2\n",
+    "radius = 0.1\n",
+    "glazing = 2\n",
+    "glazing = 300\n",
+    "segments = 0\n",
+    "start_deg = 0\nend_deg = 90\n",
+    'material = "glass"\n',
+    "reflectivity = 1.5\n",
+    "nan = nan\n",
+    "= =\n",
+    "[sensor]\nposition = [0, 0, 1]\n",
+    '"\n',
+]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.sampled_from(_TOKENS), max_size=14))
+def test_scene_files_never_crash(parts):
+    text = "".join(parts)
+    try:
+        s = sim.Scene(glassrs._core.SimScene.from_toml(text))
+    except glassrs.GlassrsError as e:
+        assert isinstance(e, glassrs.InputError | glassrs.FormatError) and str(e)
+        return
+    assert s.pane_count >= 0

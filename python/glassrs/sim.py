@@ -478,4 +478,17 @@ class SceneBuilder:
         return json.loads(json.dumps(self._spec))
 
     def build(self) -> Scene:
-        return Scene(_core.SimScene.from_json(json.dumps(self._spec)))
+        _check_finite(self._spec, "")
+        return Scene(_core.SimScene.from_json(json.dumps(self._spec, allow_nan=False)))
+
+
+def _check_finite(v: Any, path: str) -> None:
+    # JSON has no NaN / Inf: name the field here rather than fail on the text
+    if isinstance(v, float) and not np.isfinite(v):
+        raise InputError(f"{path.lstrip('.')}: expected a finite number, got {v}")
+    if isinstance(v, dict):
+        for k, x in v.items():
+            _check_finite(x, f"{path}.{k}")
+    elif isinstance(v, list):
+        for i, x in enumerate(v):
+            _check_finite(x, f"{path}[{i}]")
