@@ -55,6 +55,23 @@ struct Raw {
     pane_id: i16,
 }
 
+/// `d` (unit) turned by a small random angle: Gaussian components of standard deviation `sigma`
+/// (radians) along two directions perpendicular to it, each capped at 4σ so the beam stays in its
+/// column's candidate sector.
+fn deviate(d: [f64; 3], sigma: f64, rng: &mut BeamRng) -> [f64; 3] {
+    // an orthonormal pair perpendicular to d
+    let a = if d[2].abs() < 0.9 { [0.0, 0.0, 1.0] } else { [1.0, 0.0, 0.0] };
+    let mut u = [d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]];
+    let nu = dot(u, u).sqrt();
+    u = [u[0] / nu, u[1] / nu, u[2] / nu];
+    let v = [d[1] * u[2] - d[2] * u[1], d[2] * u[0] - d[0] * u[2], d[0] * u[1] - d[1] * u[0]];
+    let e1 = (sigma * rng.normal()).clamp(-4.0 * sigma, 4.0 * sigma);
+    let e2 = (sigma * rng.normal()).clamp(-4.0 * sigma, 4.0 * sigma);
+    let w = [d[0] + e1 * u[0] + e2 * v[0], d[1] + e1 * u[1] + e2 * v[1], d[2] + e1 * u[2] + e2 * v[2]];
+    let n = dot(w, w).sqrt();
+    [w[0] / n, w[1] / n, w[2] / n]
+}
+
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -99,6 +116,8 @@ impl BeamContext<'_> {
         let mut true_range = f64::NAN;
         let mut skip: Option<usize> = None;
         let mut p = origin;
+        let mut dir = dir;
+        let dev = ph.transmission_deviation_mrad * 1e-3;
         for _ in 0..MAX_SURFACES {
             let Some(Hit { object, t: dt, normal }) =
                 self.tracer.nearest(p, dir, max_t - t, candidates, skip)
@@ -181,6 +200,9 @@ impl BeamContext<'_> {
                     t = r;
                     p = hit_p;
                     skip = Some(object);
+                    if dev > 0.0 {
+                        dir = deviate(dir, dev, rng);
+                    }
                 }
                 MaterialKind::Opaque | MaterialKind::Metal => {
                     true_range = r;

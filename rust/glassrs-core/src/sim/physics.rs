@@ -43,6 +43,13 @@ pub struct GlassPhysics {
     /// Diffuse backscatter reflectivity of a glass face (clean float glass: ~0.2 %): the weak
     /// off-normal glass echo that competes with the attenuated echo from behind.
     pub glass_diffuse_reflectivity: f64,
+    /// Random deviation of the transmitted beam per sheet (σ of each of two perpendicular angle
+    /// components, mrad): local wedge, waviness and inhomogeneity of architectural glass (an
+    /// assumption: float-glass transmission distortion is of the order of arc-minutes, 1 mrad ≈
+    /// 3.4′). The deviated beam meets the surface behind at a displaced point, so the range varies
+    /// between neighbouring pulses, most on surfaces seen at grazing incidence (the floor behind a
+    /// glass door in Tibebu et al.'s Fig. 3). The range is the length of the bent path.
+    pub transmission_deviation_mrad: f64,
     /// Trace specular ghosts: the beam mirrored about the glass plane returning from elsewhere
     /// (off by default: one more ray cast against every object per glass hit).
     pub ghosts: bool,
@@ -70,6 +77,7 @@ impl Default for GlassPhysics {
             refractive_index: 1.52,
             internal_transmittance: 0.8,
             glass_diffuse_reflectivity: 0.002,
+            transmission_deviation_mrad: 1.0,
             ghosts: false,
             metal_peak_gain: 1.6,
             metal_lobe_deg: 8.0,
@@ -137,6 +145,7 @@ impl GlassPhysics {
             ("glass_peak_gain", self.glass_peak_gain),
             ("glass_diffuse_reflectivity", self.glass_diffuse_reflectivity),
             ("metal_peak_gain", self.metal_peak_gain),
+            ("transmission_deviation_mrad", self.transmission_deviation_mrad),
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {

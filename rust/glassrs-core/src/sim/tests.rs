@@ -248,7 +248,12 @@ fn glass_return_noise_matches_published_sigma() {
 fn pass_through_statistics_follow_the_model() {
     // behind one pane: amplitude ρ·cosθ·T²·(r_ref/r)², T = (1 − R)²·τ per pass; range noise
     // σ = √(σ₀² + (j·A^−γ)²); apparent range + the optical-path bias of the sheet
-    let ph = GlassPhysics { glass_diffuse_reflectivity: 0.0, ghosts: false, ..GlassPhysics::default() };
+    let ph = GlassPhysics {
+        glass_diffuse_reflectivity: 0.0,
+        ghosts: false,
+        transmission_deviation_mrad: 0.0,
+        ..GlassPhysics::default()
+    };
     let sm = SensorModel { range_resolution_m: 0.0, ..SensorModel::default() };
     let (d_glass, d_wall, refl) = (2.0f64, 8.0f64, 0.5);
     let az: f64 = 20.0;
@@ -454,4 +459,46 @@ fn timing_random20() {
         std::hint::black_box(o);
     }
     eprintln!("wall per frame {:.2} ms", t0.elapsed().as_secs_f64() * 1e3 / n as f64);
+}
+
+#[test]
+fn deviation_through_glass_spreads_ranges_on_an_inclined_surface() {
+    // a wall behind the glass, turned by φ from the beam's normal: a beam deviated by δ after the
+    // pane (L before the wall) meets it displaced by ≈ L·δ, which changes the range by
+    // ≈ L·δ·tan φ (to first order). With σ_δ per component the extra range σ ≈ L·σ_δ·tan φ. The
+    // beam is normal to the pane (a specular glass echo comes first): take the last echo.
+    let phi: f64 = 60.0;
+    let mut s = Scene::new("incl");
+    // wall through (8, 0) with its normal at φ from −x
+    let (sp, cp) = phi.to_radians().sin_cos();
+    let len = 30.0;
+    s.add(ObjectSpec::Wall {
+        from: [Finite(8.0 - 0.5 * len * sp), Finite(-0.5 * len * cp)],
+        to: [Finite(8.0 + 0.5 * len * sp), Finite(0.5 * len * cp)],
+        height: Positive(20.0),
+        thickness: Positive(0.1),
+        base: Finite(-10.0),
+        material: MaterialKind::Opaque,
+        reflectivity: Fraction(0.9),
+    })
+    .unwrap();
+    s.add(pane([2.0, 50.0], [2.0, -50.0], 1)).unwrap();
+    let quiet =
+        SensorModel { range_resolution_m: 0.0, range_noise_m: 0.0, jitter_m: 0.0, ..SensorModel::default() };
+    let base = GlassPhysics { glass_diffuse_reflectivity: 0.0, ..GlassPhysics::default() };
+    let n = 4000;
+    let spread = |ph: GlassPhysics| {
+        let r = Rig::new(&s, ph, quiet);
+        let v: Vec<f64> =
+            (0..n).filter_map(|i| r.shoot(dir(0.0, 0.0), i).last.map(|e| e.range)).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    let none = spread(GlassPhysics { transmission_deviation_mrad: 0.0, ..base });
+    assert!(none < 1e-6, "{none}");
+    let sd = spread(GlassPhysics { transmission_deviation_mrad: 1.0, ..base });
+    // the wall is ≈ 6 m behind the pane along the beam (the wall's thickness shifts its face a little)
+    let l = 8.0 - 0.05 / cp - 2.0;
+    let want = l * 1e-3 * phi.to_radians().tan();
+    assert!((sd / want - 1.0).abs() < 0.1, "σ {sd} vs {want}");
 }
