@@ -489,8 +489,7 @@ fn deviation_through_glass_spreads_ranges_on_an_inclined_surface() {
     let n = 4000;
     let spread = |ph: GlassPhysics| {
         let r = Rig::new(&s, ph, quiet);
-        let v: Vec<f64> =
-            (0..n).filter_map(|i| r.shoot(dir(0.0, 0.0), i).last.map(|e| e.range)).collect();
+        let v: Vec<f64> = (0..n).filter_map(|i| r.shoot(dir(0.0, 0.0), i).last.map(|e| e.range)).collect();
         let m = v.iter().sum::<f64>() / v.len() as f64;
         (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
     };
