@@ -2,8 +2,9 @@
 
 Run with a release build (``maturin develop --release``)::
 
-    python benches/sim.py            # all threads
-    RAYON_NUM_THREADS=1 python benches/sim.py
+    python benches/sim.py                          # all threads
+    RAYON_NUM_THREADS=1 python benches/sim.py      # one thread
+    python benches/sim.py --scene glass_corridor   # a built-in scene
 
 Prints the median wall time and CPU time per frame over the repeats.
 """
