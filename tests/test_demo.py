@@ -1,0 +1,33 @@
+"""``glassrs demo`` end to end on a short run: every output exists and agrees with the ground truth."""
+
+import numpy as np
+import pytest
+from glassrs.cli import main
+
+
+def test_demo_writes_every_output(tmp_path, capsys):
+    pytest.importorskip("glassrs.sim")
+    assert main(["demo", "--frames", "2", "--seed", "3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for name in (
+        "capture.pcap",
+        "truth.npz",
+        "detections.npz",
+        "map_raw.pgm",
+        "map_raw.yaml",
+        "map_corrected.pgm",
+    ):
+        assert (tmp_path / name).stat().st_size > 0, name
+    truth = np.load(tmp_path / "truth.npz")
+    det = np.load(tmp_path / "detections.npz")
+    c = truth["labels"].shape[2]
+    # the decoded capture carries the simulated ranges (2 mm packet quantisation)
+    raw = det["raw_range_m"][:, :, :c]
+    both = np.isfinite(raw) & np.isfinite(truth["range_m"])
+    assert both.sum() > 0.9 * np.isfinite(truth["range_m"]).sum()
+    assert np.max(np.abs(raw[both] - truth["range_m"][both])) <= 0.0021
+    assert "detected" in out and "RMSD" in out
+
+
+def test_demo_rejects_zero_frames(tmp_path):
+    assert main(["demo", "--frames", "0", "--out", str(tmp_path)]) == 1
