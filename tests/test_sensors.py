@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 from conftest import data_path
 from glassrs import sensors
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 VELOVIEW = ("veloview_vlp16", "vlp-16-test-90deg-1-50-frames.pcap")
 # VLP-16 laser id -> ring (rings sorted by elevation)
@@ -87,3 +89,107 @@ def test_broken_and_empty_captures(tmp_path):
         list(glassrs.read_pcap(junk))
     with pytest.raises(glassrs.SourceError):
         list(glassrs.read_pcap(tmp_path / "missing.pcap"))
+
+
+def test_encoder_reproduces_dual_return_packets():
+    """nebula's dual-return packets decoded and encoded again come back byte for byte, but for the
+    slots the frame cannot represent (a pulse with one of its two slots empty,
+    or equal distances with different reflectivities: one echo either way)."""
+    from test_sensors_nebula import BAG, NEBULA, read_scans
+
+    packets = [p for s in read_scans(data_path(NEBULA, BAG)) for p, _ in s]
+    frame = glassrs.decode_scan(packets)
+    enc = glassrs.encode_packets(frame, "VLP-16")
+    assert len(enc) == len(packets)
+    same = differ = 0
+    for e, o in zip(enc, packets, strict=True):
+        a, b = (
+            np.frombuffer(e[:1200], np.uint8).reshape(12, 100),
+            np.frombuffer(o[:1200], np.uint8).reshape(12, 100),
+        )
+        np.testing.assert_array_equal(a[:, :4], b[:, :4])  # flags and azimuths
+        assert e[1204:1206] == o[1204:1206]
+        slots_a, slots_b = a[:, 4:].reshape(6, 2, 32, 3), b[:, 4:].reshape(6, 2, 32, 3)
+        dist_b = slots_b[..., 0].astype(int) + 256 * slots_b[..., 1].astype(int)
+        last, strong = dist_b[:, 0], dist_b[:, 1]
+        refl_differ = slots_b[:, 0, :, 2] != slots_b[:, 1, :, 2]
+        ok_pulse = ~(((last == 0) != (strong == 0)) | ((last == strong) & refl_differ))
+        for blk in range(2):
+            sa, sb = slots_a[:, blk], slots_b[:, blk]
+            np.testing.assert_array_equal(sa[..., :2][ok_pulse], sb[..., :2][ok_pulse])
+            has = ok_pulse & (dist_b[:, blk] != 0)
+            np.testing.assert_array_equal(sa[..., 2][has], sb[..., 2][has])
+        same += ok_pulse.sum()
+        differ += (~ok_pulse).sum()
+    assert same > 0.99 * (same + differ)
+
+
+def test_write_pcap_round_trip(tmp_path):
+    path = data_path("vlp16_pcap_small", "rust-lidar-utils_velodyne_vlp16.pcap")
+    f = glassrs.decode_scan([p for p, _ in _payloads(path)][:75])
+    out = tmp_path / "again.pcap"
+    assert glassrs.write_pcap(out, [f], "VLP-16") == 75
+    g = list(glassrs.read_pcap(out))
+    assert sum(x.columns for x in g) == f.columns
+    joined = np.concatenate([x.range for x in g], axis=1)
+    np.testing.assert_allclose(joined, f.range, atol=1e-6)  # already on the 2 mm grid
+    np.testing.assert_array_equal(np.concatenate([x.intensity for x in g], axis=1), f.intensity)
+
+
+def _payloads(path):
+    raw = path.read_bytes()
+    off, out = 24, []
+    while off + 16 <= len(raw):
+        sec, usec, incl, _ = np.frombuffer(raw[off : off + 16], "<u4")
+        rec = raw[off + 16 : off + 16 + int(incl)]
+        off += 16 + int(incl)
+        if len(rec) == 42 + 1206 and int.from_bytes(rec[36:38], "big") == 2368:
+            out.append((rec[42:], sec + usec * 1e-6))
+    return out
+
+
+def test_encoder_rejects_frames_it_cannot_write():
+    f = glassrs.Frame(np.ones((4, 24)), np.linspace(0, 10, 24), np.linspace(-15, 15, 4))
+    with pytest.raises(glassrs.InputError, match="rings"):
+        glassrs.encode_packets(f, "VLP-16")
+    f = glassrs.Frame(np.ones((16, 24)), np.linspace(0, 10, 24), np.linspace(-30, 30, 16))
+    with pytest.raises(glassrs.InputError, match="elevation"):
+        glassrs.encode_packets(f, "VLP-16")
+    with pytest.raises(glassrs.InputError, match="frames"):
+        glassrs.write_pcap("x.pcap", [1, 2], "VLP-16")
+
+
+def test_calibration_arguments():
+    cal = sensors.default_calibration("VLP-16")
+    d = glassrs.PacketDecoder("VLP-16", calibration=cal)
+    assert d.sensor == "VLP-16"
+    glassrs.PacketDecoder("RS-16", calibration=cal["elevation_deg"])
+    with pytest.raises(glassrs.InputError, match="16 values"):
+        glassrs.PacketDecoder("VLP-16", calibration=[1.0, 2.0])
+    with pytest.raises(glassrs.InputError, match="elevation_deg"):
+        glassrs.PacketDecoder("VLP-16", calibration={"elevation_deg": [float("nan")] * 16})
+    with pytest.raises(glassrs.InputError):
+        glassrs.PacketDecoder("VLP-16", calibration={"azimuth_offset_deg": [0.0] * 16})
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(min_size=0, max_size=1300), st.sampled_from(["VLP-16", "RS-16"]))
+def test_fuzz_push_raises_only_format_errors(payload, sensor):
+    d = glassrs.PacketDecoder(sensor)
+    try:
+        d.push(payload, 0.0)
+    except glassrs.FormatError:
+        pass
+    d.finish()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(min_size=0, max_size=400))
+def test_fuzz_capture_reader(tmp_path_factory, data):
+    p = tmp_path_factory.mktemp("fuzz") / "f.pcap"
+    p.write_bytes(b"\xd4\xc3\xb2\xa1\x02\x00\x04\x00" + bytes(8) + b"\xff\xff\x00\x00\x01\x00\x00\x00" + data)
+    try:
+        for _ in glassrs.read_pcap(p):
+            pass
+    except glassrs.FormatError:
+        pass

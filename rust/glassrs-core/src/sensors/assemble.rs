@@ -121,9 +121,94 @@ impl Pt {
     }
 }
 
+/// Mutable views of the builder's arrays, all of the same length (so one bounds check covers all).
+pub(crate) struct Cells<'a> {
+    pub range: &'a mut [f32],
+    pub intensity: &'a mut [f32],
+    pub x: &'a mut [f32],
+    pub y: &'a mut [f32],
+    pub z: &'a mut [f32],
+    pub time: &'a mut [f32],
+    pub rtype: &'a mut [u8],
+}
+
+impl Cells<'_> {
+    /// Write point `i` (flat index `(layer * 16 + ring) * cap + col`); out-of-range indices are
+    /// ignored (they cannot occur: rings < 16, columns < cap).
+    #[inline(always)]
+    pub fn put(&mut self, i: usize, p: Pt) {
+        let n = self.range.len();
+        if i < n
+            && i < self.intensity.len()
+            && i < self.x.len()
+            && i < self.y.len()
+            && i < self.z.len()
+            && i < self.time.len()
+            && i < self.rtype.len()
+        {
+            self.range[i] = p.range;
+            self.intensity[i] = p.intensity;
+            self.x[i] = p.x;
+            self.y[i] = p.y;
+            self.z[i] = p.z;
+            self.time[i] = p.time;
+            self.rtype[i] = p.rtype;
+        }
+    }
+}
+
+/// Up to one packet's columns (24) of a single-return frame, ring-major, written into the
+/// builder row by row (contiguous copies instead of one scattered store per point).
+pub(crate) struct Tile {
+    pub range: [[f32; 24]; RINGS],
+    pub intensity: [[f32; 24]; RINGS],
+    pub x: [[f32; 24]; RINGS],
+    pub y: [[f32; 24]; RINGS],
+    pub z: [[f32; 24]; RINGS],
+    pub time: [[f32; 24]; RINGS],
+    pub rtype: [[u8; 24]; RINGS],
+    /// columns held, first column index in the builder
+    pub n: usize,
+    pub col0: usize,
+}
+
+impl Tile {
+    pub fn new() -> Tile {
+        Tile {
+            range: [[0.0; 24]; RINGS],
+            intensity: [[0.0; 24]; RINGS],
+            x: [[0.0; 24]; RINGS],
+            y: [[0.0; 24]; RINGS],
+            z: [[0.0; 24]; RINGS],
+            time: [[0.0; 24]; RINGS],
+            rtype: [[0; 24]; RINGS],
+            n: 0,
+            col0: 0,
+        }
+    }
+}
+
 impl Builder {
+    /// Copy the tile's columns into rows 0..16 (layer 0) at its first column; empties the tile.
+    pub fn flush(&mut self, t: &mut Tile) {
+        let (n, c0, cap) = (t.n, t.col0, self.cap);
+        t.n = 0;
+        if n == 0 || c0 + n > cap || self.range.len() < RINGS * cap {
+            return;
+        }
+        for r in 0..RINGS {
+            let o = r * cap + c0;
+            self.range[o..o + n].copy_from_slice(&t.range[r][..n]);
+            self.intensity[o..o + n].copy_from_slice(&t.intensity[r][..n]);
+            self.x[o..o + n].copy_from_slice(&t.x[r][..n]);
+            self.y[o..o + n].copy_from_slice(&t.y[r][..n]);
+            self.z[o..o + n].copy_from_slice(&t.z[r][..n]);
+            self.time[o..o + n].copy_from_slice(&t.time[r][..n]);
+            self.rtype[o..o + n].copy_from_slice(&t.rtype[r][..n]);
+        }
+    }
+
     pub fn new(returns: usize, cap: usize) -> Builder {
-        let cap = cap.max(16);
         let n = returns * RINGS * cap;
         Builder {
             returns,
@@ -141,8 +226,21 @@ impl Builder {
         }
     }
 
+    /// Column capacity (the row stride).
+    #[inline(always)]
+    pub fn cap(&self) -> usize {
+        self.cap
+    }
+
+    /// Make room for `cap` columns when the builder holds none.
+    pub fn reserve_empty(&mut self, cap: usize) {
+        if self.cols == 0 && self.cap < cap {
+            *self = Builder::new(self.returns, cap);
+        }
+    }
+
     fn grow(&mut self) {
-        let new_cap = self.cap * 2;
+        let new_cap = (self.cap * 2).max(64);
         let rows = self.returns * RINGS;
         fn relayout<T: Copy + Default>(v: &mut Vec<T>, rows: usize, old: usize, new: usize, cols: usize) {
             let mut out = vec![T::default(); rows * new];
@@ -176,47 +274,48 @@ impl Builder {
         self.cols - 1
     }
 
-    /// Write point (`layer`, `ring`, `col`); indices come from the decoders' own tables.
+    /// The arrays, for writing the points of the current column.
     #[inline(always)]
-    pub fn put(&mut self, layer: usize, ring: usize, col: usize, p: Pt) {
-        let i = (layer * RINGS + ring) * self.cap + col;
-        if i < self.range.len() {
-            self.range[i] = p.range;
-            self.intensity[i] = p.intensity;
-            self.x[i] = p.x;
-            self.y[i] = p.y;
-            self.z[i] = p.z;
-            self.time[i] = p.time;
-            self.rtype[i] = p.rtype;
+    pub fn cells(&mut self) -> Cells<'_> {
+        Cells {
+            range: &mut self.range,
+            intensity: &mut self.intensity,
+            x: &mut self.x,
+            y: &mut self.y,
+            z: &mut self.z,
+            time: &mut self.time,
+            rtype: &mut self.rtype,
         }
     }
 
-    /// Hand the columns written so far over as a frame and start afresh with the same capacity
-    /// (at least the finished frame's column count plus a margin).
+    /// Hand the columns written so far over as a frame, without copying: the rows are compacted in
+    /// place and the buffers move into the frame; the builder is left empty (capacity 0).
     pub fn take(&mut self, elevation_deg: &[f32], partial: bool) -> Option<Frame> {
         if self.cols == 0 {
             return None;
         }
         let rows = self.returns * RINGS;
         let (cols, cap) = (self.cols, self.cap);
-        fn compact<T: Copy>(v: &[T], rows: usize, cap: usize, cols: usize) -> Vec<T> {
-            let mut out = Vec::with_capacity(rows * cols);
-            for r in 0..rows {
-                out.extend_from_slice(&v[r * cap..r * cap + cols]);
+        fn compact<T: Copy>(v: &mut Vec<T>, rows: usize, cap: usize, cols: usize) -> Vec<T> {
+            if cols < cap {
+                for r in 1..rows {
+                    v.copy_within(r * cap..r * cap + cols, r * cols);
+                }
             }
-            out
+            v.truncate(rows * cols);
+            std::mem::take(v)
         }
         let frame = Frame {
             rings: RINGS,
             columns: cols,
             returns: self.returns,
-            range: compact(&self.range, rows, cap, cols),
-            intensity: compact(&self.intensity, rows, cap, cols),
-            x: compact(&self.x, rows, cap, cols),
-            y: compact(&self.y, rows, cap, cols),
-            z: compact(&self.z, rows, cap, cols),
-            time_offset: compact(&self.time, rows, cap, cols),
-            return_type: compact(&self.rtype, rows, cap, cols),
+            range: compact(&mut self.range, rows, cap, cols),
+            intensity: compact(&mut self.intensity, rows, cap, cols),
+            x: compact(&mut self.x, rows, cap, cols),
+            y: compact(&mut self.y, rows, cap, cols),
+            z: compact(&mut self.z, rows, cap, cols),
+            time_offset: compact(&mut self.time, rows, cap, cols),
+            return_type: compact(&mut self.rtype, rows, cap, cols),
             azimuth_deg: std::mem::take(&mut self.azimuth),
             elevation_deg: elevation_deg.to_vec(),
             timestamp: self.t0,
@@ -224,7 +323,7 @@ impl Builder {
             partial,
         };
         self.cols = 0;
-        self.azimuth = Vec::with_capacity(cap);
+        self.cap = 0;
         Some(frame)
     }
 }
@@ -319,7 +418,7 @@ impl PacketDecoder {
             sensor,
             calibration,
             tables,
-            builder: Builder::new(1, 2048),
+            builder: Builder::new(1, 0),
             clock: Clock::default(),
             last_azimuth: None,
             last_delta: 0.0,
@@ -442,6 +541,13 @@ impl PacketDecoder {
         self.last_delta = d;
     }
 
+    /// Whether [`PacketDecoder::begin_block`] with these arguments would end the current frame.
+    #[inline(always)]
+    pub(crate) fn would_cut(&self, az: u16, returns: usize) -> bool {
+        (self.split && matches!(self.last_azimuth, Some(prev) if az < prev))
+            || (returns != self.builder.returns && self.builder.cols > 0)
+    }
+
     /// Called before the columns of a block (or dual pair) at sensor azimuth `az` (0.01°) are
     /// written: cuts the frame at a wrap, switches layers when the return count changes.
     #[inline]
@@ -458,6 +564,8 @@ impl PacketDecoder {
         }
         if returns != self.builder.returns {
             self.builder = Builder::new(returns, self.col_hint.max(512));
+        } else {
+            self.builder.reserve_empty(self.col_hint);
         }
         self.last_azimuth = Some(az);
     }
@@ -480,7 +588,7 @@ pub fn decode_scan(
         ));
     }
     let mut dec = PacketDecoder::new(sensor, calibration)?;
-    dec.builder = Builder::new(1, (packets.len() * 24).max(16));
+    dec.col_hint = (packets.len() * 24).max(16);
     dec.split = false;
     let mut frames = Vec::new();
     for (i, p) in packets.iter().enumerate() {

@@ -229,6 +229,9 @@ pub(crate) fn decode(
                 t_block + f as f64 * FIRING_US * 1e-6,
             );
             let t_rel = (t_block - builder.t0) as f32;
+            let cap = builder.cap();
+            let layer1 = 16 * cap;
+            let mut cells = builder.cells();
             for k in 0..16 {
                 let c_idx = f * 16 + k;
                 let (frac, secs) = if dual {
@@ -247,7 +250,7 @@ pub(crate) fn decode(
                 }
                 let time = t_rel + secs;
                 let (ce, se) = (tables.cos_el[k], tables.sin_el[k]);
-                let ring = tables.ring[k];
+                let i = tables.ring[k] * cap + col;
                 let o = HEADER_LEN + b * BLOCK_LEN + 4 + c_idx * 3;
                 let point = |d: u16, inten: u8, rtype: u8| -> Pt {
                     let r = d as f32 * DISTANCE_UNIT_M;
@@ -258,7 +261,7 @@ pub(crate) fn decode(
                     Pt { range: r, intensity: inten as f32, x: xy * c, y: -xy * s, z: r * se, time, rtype }
                 };
                 if !dual {
-                    builder.put(0, ring, col, point(be16(p, o), p[o + 2], single_rt));
+                    cells.put(i, point(be16(p, o), p[o + 2], single_rt));
                     continue;
                 }
                 let o2 = o + 16 * 3;
@@ -271,8 +274,8 @@ pub(crate) fn decode(
                     (false, true) => (Pt { rtype: rt::STRONGEST_AND_LAST, ..v2 }, Pt::none(time)),
                     (false, false) => (Pt::none(time), Pt::none(time)),
                 };
-                builder.put(0, ring, col, p0);
-                builder.put(1, ring, col, p1);
+                cells.put(i, p0);
+                cells.put(i + layer1, p1);
             }
         }
     }

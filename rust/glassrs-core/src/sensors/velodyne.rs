@@ -8,7 +8,7 @@
 //! α = α_block + Δ·(k·2.304 + f·55.296)/110.592. Dual mode: blocks 2p (last echo) and 2p+1
 //! (strongest, or second strongest when the strongest is the last) share one azimuth.
 
-use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
+use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt, Tile};
 use super::{le16, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
@@ -129,6 +129,79 @@ static TIMING: Timing = timing();
 
 /// Decode a checked packet whose first firing happened at `t_packet` (absolute seconds).
 pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
+    if head.mode != ReturnMode::Dual && p.len() == PACKET_LEN {
+        decode_single(p, head, t_packet, dec, out);
+    } else {
+        decode_any(p, head, t_packet, dec, out);
+    }
+}
+
+/// Single return, the hot path: per firing the 16 lasers are computed branch-free into a
+/// packet-wide tile, which is copied into the frame row by row.
+fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
+    let trig = trig_table();
+    let rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
+    let mut tile = Tile::new();
+    for b in 0..BLOCKS {
+        let az = azimuth(p, b);
+        let measured = if b + 1 < BLOCKS { step(az, azimuth(p, b + 1)) } else { -1 };
+        let delta = if (0..=MAX_DELTA).contains(&measured) {
+            dec.set_last_delta(measured as f32);
+            measured as f32
+        } else {
+            dec.last_delta()
+        };
+        if dec.would_cut(az as u16, 1) {
+            let (_, builder) = dec.parts();
+            builder.flush(&mut tile);
+        }
+        dec.begin_block(az as u16, 1, out);
+        let (ca, sa) = trig[az as usize % 36000];
+        let drad = delta * (std::f32::consts::PI / 18000.0);
+        let t_block = t_packet + b as f64 * BLOCK_US * 1e-6;
+        let (tables, builder) = dec.parts();
+        for f in 0..2 {
+            let az_col = ros_azimuth_deg(az as f32 + delta * TIMING.frac[f][0]);
+            let col = builder.push_column(az_col, t_block + f as f64 * FIRING_US * 1e-6);
+            if tile.n == 0 {
+                tile.col0 = col;
+            }
+            let j = tile.n;
+            tile.n += 1;
+            let t_rel = (t_block - builder.t0) as f32;
+            let base = b * BLOCK_LEN + 4 + f * 48;
+            let Some(raw) = p.get(base..base + 48) else { continue };
+            for k in 0..16 {
+                let (cd, sd) = small_cos_sin(drad * TIMING.frac[f][k]);
+                let mut c = ca * cd - sa * sd;
+                let mut s = sa * cd + ca * sd;
+                if tables.has_offsets {
+                    let (oc, os) = (tables.off_cos[k], tables.off_sin[k]);
+                    let c2 = c * oc + s * os;
+                    s = s * oc - c * os;
+                    c = c2;
+                }
+                let d = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
+                let hit = d != 0;
+                let r = if hit { d as f32 * DISTANCE_UNIT_M } else { f32::NAN };
+                let xy = r * tables.cos_el[k];
+                let ring = tables.ring[k] & 15;
+                tile.range[ring][j] = r;
+                tile.intensity[ring][j] = if hit { raw[3 * k + 2] as f32 } else { 0.0 };
+                tile.x[ring][j] = xy * c;
+                tile.y[ring][j] = -xy * s;
+                tile.z[ring][j] = r * tables.sin_el[k];
+                tile.time[ring][j] = t_rel + TIMING.secs[f][k];
+                tile.rtype[ring][j] = if hit { rtype } else { 0 };
+            }
+        }
+    }
+    let (_, builder) = dec.parts();
+    builder.flush(&mut tile);
+}
+
+/// Any mode (dual return above all), point by point.
+fn decode_any(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
     let dual = head.mode == ReturnMode::Dual;
     let stride = if dual { 2 } else { 1 };
     let groups = BLOCKS / stride;
@@ -159,6 +232,16 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
             let (tables, builder) = dec.parts();
             let col = builder.push_column(az_col, t_firing);
             let t_rel = (t_block - builder.t0) as f32;
+            let layer1 = 16 * builder.cap();
+            let cap = builder.cap();
+            let mut cells = builder.cells();
+            let base = b * BLOCK_LEN + 4 + f * 48;
+            let (Some(last), Some(strong)) = (
+                p.get(base..base + 48),
+                p.get(base + BLOCK_LEN..base + BLOCK_LEN + 48).or(p.get(base..base + 48)),
+            ) else {
+                continue;
+            };
             for k in 0..16 {
                 let (cd, sd) = small_cos_sin(drad * TIMING.frac[f][k]);
                 let mut c = ca * cd - sa * sd;
@@ -170,8 +253,7 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
                     c = c2;
                 }
                 let time = t_rel + TIMING.secs[f][k];
-                let o = b * BLOCK_LEN + 4 + (f * 16 + k) * 3;
-                let ring = tables.ring[k];
+                let i = tables.ring[k] * cap + col;
                 let (ce, se) = (tables.cos_el[k], tables.sin_el[k]);
                 let point = |d: u16, refl: u8, rtype: u8| -> Pt {
                     if d == 0 {
@@ -181,13 +263,13 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
                     let xy = r * ce;
                     Pt { range: r, intensity: refl as f32, x: xy * c, y: -xy * s, z: r * se, time, rtype }
                 };
+                let (dl, il) = (u16::from_le_bytes([last[3 * k], last[3 * k + 1]]), last[3 * k + 2]);
                 if !dual {
-                    builder.put(0, ring, col, point(le16(p, o), p[o + 2], single_rt));
+                    cells.put(i, point(dl, il, single_rt));
                     continue;
                 }
                 // dual: block b = last echo, block b + 1 = strongest (or second strongest)
-                let (dl, il) = (le16(p, o), p[o + 2]);
-                let (ds, is) = (le16(p, o + BLOCK_LEN), p[o + BLOCK_LEN + 2]);
+                let (ds, is) = (u16::from_le_bytes([strong[3 * k], strong[3 * k + 1]]), strong[3 * k + 2]);
                 let (p0, p1) = if dl == ds || ds == 0 {
                     (point(dl, il, rt::STRONGEST_AND_LAST), Pt::none(time))
                 } else if dl == 0 {
@@ -197,8 +279,8 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
                 } else {
                     (point(ds, is, rt::STRONGEST), point(dl, il, rt::LAST))
                 };
-                builder.put(0, ring, col, p0);
-                builder.put(1, ring, col, p1);
+                cells.put(i, p0);
+                cells.put(i + layer1, p1);
             }
         }
     }
