@@ -81,6 +81,14 @@ def main() -> int:
     def peer():
         vd_decoder.decode(vd_packets)
 
+    shape = (frame.rings, frame.columns)
+
+    def floor():
+        # what any decoder into this frame layout pays: 6 float32 + 1 uint8 arrays written once
+        for _ in range(6):
+            np.full(shape, 1.0, np.float32)
+        np.full(shape, 1, np.uint8)
+
     rows = [
         ("velodyne-decoder `ScanDecoder.decode`", median_us(peer, args.number, args.repeat)),
         ("glassrs `decode_scan`", median_us(glassrs_scan, args.number, args.repeat)),
@@ -89,6 +97,12 @@ def main() -> int:
             median_us(glassrs_stream, args.number, args.repeat),
         ),
     ]
+    rows.append(
+        (
+            "memory floor: allocate + fill the 7 frame arrays (numpy)",
+            median_us(floor, args.number, args.repeat),
+        )
+    )
     base = rows[0][1]
     print(
         f"machine: {machine()}; {len(packets)} packets, glassrs {frame.valid_points} points "

@@ -193,3 +193,18 @@ def test_fuzz_capture_reader(tmp_path_factory, data):
             pass
     except glassrs.FormatError:
         pass
+
+
+def test_payloads_as_bytearray_memoryview_and_numpy():
+    path = data_path("vlp16_pcap_small", "gadomski_single.pcap")
+    (payload, t), *_ = _payloads(path)
+    ref = glassrs.decode_scan([payload], [t])
+    for form in (bytearray(payload), memoryview(payload), np.frombuffer(payload, np.uint8)):
+        d = glassrs.PacketDecoder()
+        assert d.push(form, t) == []
+        (f,) = d.finish()
+        np.testing.assert_array_equal(f.range, ref.range)
+        g = glassrs.decode_scan([form], [t])
+        np.testing.assert_array_equal(g.x, ref.x)
+    with pytest.raises(glassrs.InputError, match="payload"):
+        glassrs.PacketDecoder().push(12345, 0.0)

@@ -1,5 +1,5 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from os import PathLike
 from typing import Any, final
 
@@ -18,6 +18,8 @@ __all__ = [
 ]
 
 __version__: str
+
+_Bytes = bytes | bytearray | memoryview | npt.NDArray[np.uint8]
 
 @final
 class Frame:
@@ -80,7 +82,9 @@ class PacketDecoder:
     """Streaming decoder: UDP payloads in, frames out."""
 
     def __new__(cls, sensor: str = "VLP-16", calibration: Any = None) -> PacketDecoder: ...
-    def push(self, payload: bytes, timestamp: float = ...) -> list[Frame]: ...
+    def push(
+        self, payload: bytes | bytearray | memoryview | npt.NDArray[np.uint8], timestamp: float = ...
+    ) -> list[Frame]: ...
     def finish(self) -> list[Frame]: ...
     @property
     def sensor(self) -> str: ...
@@ -106,7 +110,7 @@ class PcapFrames:
     def stats(self) -> dict[str, int]: ...
 
 def decode_scan(
-    packets: Sequence[bytes],
+    packets: Iterable[_Bytes],
     stamps: npt.ArrayLike | None = None,
     sensor: str = "VLP-16",
     calibration: Any = None,

@@ -62,34 +62,6 @@ fn bench(c: &mut Criterion) {
             black_box(PacketDecoder::new(Sensor::Vlp16, None).unwrap());
         }
         eprintln!("new: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
-        let t = std::time::Instant::now();
-        for _ in 0..200 {
-            let mut v: Vec<Vec<f32>> = (0..7).map(|_| vec![0f32; 28800]).collect();
-            for a in v.iter_mut() {
-                for (i, x) in a.iter_mut().enumerate() {
-                    *x = i as f32;
-                }
-            }
-            black_box(&v);
-        }
-        eprintln!("alloc+touch 7x28800 f32: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
-        let mut v: Vec<Vec<f32>> = (0..7).map(|_| vec![0f32; 28800]).collect();
-        let t = std::time::Instant::now();
-        for _ in 0..200 {
-            for a in v.iter_mut() {
-                for (i, x) in a.iter_mut().enumerate() {
-                    *x = i as f32;
-                }
-            }
-            black_box(&v);
-        }
-        eprintln!("touch only: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
-        let t = std::time::Instant::now();
-        for _ in 0..200 {
-            let v: Vec<Vec<f32>> = (0..7).map(|_| vec![0f32; 28800]).collect();
-            black_box(&v);
-        }
-        eprintln!("alloc only: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
     }
     c.bench_function("vlp16_decode_scan_75_packets", |b| {
         b.iter(|| black_box(decode_scan(Sensor::Vlp16, None, black_box(&slices), &stamps).unwrap()))

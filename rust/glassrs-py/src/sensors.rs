@@ -68,6 +68,36 @@ fn calibration_of(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Calibration
     Calibration::new(el, None).py_err().map(Some)
 }
 
+/// The bytes of a payload: `bytes` are borrowed; `bytearray`, `memoryview` and uint8 arrays are
+/// copied once.
+enum Payload<'py> {
+    Borrowed(Bound<'py, PyBytes>),
+    Owned(Vec<u8>),
+}
+
+impl Payload<'_> {
+    fn as_slice(&self) -> &[u8] {
+        match self {
+            Payload::Borrowed(b) => b.as_bytes(),
+            Payload::Owned(v) => v,
+        }
+    }
+}
+
+fn payload_of<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Payload<'py>> {
+    if let Ok(b) = obj.cast::<PyBytes>() {
+        return Ok(Payload::Borrowed(b.clone()));
+    }
+    if let Ok(b) = obj.cast::<pyo3::types::PyByteArray>() {
+        return Ok(Payload::Owned(b.to_vec()));
+    }
+    let a = obj.py().import("numpy")?.call_method1("frombuffer", (obj, "uint8")).map_err(|e| {
+        input_error(name, "bytes, bytearray, memoryview or a uint8 array", e.value(obj.py()).to_string())
+    })?;
+    let a = array_of::<u8>(&a, name, "uint8")?;
+    Ok(Payload::Owned(to_vec(&a.as_array())))
+}
+
 fn stats_dict<'py>(py: Python<'py>, s: &DecodeStats) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for (k, v) in s.items() {
@@ -106,9 +136,16 @@ impl PyPacketDecoder {
     /// payload that is not a data packet of the sensor (it is counted in `stats`; the decoder
     /// goes on with the next packet).
     #[pyo3(signature = (payload, timestamp = f64::NAN))]
-    fn push<'py>(&mut self, py: Python<'py>, payload: &[u8], timestamp: f64) -> PyResult<Bound<'py, PyList>> {
+    fn push<'py>(
+        &mut self,
+        py: Python<'py>,
+        payload: &Bound<'py, PyAny>,
+        timestamp: f64,
+    ) -> PyResult<Bound<'py, PyList>> {
+        let payload = payload_of(payload, "payload")?;
+        let bytes = payload.as_slice();
         let inner = &mut self.inner;
-        let frames = py.detach(|| inner.push(payload, timestamp)).py_err()?;
+        let frames = py.detach(|| inner.push(bytes, timestamp)).py_err()?;
         frames_list(py, frames)
     }
 
@@ -195,7 +232,7 @@ impl PyPcapFrames {
 #[pyo3(signature = (packets, stamps = None, sensor = "VLP-16", calibration = None))]
 fn decode_scan(
     py: Python<'_>,
-    packets: Vec<Bound<'_, PyBytes>>,
+    packets: &Bound<'_, PyAny>,
     stamps: Option<&Bound<'_, PyAny>>,
     sensor: &str,
     calibration: Option<&Bound<'_, PyAny>>,
@@ -210,7 +247,11 @@ fn decode_scan(
         }
         _ => Vec::new(),
     };
-    let slices: Vec<&[u8]> = packets.iter().map(|b| b.as_bytes()).collect();
+    let mut held = Vec::new();
+    for (i, item) in packets.try_iter()?.enumerate() {
+        held.push(payload_of(&item?, &format!("packets[{i}]"))?);
+    }
+    let slices: Vec<&[u8]> = held.iter().map(|p| p.as_slice()).collect();
     let f = py.detach(|| core_decode_scan(s, cal, &slices, &stamps)).py_err()?;
     Ok(PyFrame::wrap(f))
 }

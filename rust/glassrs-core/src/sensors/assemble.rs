@@ -56,6 +56,7 @@ pub(crate) struct LaserTables {
     pub cos_el: [f32; RINGS],
     pub sin_el: [f32; RINGS],
     pub ring: [usize; RINGS],
+    pub laser_of_ring: [usize; RINGS],
     pub off_cos: [f32; RINGS],
     pub off_sin: [f32; RINGS],
     pub has_offsets: bool,
@@ -68,11 +69,15 @@ impl LaserTables {
             cos_el: [0.0; RINGS],
             sin_el: [0.0; RINGS],
             ring: cal.rings(),
+            laser_of_ring: [0; RINGS],
             off_cos: [1.0; RINGS],
             off_sin: [0.0; RINGS],
             has_offsets: cal.azimuth_offset_deg.iter().any(|&o| o != 0.0),
             ring_elevation_deg: cal.ring_elevations(),
         };
+        for k in 0..RINGS {
+            t.laser_of_ring[t.ring[k] % RINGS] = k;
+        }
         for k in 0..RINGS {
             let (s, c) = (cal.elevation_deg[k] as f64).to_radians().sin_cos();
             t.cos_el[k] = c as f32;
@@ -157,16 +162,16 @@ impl Cells<'_> {
     }
 }
 
-/// Up to one packet's columns (24) of a single-return frame, ring-major, written into the
-/// builder row by row (contiguous copies instead of one scattered store per point).
+/// Up to one packet's columns (24) of a single-return frame, column-major by laser id (one
+/// 16-wide vector per firing and array), copied into the builder's rows when flushed.
 pub(crate) struct Tile {
-    pub range: [[f32; 24]; RINGS],
-    pub intensity: [[f32; 24]; RINGS],
-    pub x: [[f32; 24]; RINGS],
-    pub y: [[f32; 24]; RINGS],
-    pub z: [[f32; 24]; RINGS],
-    pub time: [[f32; 24]; RINGS],
-    pub rtype: [[u8; 24]; RINGS],
+    pub range: [[f32; RINGS]; 24],
+    pub intensity: [[f32; RINGS]; 24],
+    pub x: [[f32; RINGS]; 24],
+    pub y: [[f32; RINGS]; 24],
+    pub z: [[f32; RINGS]; 24],
+    pub time: [[f32; RINGS]; 24],
+    pub rtype: [[u8; RINGS]; 24],
     /// columns held, first column index in the builder
     pub n: usize,
     pub col0: usize,
@@ -175,13 +180,13 @@ pub(crate) struct Tile {
 impl Tile {
     pub fn new() -> Tile {
         Tile {
-            range: [[0.0; 24]; RINGS],
-            intensity: [[0.0; 24]; RINGS],
-            x: [[0.0; 24]; RINGS],
-            y: [[0.0; 24]; RINGS],
-            z: [[0.0; 24]; RINGS],
-            time: [[0.0; 24]; RINGS],
-            rtype: [[0; 24]; RINGS],
+            range: [[0.0; RINGS]; 24],
+            intensity: [[0.0; RINGS]; 24],
+            x: [[0.0; RINGS]; 24],
+            y: [[0.0; RINGS]; 24],
+            z: [[0.0; RINGS]; 24],
+            time: [[0.0; RINGS]; 24],
+            rtype: [[0; RINGS]; 24],
             n: 0,
             col0: 0,
         }
@@ -189,23 +194,38 @@ impl Tile {
 }
 
 impl Builder {
-    /// Copy the tile's columns into rows 0..16 (layer 0) at its first column; empties the tile.
-    pub fn flush(&mut self, t: &mut Tile) {
-        let (n, c0, cap) = (t.n, t.col0, self.cap);
+    /// Copy the tile's columns into rows 0..16 (layer 0) at its first column, laser
+    /// `laser_of_ring[r]` into ring r; empties the tile.
+    pub fn flush(&mut self, t: &mut Tile, laser_of_ring: &[usize; RINGS]) {
+        let (n, c0, cap) = (t.n.min(24), t.col0, self.cap);
         t.n = 0;
         if n == 0 || c0 + n > cap || self.range.len() < RINGS * cap {
             return;
         }
-        for r in 0..RINGS {
-            let o = r * cap + c0;
-            self.range[o..o + n].copy_from_slice(&t.range[r][..n]);
-            self.intensity[o..o + n].copy_from_slice(&t.intensity[r][..n]);
-            self.x[o..o + n].copy_from_slice(&t.x[r][..n]);
-            self.y[o..o + n].copy_from_slice(&t.y[r][..n]);
-            self.z[o..o + n].copy_from_slice(&t.z[r][..n]);
-            self.time[o..o + n].copy_from_slice(&t.time[r][..n]);
-            self.rtype[o..o + n].copy_from_slice(&t.rtype[r][..n]);
+        fn rows<T: Copy, const W: usize>(
+            dst: &mut [T],
+            src: &[[T; W]; 24],
+            n: usize,
+            c0: usize,
+            cap: usize,
+            laser_of_ring: &[usize; W],
+        ) {
+            for (r, &k) in laser_of_ring.iter().enumerate() {
+                let o = r * cap + c0;
+                if let Some(row) = dst.get_mut(o..o + n) {
+                    for (j, d) in row.iter_mut().enumerate() {
+                        *d = src[j][k % W];
+                    }
+                }
+            }
         }
+        rows(&mut self.range, &t.range, n, c0, cap, laser_of_ring);
+        rows(&mut self.intensity, &t.intensity, n, c0, cap, laser_of_ring);
+        rows(&mut self.x, &t.x, n, c0, cap, laser_of_ring);
+        rows(&mut self.y, &t.y, n, c0, cap, laser_of_ring);
+        rows(&mut self.z, &t.z, n, c0, cap, laser_of_ring);
+        rows(&mut self.time, &t.time, n, c0, cap, laser_of_ring);
+        rows(&mut self.rtype, &t.rtype, n, c0, cap, laser_of_ring);
     }
 
     pub fn new(returns: usize, cap: usize) -> Builder {

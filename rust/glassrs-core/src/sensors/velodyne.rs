@@ -152,8 +152,8 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             dec.last_delta()
         };
         if dec.would_cut(az as u16, 1) {
-            let (_, builder) = dec.parts();
-            builder.flush(&mut tile);
+            let (tables, builder) = dec.parts();
+            builder.flush(&mut tile, &tables.laser_of_ring);
         }
         dec.begin_block(az as u16, 1, out);
         let (ca, sa) = trig[az as usize % 36000];
@@ -171,33 +171,59 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             let t_rel = (t_block - builder.t0) as f32;
             let base = b * BLOCK_LEN + 4 + f * 48;
             let Some(raw) = p.get(base..base + 48) else { continue };
+            let mut dist = [0u16; 16];
+            let mut refl = [0u8; 16];
             for k in 0..16 {
-                let (cd, sd) = small_cos_sin(drad * TIMING.frac[f][k]);
-                let mut c = ca * cd - sa * sd;
-                let mut s = sa * cd + ca * sd;
-                if tables.has_offsets {
-                    let (oc, os) = (tables.off_cos[k], tables.off_sin[k]);
-                    let c2 = c * oc + s * os;
-                    s = s * oc - c * os;
-                    c = c2;
-                }
-                let d = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
-                let hit = d != 0;
-                let r = if hit { d as f32 * DISTANCE_UNIT_M } else { f32::NAN };
-                let xy = r * tables.cos_el[k];
-                let ring = tables.ring[k] & 15;
-                tile.range[ring][j] = r;
-                tile.intensity[ring][j] = if hit { raw[3 * k + 2] as f32 } else { 0.0 };
-                tile.x[ring][j] = xy * c;
-                tile.y[ring][j] = -xy * s;
-                tile.z[ring][j] = r * tables.sin_el[k];
-                tile.time[ring][j] = t_rel + TIMING.secs[f][k];
-                tile.rtype[ring][j] = if hit { rtype } else { 0 };
+                dist[k] = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
+                refl[k] = raw[3 * k + 2];
+            }
+            let j = j.min(23);
+            let frac = &TIMING.frac[f];
+            let secs = &TIMING.secs[f];
+            let (range, inten, xs, ys, zs, time, rts) = (
+                &mut tile.range[j],
+                &mut tile.intensity[j],
+                &mut tile.x[j],
+                &mut tile.y[j],
+                &mut tile.z[j],
+                &mut tile.time[j],
+                &mut tile.rtype[j],
+            );
+            // simple loops over the 16 lasers, each one vectorised: no branches, no scatter
+            let mut c = [0f32; 16];
+            let mut sn = [0f32; 16];
+            for k in 0..16 {
+                let d = drad * frac[k];
+                let d2 = d * d;
+                let cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+                let sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+                let c1 = ca * cd - sa * sd;
+                let s1 = sa * cd + ca * sd;
+                c[k] = c1 * tables.off_cos[k] + s1 * tables.off_sin[k];
+                sn[k] = s1 * tables.off_cos[k] - c1 * tables.off_sin[k];
+            }
+            let mut r = [0f32; 16];
+            for k in 0..16 {
+                r[k] = dist[k] as f32 * DISTANCE_UNIT_M;
+            }
+            for k in 0..16 {
+                range[k] = if dist[k] != 0 { r[k] } else { f32::NAN };
+            }
+            for k in 0..16 {
+                let xy = range[k] * tables.cos_el[k];
+                xs[k] = xy * c[k];
+                ys[k] = -xy * sn[k];
+                zs[k] = range[k] * tables.sin_el[k];
+            }
+            for k in 0..16 {
+                inten[k] = if dist[k] != 0 { refl[k] as f32 } else { 0.0 };
+                rts[k] = if dist[k] != 0 { rtype } else { 0 };
+                time[k] = t_rel + secs[k];
             }
         }
     }
-    let (_, builder) = dec.parts();
-    builder.flush(&mut tile);
+    let (tables, builder) = dec.parts();
+    builder.flush(&mut tile, &tables.laser_of_ring);
 }
 
 /// Any mode (dual return above all), point by point.
