@@ -57,6 +57,11 @@ pub(crate) struct LaserTables {
     pub sin_el: [f32; RINGS],
     pub ring: [usize; RINGS],
     pub laser_of_ring: [usize; RINGS],
+    /// The per-laser values again, indexed by ring (for the single-return hot path).
+    pub cos_el_r: [f32; RINGS],
+    pub sin_el_r: [f32; RINGS],
+    pub off_cos_r: [f32; RINGS],
+    pub off_sin_r: [f32; RINGS],
     pub off_cos: [f32; RINGS],
     pub off_sin: [f32; RINGS],
     pub has_offsets: bool,
@@ -70,6 +75,10 @@ impl LaserTables {
             sin_el: [0.0; RINGS],
             ring: cal.rings(),
             laser_of_ring: [0; RINGS],
+            cos_el_r: [0.0; RINGS],
+            sin_el_r: [0.0; RINGS],
+            off_cos_r: [1.0; RINGS],
+            off_sin_r: [0.0; RINGS],
             off_cos: [1.0; RINGS],
             off_sin: [0.0; RINGS],
             has_offsets: cal.azimuth_offset_deg.iter().any(|&o| o != 0.0),
@@ -85,6 +94,13 @@ impl LaserTables {
             let (s, c) = (cal.azimuth_offset_deg[k] as f64).to_radians().sin_cos();
             t.off_cos[k] = c as f32;
             t.off_sin[k] = s as f32;
+        }
+        for r in 0..RINGS {
+            let k = t.laser_of_ring[r];
+            t.cos_el_r[r] = t.cos_el[k];
+            t.sin_el_r[r] = t.sin_el[k];
+            t.off_cos_r[r] = t.off_cos[k];
+            t.off_sin_r[r] = t.off_sin[k];
         }
         t
     }
@@ -194,38 +210,28 @@ impl Tile {
 }
 
 impl Builder {
-    /// Copy the tile's columns into rows 0..16 (layer 0) at its first column, laser
-    /// `laser_of_ring[r]` into ring r; empties the tile.
-    pub fn flush(&mut self, t: &mut Tile, laser_of_ring: &[usize; RINGS]) {
+    /// Copy the tile's columns (ring-ordered lanes) into rows 0..16 (layer 0) at its first
+    /// column; empties the tile.
+    pub fn flush(&mut self, t: &mut Tile) {
         let (n, c0, cap) = (t.n.min(24), t.col0, self.cap);
         t.n = 0;
         if n == 0 || c0 + n > cap || self.range.len() < RINGS * cap {
             return;
         }
-        fn rows<T: Copy, const W: usize>(
-            dst: &mut [T],
-            src: &[[T; W]; 24],
-            n: usize,
-            c0: usize,
-            cap: usize,
-            laser_of_ring: &[usize; W],
-        ) {
-            for (r, &k) in laser_of_ring.iter().enumerate() {
-                let o = r * cap + c0;
-                if let Some(row) = dst.get_mut(o..o + n) {
-                    for (j, d) in row.iter_mut().enumerate() {
-                        *d = src[j][k % W];
-                    }
+        transpose(&mut self.range, &t.range, n, c0, cap);
+        transpose(&mut self.intensity, &t.intensity, n, c0, cap);
+        transpose(&mut self.x, &t.x, n, c0, cap);
+        transpose(&mut self.y, &t.y, n, c0, cap);
+        transpose(&mut self.z, &t.z, n, c0, cap);
+        transpose(&mut self.time, &t.time, n, c0, cap);
+        for r in 0..RINGS {
+            let o = r * cap + c0;
+            if let Some(row) = self.rtype.get_mut(o..o + n) {
+                for (j, d) in row.iter_mut().enumerate() {
+                    *d = t.rtype[j][r];
                 }
             }
         }
-        rows(&mut self.range, &t.range, n, c0, cap, laser_of_ring);
-        rows(&mut self.intensity, &t.intensity, n, c0, cap, laser_of_ring);
-        rows(&mut self.x, &t.x, n, c0, cap, laser_of_ring);
-        rows(&mut self.y, &t.y, n, c0, cap, laser_of_ring);
-        rows(&mut self.z, &t.z, n, c0, cap, laser_of_ring);
-        rows(&mut self.time, &t.time, n, c0, cap, laser_of_ring);
-        rows(&mut self.rtype, &t.rtype, n, c0, cap, laser_of_ring);
     }
 
     pub fn new(returns: usize, cap: usize) -> Builder {
@@ -345,6 +351,58 @@ impl Builder {
         self.cols = 0;
         self.cap = 0;
         Some(frame)
+    }
+}
+
+#[allow(clippy::needless_range_loop)]
+/// `dst[r * cap + c0 + j] = src[j][r]` for rings r < 16 and columns j < n (callers check
+/// `c0 + n <= cap` and `dst.len() >= 16 * cap`; otherwise nothing is written).
+fn transpose(dst: &mut [f32], src: &[[f32; RINGS]; 24], n: usize, c0: usize, cap: usize) {
+    let n = n.min(24);
+    if c0 + n > cap || dst.len() < RINGS * cap {
+        return;
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = 0;
+    #[cfg(target_arch = "x86_64")]
+    let done = {
+        use std::arch::x86_64::*;
+        let full = n / 4 * 4;
+        for jb in (0..full).step_by(4) {
+            for rb in (0..RINGS).step_by(4) {
+                // SAFETY: SSE is part of x86_64; loads read src[jb..jb + 4][rb..rb + 4] (in
+                // bounds: jb + 4 <= 24, rb + 4 <= 16); stores write dst[(rb + i) * cap + c0 + jb
+                // .. + 4] for i < 4, all below 16 * cap <= dst.len() since c0 + jb + 4 <= c0 + n <= cap.
+                unsafe {
+                    let a = _mm_loadu_ps(src[jb].as_ptr().add(rb));
+                    let b = _mm_loadu_ps(src[jb + 1].as_ptr().add(rb));
+                    let c = _mm_loadu_ps(src[jb + 2].as_ptr().add(rb));
+                    let d = _mm_loadu_ps(src[jb + 3].as_ptr().add(rb));
+                    let t0 = _mm_unpacklo_ps(a, b);
+                    let t1 = _mm_unpacklo_ps(c, d);
+                    let t2 = _mm_unpackhi_ps(a, b);
+                    let t3 = _mm_unpackhi_ps(c, d);
+                    let r0 = _mm_movelh_ps(t0, t1);
+                    let r1 = _mm_movehl_ps(t1, t0);
+                    let r2 = _mm_movelh_ps(t2, t3);
+                    let r3 = _mm_movehl_ps(t3, t2);
+                    let base = dst.as_mut_ptr().add(rb * cap + c0 + jb);
+                    _mm_storeu_ps(base, r0);
+                    _mm_storeu_ps(base.add(cap), r1);
+                    _mm_storeu_ps(base.add(2 * cap), r2);
+                    _mm_storeu_ps(base.add(3 * cap), r3);
+                }
+            }
+        }
+        full
+    };
+    for r in 0..RINGS {
+        let o = r * cap + c0;
+        if let Some(row) = dst.get_mut(o + done..o + n) {
+            for (j, d) in row.iter_mut().enumerate() {
+                *d = src[done + j][r];
+            }
+        }
     }
 }
 

@@ -152,8 +152,8 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             dec.last_delta()
         };
         if dec.would_cut(az as u16, 1) {
-            let (tables, builder) = dec.parts();
-            builder.flush(&mut tile, &tables.laser_of_ring);
+            let (_, builder) = dec.parts();
+            builder.flush(&mut tile);
         }
         dec.begin_block(az as u16, 1, out);
         let (ca, sa) = trig[az as usize % 36000];
@@ -171,15 +171,19 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             let t_rel = (t_block - builder.t0) as f32;
             let base = b * BLOCK_LEN + 4 + f * 48;
             let Some(raw) = p.get(base..base + 48) else { continue };
+            // lanes in ring order: ring r is laser laser_of_ring[r]
             let mut dist = [0u16; 16];
             let mut refl = [0u8; 16];
-            for k in 0..16 {
-                dist[k] = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
-                refl[k] = raw[3 * k + 2];
+            let mut frac = [0f32; 16];
+            let mut secs = [0f32; 16];
+            for (r, &k) in tables.laser_of_ring.iter().enumerate() {
+                let k = k % 16;
+                dist[r] = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
+                refl[r] = raw[3 * k + 2];
+                frac[r] = TIMING.frac[f][k];
+                secs[r] = TIMING.secs[f][k];
             }
             let j = j.min(23);
-            let frac = &TIMING.frac[f];
-            let secs = &TIMING.secs[f];
             let (range, inten, xs, ys, zs, time, rts) = (
                 &mut tile.range[j],
                 &mut tile.intensity[j],
@@ -199,8 +203,8 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
                 let sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
                 let c1 = ca * cd - sa * sd;
                 let s1 = sa * cd + ca * sd;
-                c[k] = c1 * tables.off_cos[k] + s1 * tables.off_sin[k];
-                sn[k] = s1 * tables.off_cos[k] - c1 * tables.off_sin[k];
+                c[k] = c1 * tables.off_cos_r[k] + s1 * tables.off_sin_r[k];
+                sn[k] = s1 * tables.off_cos_r[k] - c1 * tables.off_sin_r[k];
             }
             let mut r = [0f32; 16];
             for k in 0..16 {
@@ -210,10 +214,10 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
                 range[k] = if dist[k] != 0 { r[k] } else { f32::NAN };
             }
             for k in 0..16 {
-                let xy = range[k] * tables.cos_el[k];
+                let xy = range[k] * tables.cos_el_r[k];
                 xs[k] = xy * c[k];
                 ys[k] = -xy * sn[k];
-                zs[k] = range[k] * tables.sin_el[k];
+                zs[k] = range[k] * tables.sin_el_r[k];
             }
             for k in 0..16 {
                 inten[k] = if dist[k] != 0 { refl[k] as f32 } else { 0.0 };
@@ -222,8 +226,8 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             }
         }
     }
-    let (tables, builder) = dec.parts();
-    builder.flush(&mut tile, &tables.laser_of_ring);
+    let (_, builder) = dec.parts();
+    builder.flush(&mut tile);
 }
 
 /// Any mode (dual return above all), point by point.
