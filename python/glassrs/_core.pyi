@@ -36,6 +36,8 @@ __all__ = [
 
 __version__: str
 
+_Bytes = bytes | bytearray | memoryview | npt.NDArray[np.uint8]
+
 @final
 class Frame:
     """One organised LiDAR frame (rings × columns, ring 0 lowest)."""
@@ -266,7 +268,9 @@ class PacketDecoder:
     """Streaming decoder: UDP payloads in, frames out."""
 
     def __new__(cls, sensor: str = "VLP-16", calibration: Any = None) -> PacketDecoder: ...
-    def push(self, payload: bytes, timestamp: float = ...) -> list[Frame]: ...
+    def push(
+        self, payload: bytes | bytearray | memoryview | npt.NDArray[np.uint8], timestamp: float = ...
+    ) -> list[Frame]: ...
     def finish(self) -> list[Frame]: ...
     @property
     def sensor(self) -> str: ...
@@ -292,7 +296,7 @@ class PcapFrames:
     def stats(self) -> dict[str, int]: ...
 
 def decode_scan(
-    packets: Sequence[bytes],
+    packets: Iterable[_Bytes],
     stamps: npt.ArrayLike | None = None,
     sensor: str = "VLP-16",
     calibration: Any = None,

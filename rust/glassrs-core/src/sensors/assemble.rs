@@ -56,6 +56,12 @@ pub(crate) struct LaserTables {
     pub cos_el: [f32; RINGS],
     pub sin_el: [f32; RINGS],
     pub ring: [usize; RINGS],
+    pub laser_of_ring: [usize; RINGS],
+    /// The per-laser values again, indexed by ring (for the single-return hot path).
+    pub cos_el_r: [f32; RINGS],
+    pub sin_el_r: [f32; RINGS],
+    pub off_cos_r: [f32; RINGS],
+    pub off_sin_r: [f32; RINGS],
     pub off_cos: [f32; RINGS],
     pub off_sin: [f32; RINGS],
     pub has_offsets: bool,
@@ -68,11 +74,19 @@ impl LaserTables {
             cos_el: [0.0; RINGS],
             sin_el: [0.0; RINGS],
             ring: cal.rings(),
+            laser_of_ring: [0; RINGS],
+            cos_el_r: [0.0; RINGS],
+            sin_el_r: [0.0; RINGS],
+            off_cos_r: [1.0; RINGS],
+            off_sin_r: [0.0; RINGS],
             off_cos: [1.0; RINGS],
             off_sin: [0.0; RINGS],
             has_offsets: cal.azimuth_offset_deg.iter().any(|&o| o != 0.0),
             ring_elevation_deg: cal.ring_elevations(),
         };
+        for k in 0..RINGS {
+            t.laser_of_ring[t.ring[k] % RINGS] = k;
+        }
         for k in 0..RINGS {
             let (s, c) = (cal.elevation_deg[k] as f64).to_radians().sin_cos();
             t.cos_el[k] = c as f32;
@@ -80,6 +94,13 @@ impl LaserTables {
             let (s, c) = (cal.azimuth_offset_deg[k] as f64).to_radians().sin_cos();
             t.off_cos[k] = c as f32;
             t.off_sin[k] = s as f32;
+        }
+        for r in 0..RINGS {
+            let k = t.laser_of_ring[r];
+            t.cos_el_r[r] = t.cos_el[k];
+            t.sin_el_r[r] = t.sin_el[k];
+            t.off_cos_r[r] = t.off_cos[k];
+            t.off_sin_r[r] = t.off_sin[k];
         }
         t
     }
@@ -121,9 +142,99 @@ impl Pt {
     }
 }
 
+/// Mutable views of the builder's arrays, all of the same length (so one bounds check covers all).
+pub(crate) struct Cells<'a> {
+    pub range: &'a mut [f32],
+    pub intensity: &'a mut [f32],
+    pub x: &'a mut [f32],
+    pub y: &'a mut [f32],
+    pub z: &'a mut [f32],
+    pub time: &'a mut [f32],
+    pub rtype: &'a mut [u8],
+}
+
+impl Cells<'_> {
+    /// Write point `i` (flat index `(layer * 16 + ring) * cap + col`); out-of-range indices are
+    /// ignored (they cannot occur: rings < 16, columns < cap).
+    #[inline(always)]
+    pub fn put(&mut self, i: usize, p: Pt) {
+        let n = self.range.len();
+        if i < n
+            && i < self.intensity.len()
+            && i < self.x.len()
+            && i < self.y.len()
+            && i < self.z.len()
+            && i < self.time.len()
+            && i < self.rtype.len()
+        {
+            self.range[i] = p.range;
+            self.intensity[i] = p.intensity;
+            self.x[i] = p.x;
+            self.y[i] = p.y;
+            self.z[i] = p.z;
+            self.time[i] = p.time;
+            self.rtype[i] = p.rtype;
+        }
+    }
+}
+
+/// Up to one packet's columns (24) of a single-return frame, column-major by laser id (one
+/// 16-wide vector per firing and array), copied into the builder's rows when flushed.
+pub(crate) struct Tile {
+    pub range: [[f32; RINGS]; 24],
+    pub intensity: [[f32; RINGS]; 24],
+    pub x: [[f32; RINGS]; 24],
+    pub y: [[f32; RINGS]; 24],
+    pub z: [[f32; RINGS]; 24],
+    pub time: [[f32; RINGS]; 24],
+    pub rtype: [[u8; RINGS]; 24],
+    /// columns held, first column index in the builder
+    pub n: usize,
+    pub col0: usize,
+}
+
+impl Tile {
+    pub fn new() -> Tile {
+        Tile {
+            range: [[0.0; RINGS]; 24],
+            intensity: [[0.0; RINGS]; 24],
+            x: [[0.0; RINGS]; 24],
+            y: [[0.0; RINGS]; 24],
+            z: [[0.0; RINGS]; 24],
+            time: [[0.0; RINGS]; 24],
+            rtype: [[0; RINGS]; 24],
+            n: 0,
+            col0: 0,
+        }
+    }
+}
+
 impl Builder {
+    /// Copy the tile's columns (ring-ordered lanes) into rows 0..16 (layer 0) at its first
+    /// column; empties the tile.
+    pub fn flush(&mut self, t: &mut Tile) {
+        let (n, c0, cap) = (t.n.min(24), t.col0, self.cap);
+        t.n = 0;
+        if n == 0 || c0 + n > cap || self.range.len() < RINGS * cap {
+            return;
+        }
+        transpose(&mut self.range, &t.range, n, c0, cap);
+        transpose(&mut self.intensity, &t.intensity, n, c0, cap);
+        transpose(&mut self.x, &t.x, n, c0, cap);
+        transpose(&mut self.y, &t.y, n, c0, cap);
+        transpose(&mut self.z, &t.z, n, c0, cap);
+        transpose(&mut self.time, &t.time, n, c0, cap);
+        for r in 0..RINGS {
+            let o = r * cap + c0;
+            if let Some(row) = self.rtype.get_mut(o..o + n) {
+                for (j, d) in row.iter_mut().enumerate() {
+                    *d = t.rtype[j][r];
+                }
+            }
+        }
+    }
+
     pub fn new(returns: usize, cap: usize) -> Builder {
-        let cap = cap.max(16);
         let n = returns * RINGS * cap;
         Builder {
             returns,
@@ -141,8 +252,21 @@ impl Builder {
         }
     }
 
+    /// Column capacity (the row stride).
+    #[inline(always)]
+    pub fn cap(&self) -> usize {
+        self.cap
+    }
+
+    /// Make room for `cap` columns when the builder holds none.
+    pub fn reserve_empty(&mut self, cap: usize) {
+        if self.cols == 0 && self.cap < cap {
+            *self = Builder::new(self.returns, cap);
+        }
+    }
+
     fn grow(&mut self) {
-        let new_cap = self.cap * 2;
+        let new_cap = (self.cap * 2).max(64);
         let rows = self.returns * RINGS;
         fn relayout<T: Copy + Default>(v: &mut Vec<T>, rows: usize, old: usize, new: usize, cols: usize) {
             let mut out = vec![T::default(); rows * new];
@@ -176,47 +300,48 @@ impl Builder {
         self.cols - 1
     }
 
-    /// Write point (`layer`, `ring`, `col`); indices come from the decoders' own tables.
+    /// The arrays, for writing the points of the current column.
     #[inline(always)]
-    pub fn put(&mut self, layer: usize, ring: usize, col: usize, p: Pt) {
-        let i = (layer * RINGS + ring) * self.cap + col;
-        if i < self.range.len() {
-            self.range[i] = p.range;
-            self.intensity[i] = p.intensity;
-            self.x[i] = p.x;
-            self.y[i] = p.y;
-            self.z[i] = p.z;
-            self.time[i] = p.time;
-            self.rtype[i] = p.rtype;
+    pub fn cells(&mut self) -> Cells<'_> {
+        Cells {
+            range: &mut self.range,
+            intensity: &mut self.intensity,
+            x: &mut self.x,
+            y: &mut self.y,
+            z: &mut self.z,
+            time: &mut self.time,
+            rtype: &mut self.rtype,
         }
     }
 
-    /// Hand the columns written so far over as a frame and start afresh with the same capacity
-    /// (at least the finished frame's column count plus a margin).
+    /// Hand the columns written so far over as a frame, without copying: the rows are compacted in
+    /// place and the buffers move into the frame; the builder is left empty (capacity 0).
     pub fn take(&mut self, elevation_deg: &[f32], partial: bool) -> Option<Frame> {
         if self.cols == 0 {
             return None;
         }
         let rows = self.returns * RINGS;
         let (cols, cap) = (self.cols, self.cap);
-        fn compact<T: Copy>(v: &[T], rows: usize, cap: usize, cols: usize) -> Vec<T> {
-            let mut out = Vec::with_capacity(rows * cols);
-            for r in 0..rows {
-                out.extend_from_slice(&v[r * cap..r * cap + cols]);
+        fn compact<T: Copy>(v: &mut Vec<T>, rows: usize, cap: usize, cols: usize) -> Vec<T> {
+            if cols < cap {
+                for r in 1..rows {
+                    v.copy_within(r * cap..r * cap + cols, r * cols);
+                }
             }
-            out
+            v.truncate(rows * cols);
+            std::mem::take(v)
         }
         let frame = Frame {
             rings: RINGS,
             columns: cols,
             returns: self.returns,
-            range: compact(&self.range, rows, cap, cols),
-            intensity: compact(&self.intensity, rows, cap, cols),
-            x: compact(&self.x, rows, cap, cols),
-            y: compact(&self.y, rows, cap, cols),
-            z: compact(&self.z, rows, cap, cols),
-            time_offset: compact(&self.time, rows, cap, cols),
-            return_type: compact(&self.rtype, rows, cap, cols),
+            range: compact(&mut self.range, rows, cap, cols),
+            intensity: compact(&mut self.intensity, rows, cap, cols),
+            x: compact(&mut self.x, rows, cap, cols),
+            y: compact(&mut self.y, rows, cap, cols),
+            z: compact(&mut self.z, rows, cap, cols),
+            time_offset: compact(&mut self.time, rows, cap, cols),
+            return_type: compact(&mut self.rtype, rows, cap, cols),
             azimuth_deg: std::mem::take(&mut self.azimuth),
             elevation_deg: elevation_deg.to_vec(),
             timestamp: self.t0,
@@ -224,8 +349,60 @@ impl Builder {
             partial,
         };
         self.cols = 0;
-        self.azimuth = Vec::with_capacity(cap);
+        self.cap = 0;
         Some(frame)
+    }
+}
+
+#[allow(clippy::needless_range_loop)]
+/// `dst[r * cap + c0 + j] = src[j][r]` for rings r < 16 and columns j < n (callers check
+/// `c0 + n <= cap` and `dst.len() >= 16 * cap`; otherwise nothing is written).
+fn transpose(dst: &mut [f32], src: &[[f32; RINGS]; 24], n: usize, c0: usize, cap: usize) {
+    let n = n.min(24);
+    if c0 + n > cap || dst.len() < RINGS * cap {
+        return;
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = 0;
+    #[cfg(target_arch = "x86_64")]
+    let done = {
+        use std::arch::x86_64::*;
+        let full = n / 4 * 4;
+        for jb in (0..full).step_by(4) {
+            for rb in (0..RINGS).step_by(4) {
+                // SAFETY: SSE is part of x86_64; loads read src[jb..jb + 4][rb..rb + 4] (in
+                // bounds: jb + 4 <= 24, rb + 4 <= 16); stores write dst[(rb + i) * cap + c0 + jb
+                // .. + 4] for i < 4, all below 16 * cap <= dst.len() since c0 + jb + 4 <= c0 + n <= cap.
+                unsafe {
+                    let a = _mm_loadu_ps(src[jb].as_ptr().add(rb));
+                    let b = _mm_loadu_ps(src[jb + 1].as_ptr().add(rb));
+                    let c = _mm_loadu_ps(src[jb + 2].as_ptr().add(rb));
+                    let d = _mm_loadu_ps(src[jb + 3].as_ptr().add(rb));
+                    let t0 = _mm_unpacklo_ps(a, b);
+                    let t1 = _mm_unpacklo_ps(c, d);
+                    let t2 = _mm_unpackhi_ps(a, b);
+                    let t3 = _mm_unpackhi_ps(c, d);
+                    let r0 = _mm_movelh_ps(t0, t1);
+                    let r1 = _mm_movehl_ps(t1, t0);
+                    let r2 = _mm_movelh_ps(t2, t3);
+                    let r3 = _mm_movehl_ps(t3, t2);
+                    let base = dst.as_mut_ptr().add(rb * cap + c0 + jb);
+                    _mm_storeu_ps(base, r0);
+                    _mm_storeu_ps(base.add(cap), r1);
+                    _mm_storeu_ps(base.add(2 * cap), r2);
+                    _mm_storeu_ps(base.add(3 * cap), r3);
+                }
+            }
+        }
+        full
+    };
+    for r in 0..RINGS {
+        let o = r * cap + c0;
+        if let Some(row) = dst.get_mut(o + done..o + n) {
+            for (j, d) in row.iter_mut().enumerate() {
+                *d = src[done + j][r];
+            }
+        }
     }
 }
 
@@ -319,7 +496,7 @@ impl PacketDecoder {
             sensor,
             calibration,
             tables,
-            builder: Builder::new(1, 2048),
+            builder: Builder::new(1, 0),
             clock: Clock::default(),
             last_azimuth: None,
             last_delta: 0.0,
@@ -442,6 +619,13 @@ impl PacketDecoder {
         self.last_delta = d;
     }
 
+    /// Whether [`PacketDecoder::begin_block`] with these arguments would end the current frame.
+    #[inline(always)]
+    pub(crate) fn would_cut(&self, az: u16, returns: usize) -> bool {
+        (self.split && matches!(self.last_azimuth, Some(prev) if az < prev))
+            || (returns != self.builder.returns && self.builder.cols > 0)
+    }
+
     /// Called before the columns of a block (or dual pair) at sensor azimuth `az` (0.01°) are
     /// written: cuts the frame at a wrap, switches layers when the return count changes.
     #[inline]
@@ -458,6 +642,8 @@ impl PacketDecoder {
         }
         if returns != self.builder.returns {
             self.builder = Builder::new(returns, self.col_hint.max(512));
+        } else {
+            self.builder.reserve_empty(self.col_hint);
         }
         self.last_azimuth = Some(az);
     }
@@ -480,7 +666,7 @@ pub fn decode_scan(
         ));
     }
     let mut dec = PacketDecoder::new(sensor, calibration)?;
-    dec.builder = Builder::new(1, (packets.len() * 24).max(16));
+    dec.col_hint = (packets.len() * 24).max(16);
     dec.split = false;
     let mut frames = Vec::new();
     for (i, p) in packets.iter().enumerate() {
