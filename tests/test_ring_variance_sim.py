@@ -74,3 +74,47 @@ GOALS = {
     "double_glazing": {"detected": 0.0, "rejected": 0.99, "rmsd_m": 0.1},
     "two_panes": {"detected": 0.05, "rejected": 0.99, "rmsd_m": 0.6},
 }
+
+
+def test_grid_on_the_office_scene(config):
+    """Occupancy grid of the glass-wall office, raw vs corrected, against the true pane cells (the
+    simulator's true first-pane point of every beam that met glass)."""
+    from glassrs.maps import grid_from_frames
+
+    frames, truth = sim.scene("office_glass_wall").simulate(frames=3, seed=9)
+    dets = RingVarianceDetector(config).detect_many(frames)
+    poses = list(truth.poses)
+    kw = dict(resolution=0.05, z_band=(0.1, 2.0))
+    raw = grid_from_frames(frames, poses, **kw)
+    x0, y0 = raw.origin
+    h, w = raw.shape
+    bounds = (x0, y0, x0 + w * 0.05, y0 + h * 0.05)
+    cor = grid_from_frames(
+        frames, poses, points=[(d.extra["x"], d.extra["y"], d.extra["z"]) for d in dets], bounds=bounds, **kw
+    )
+    cells = set()
+    for f, pose, gr in zip(frames, truth.poses, truth.glass_range_m, strict=True):
+        ok = np.isfinite(gr) & np.isfinite(np.asarray(f.range))
+        scale = np.where(ok, gr / np.where(ok, np.asarray(f.range), 1.0), np.nan)
+        p = np.stack(
+            [
+                np.asarray(f.x)[ok] * scale[ok],
+                np.asarray(f.y)[ok] * scale[ok],
+                np.asarray(f.z)[ok] * scale[ok],
+                np.ones(ok.sum()),
+            ]
+        )
+        wp = pose @ p
+        for xw, yw, zw in wp[:3].T:
+            c = raw.cell(xw, yw)
+            if c is not None and 0.1 <= zw <= 2.0:
+                cells.add(c)
+    assert cells
+    idx = tuple(np.array(sorted(cells)).T)
+    p_raw, p_cor = raw.probability()[idx], cor.probability()[idx]
+    raw_free, raw_occ, cor_occ = (p_raw < 0.25).mean(), (p_raw > 0.65).mean(), (p_cor > 0.65).mean()
+    print(f"\npane cells {len(cells)}: raw free {raw_free:.2f}, raw occupied {raw_occ:.2f},", end=" ")
+    print(f"corrected occupied {cor_occ:.2f}")
+    # with raw data the pane is mostly cleared; the correction marks part of it occupied (as far as
+    # the filter detects the pane, see the detection rates above)
+    assert raw_free > 0.5 and cor_occ > raw_occ

@@ -423,13 +423,17 @@ fn prepare<T: Sample, O>(
         let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
         let anchor = inside.iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
         sc.anchors[l] = anchor;
-        let xl = xs[l + lo * lanes..].iter_mut().step_by(lanes);
-        let vl = vs[l + lo * lanes..].iter_mut().step_by(lanes);
-        for ((xd, vd), a) in xl.zip(vl).zip(inside) {
+        assert!((lo + inside.len()) * lanes <= xs.len() && xs.len() == vs.len());
+        let (xp, vp) = (xs.as_mut_ptr(), vs.as_mut_ptr());
+        for (k, a) in inside.iter().enumerate() {
             let a = a.to_f64();
             let ok = a.is_finite();
-            *xd = if ok { a - anchor } else { 0.0 };
-            *vd = if ok { 1.0 } else { 0.0 };
+            let i = (lo + k) * lanes + l;
+            // SAFETY: i < (lo + inside.len()) * lanes <= len, asserted above.
+            unsafe {
+                *xp.add(i) = if ok { a - anchor } else { 0.0 };
+                *vp.add(i) = if ok { 1.0 } else { 0.0 };
+            }
         }
         if win.edge == Edge::Wrap {
             for i in (0..lo).chain(hi..span) {
@@ -446,8 +450,11 @@ fn prepare<T: Sample, O>(
 #[inline(always)]
 fn scatter<O: Output>(src: &[O], lanes: usize, blk: usize, dst: &mut [O]) {
     for (l, d) in dst.chunks_mut(blk).enumerate() {
-        for (o, v) in d.iter_mut().zip(src[l..].iter().step_by(lanes)) {
-            *o = *v;
+        assert!(d.len() <= blk && blk * lanes <= src.len() && l < lanes);
+        let sp = src.as_ptr();
+        for (i, o) in d.iter_mut().enumerate() {
+            // SAFETY: i * lanes + l < blk * lanes <= src.len(), asserted above.
+            *o = unsafe { *sp.add(i * lanes + l) };
         }
     }
 }
