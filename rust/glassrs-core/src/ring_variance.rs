@@ -10,7 +10,7 @@
 //! 2. **Filter 2** (Algorithm 2): along the ring's sequence of returns (no-return samples are
 //!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and ends
 //!    where range falls by that much; intensity must fall into the span and rise out of it (the
-//!    span's median intensity below the medians of the `before` returns ahead and the `after`
+//!    span's mean intensity below the medians of the `before` returns ahead and the `after`
 //!    returns behind it, by more than `intensity_step`). A span is
 //!    accepted when at least `min_candidate_fraction` of its interior points (those more than
 //!    `after` / `before` samples from its ends, whose windows do not straddle the jumps) are
@@ -372,6 +372,7 @@ struct RingOut {
 fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> RingOut {
     let cols = inp.range.len();
     let thr = cfg.threshold_m;
+    let inv_thr = 1.0 / thr;
     let mut out = RingOut {
         labels: vec![Label::None as u8; cols],
         prob: vec![0.0; cols],
@@ -382,7 +383,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let f1 = |c: usize| -> f64 {
         let s = inp.sigma[c];
         if s.is_finite() {
-            let z = s / thr;
+            let z = s * inv_thr;
             z * z / (1.0 + z * z)
         } else {
             0.0
@@ -410,10 +411,16 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let seq: Vec<usize> = match edge {
         Edge::Truncate => valid.clone(),
         Edge::Wrap => {
-            let first_fall = (0..nv).find(|&k| fall(valid[(k + nv - 1) % nv], valid[k]));
+            let first_fall = if fall(valid[nv - 1], valid[0]) {
+                Some(0)
+            } else {
+                (1..nv).find(|&k| fall(valid[k - 1], valid[k]))
+            };
             match first_fall {
                 None => return out,
-                Some(f) => (0..=nv).map(|k| valid[(f + k) % nv]).collect(),
+                Some(f) => {
+                    valid[f..].iter().chain(&valid[..f]).chain(std::iter::once(&valid[f])).copied().collect()
+                }
             }
         }
     };
@@ -425,10 +432,19 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         pref[k + 1] = pref[k] + u32::from(s.is_finite() && s > thr);
     }
     let is_cand = |k: usize| pref[k + 1] > pref[k];
+    let mut ipref = vec![0f64; if use_int { m + 1 } else { 0 }];
+    if use_int {
+        for k in 0..m {
+            ipref[k + 1] = ipref[k] + inp.intensity[seq[k]] as f64;
+        }
+    }
     let mut starts: Vec<usize> = Vec::new();
     for k in 1..m {
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
+            if starts.len() == MAX_OPEN_STARTS {
+                starts.remove(0);
+            }
             starts.push(k);
         } else if fall(p, c) {
             // earliest pending start whose span [s, k) passes
@@ -442,7 +458,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                 let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
                 if q >= cfg.min_candidate_fraction
                     && q > 0.0
-                    && (!use_int || intensity_dips(&inp, cfg, &seq, s, k))
+                    && (!use_int || intensity_dips(&inp, cfg, &seq, &ipref, s, k))
                 {
                     accepted = Some((s, q));
                     break;
@@ -459,18 +475,21 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     out
 }
 
-/// Filter 2's intensity condition at span level: the median intensity inside the span is below
+/// Open span starts kept per ring (the oldest is dropped beyond it).
+const MAX_OPEN_STARTS: usize = 8;
+
+/// Filter 2's intensity condition at span level: the mean intensity inside the span is below
 /// the medians of the `before` returns ahead of it and of the `after` returns behind it (intensity
 /// falls at the start and rises at the end). Comparing medians rather than the two samples at each
 /// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
 /// edge.
-fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> bool {
+fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], ipref: &[f64], s: usize, e: usize) -> bool {
     let med = |a: usize, b: usize| -> f64 {
         let mut v: Vec<f32> = seq[a..b].iter().map(|&c| inp.intensity[c]).collect();
         let mid = v.len() / 2;
         *v.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
     };
-    let inside = med(s, e);
+    let inside = (ipref[e] - ipref[s]) / (e - s) as f64;
     let before = med(s.saturating_sub(cfg.before.max(1)), s);
     let after = med(e, (e + cfg.after.max(1)).min(seq.len()));
     inside < before - cfg.intensity_step && inside < after - cfg.intensity_step
