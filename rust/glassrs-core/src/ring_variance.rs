@@ -407,7 +407,10 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         rp - rc > cfg.jump_abs_m + cfg.jump_rel * rc
     };
     // The sequence of returns scanned: linear, or for a closed ring rotated to start at the first
-    // return after a fall, with that return repeated at the end.
+    // return after a fall, with that return repeated at the end, and `ctx` returns of context on
+    // both sides (events are taken only inside).
+    let ctx = 3 * cfg.before.max(cfg.after).max(1);
+    let (mut first_event, mut last_event) = (1, nv - 1);
     let seq: Vec<usize> = match edge {
         Edge::Truncate => valid.clone(),
         Edge::Wrap => {
@@ -419,7 +422,17 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
             match first_fall {
                 None => return out,
                 Some(f) => {
-                    valid[f..].iter().chain(&valid[..f]).chain(std::iter::once(&valid[f])).copied().collect()
+                    // context: `ctx` returns before the rotated ring and after its repeated end
+                    let ctx = ctx.min(nv);
+                    let mut v = Vec::with_capacity(nv + 1 + 2 * ctx);
+                    v.extend((0..ctx).map(|k| valid[(f + 2 * nv - ctx + k) % nv]));
+                    v.extend(&valid[f..]);
+                    v.extend(&valid[..f]);
+                    v.push(valid[f]);
+                    v.extend((1..=ctx).map(|k| valid[(f + k) % nv]));
+                    first_event = ctx + 1;
+                    last_event = ctx + nv;
+                    v
                 }
             }
         }
@@ -439,7 +452,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         }
     }
     let mut starts: Vec<usize> = Vec::new();
-    for k in 1..m {
+    for k in first_event..=last_event.min(m - 1) {
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
             if starts.len() == MAX_OPEN_STARTS {
