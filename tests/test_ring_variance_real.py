@@ -35,3 +35,17 @@ def test_flag_share_on_real_captures(shared_data, folder, name):
         assert (d.range_m[valid] <= d.raw_range_m[valid]).all()
     # measured with the default config: 4.7 %, 15.8 %, 0.0 %, 0.4 %, 20.1 % (docs/ring_variance.md)
     assert share < 0.3
+
+
+def test_real_2d_scans_without_intensity(shared_data):
+    """A real Hokuyo bag (681 beams over ±119.5°, no intensities): one-ring frames, truncated edges,
+    range-only filter 2."""
+    frames = list(open(shared_data("hokuyo_scan_bag", "laser_scan_matcher_demo.bag")))
+    dets = RingVarianceDetector(**CONFIG).detect_many(frames)
+    assert all(d.shape[0] == 1 for d in dets)
+    assert all(d.extra["edge"] == "truncate" and d.extra["used_intensity"] is False for d in dets)
+    share = sum(int((d.labels == Label.BEHIND_GLASS).sum()) for d in dets) / sum(
+        int((d.labels != Label.NONE).sum()) for d in dets
+    )
+    print(f"\nhokuyo_scan_bag: {len(frames)} scans, {100 * share:.2f} % flagged")
+    assert share < 0.05  # measured 1.28 %
