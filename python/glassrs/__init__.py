@@ -6,7 +6,7 @@ The compiled core (:mod:`glassrs._core`) holds every algorithm; this package com
 
 from __future__ import annotations
 
-from . import sensors
+from . import sensors, sim
 from ._core import Frame, PacketDecoder, PcapFrames, __version__
 from .errors import FormatError, GlassrsError, InputError, SourceError
 from .io import open
@@ -29,5 +29,6 @@ __all__ = [
     "encode_packets",
     "read_pcap",
     "sensors",
+    "sim",
     "write_pcap",
 ]

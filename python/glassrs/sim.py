@@ -27,9 +27,11 @@ from ._core import Frame
 from .errors import FormatError, InputError
 
 __all__ = [
+    "DepthImage",
     "Scene",
     "SceneBuilder",
     "Truth",
+    "default_depth_camera",
     "default_physics",
     "default_sensor",
     "list_scenes",
@@ -40,7 +42,7 @@ __all__ = [
     "write_tum",
 ]
 
-SENSORS = ("VLP-16", "RS-16")
+SENSORS = ("VLP-16", "RS-16", "UTM-30LX")
 
 _TRUTH_ARRAYS = (
     "labels",
@@ -68,6 +70,23 @@ def default_physics() -> dict[str, Any]:
 def default_sensor(sensor: str = "VLP-16") -> dict[str, Any]:
     """Default receiver parameters of a sensor (pass overrides as ``sensor_params={...}``)."""
     return dict(_core.sim_default_sensor(sensor))
+
+
+def default_depth_camera(camera: str = "640x480") -> dict[str, Any]:
+    """Default depth-camera parameters of a preset ("640x480" or "1280x720")."""
+    return dict(_core.sim_default_depth_camera(camera))
+
+
+@dataclass
+class DepthImage:
+    """A simulated depth image and its truth, all (H, W): ``depth_m`` measured (0 = hole),
+    ``true_depth_m`` of the first surface (glass included), ``background_depth_m`` of the first
+    non-glass surface, ``glass_mask`` 1 where the ray meets glass first."""
+
+    depth_m: npt.NDArray[np.float32]
+    true_depth_m: npt.NDArray[np.float32]
+    background_depth_m: npt.NDArray[np.float32]
+    glass_mask: npt.NDArray[np.uint8]
 
 
 @dataclass
@@ -213,8 +232,10 @@ class Scene:
         """Simulate LiDAR frames with ground truth.
 
         ``poses``: None (the scene's default trajectory, ``frames`` long, default 1), an
-        (N, 4, 4) array of sensor → world matrices, or (N, 7) rows ``tx ty tz qx qy qz qw``.
-        ``timestamps`` (N,) default to i / 10 Hz. ``return_mode``: "strongest", "last" or "dual".
+        (N, 4, 4) array of sensor → world matrices, (N, 7) rows ``tx ty tz qx qy qz qw`` or
+        (N, 8) TUM rows ``t tx ty tz qx qy qz qw`` (their times become the timestamps).
+        ``sensor``: "VLP-16", "RS-16" or "UTM-30LX" (a 2-D scanner: one-ring frames).
+        ``timestamps`` (N,) default to i / the rotation rate. ``return_mode``: "strongest", "last" or "dual".
         The same ``seed`` gives the same frames, whatever the thread count.
         """
         if poses is None:
@@ -227,6 +248,10 @@ class Scene:
             poses = pz
         else:
             poses = np.asarray(poses, dtype=np.float64)
+            if poses.ndim == 2 and poses.shape[1] == 8:  # TUM rows t tx ty tz qx qy qz qw
+                if timestamps is None:
+                    timestamps = poses[:, 0].copy()
+                poses = poses[:, 1:]
             if frames is not None and poses.ndim >= 1 and int(frames) != poses.shape[0]:
                 raise InputError(
                     f"frames: expected {poses.shape[0]} (the number of poses) or None, got {frames}"
@@ -243,6 +268,22 @@ class Scene:
             sensor_params=sensor_params,
         )
         return list(fr), Truth._from_core(d, self.name)
+
+    def simulate_depth(
+        self,
+        pose: npt.ArrayLike,
+        camera: str = "640x480",
+        seed: int = 0,
+        *,
+        camera_params: dict[str, Any] | None = None,
+        frame: int = 0,
+    ) -> DepthImage:
+        """Render a D435-like depth image from ``pose`` ((4, 4) camera → world, ROS axes with x
+        along the optical axis, or (7,) ``tx ty tz qx qy qz qw``)."""
+        d = self._core.simulate_depth(
+            pose, camera=camera, camera_params=camera_params, seed=int(seed), frame=int(frame)
+        )
+        return DepthImage(**d)
 
     def __repr__(self) -> str:
         return f"Scene({self.name!r}, panes={self.pane_count})"
@@ -437,4 +478,17 @@ class SceneBuilder:
         return json.loads(json.dumps(self._spec))
 
     def build(self) -> Scene:
-        return Scene(_core.SimScene.from_json(json.dumps(self._spec)))
+        _check_finite(self._spec, "")
+        return Scene(_core.SimScene.from_json(json.dumps(self._spec, allow_nan=False)))
+
+
+def _check_finite(v: Any, path: str) -> None:
+    # JSON has no NaN / Inf: name the field here rather than fail on the text
+    if isinstance(v, float) and not np.isfinite(v):
+        raise InputError(f"{path.lstrip('.')}: expected a finite number, got {v}")
+    if isinstance(v, dict):
+        for k, x in v.items():
+            _check_finite(x, f"{path}.{k}")
+    elif isinstance(v, list):
+        for i, x in enumerate(v):
+            _check_finite(x, f"{path}[{i}]")
