@@ -96,6 +96,9 @@ pub struct Config {
     pub jump_rel: f64,
     /// Intensity must fall (rise) by more than this at a span start (end).
     pub intensity_step: f64,
+    /// The span's mean intensity times this must stay below the intensity around it (≥ 1; a
+    /// XX
+    pub intensity_ratio: f64,
     /// Intensity use in filter 2.
     pub intensity: IntensityMode,
     /// Share of candidates among a span's interior points for the span to be accepted.
@@ -117,6 +120,7 @@ impl Default for Config {
             jump_abs_m: 0.2,
             jump_rel: 0.05,
             intensity_step: 0.0,
+            intensity_ratio: 1.0,
             intensity: IntensityMode::Auto,
             min_candidate_fraction: 0.5,
             whole_span: true,
@@ -139,6 +143,9 @@ impl Config {
         }
         if !(self.intensity_step.is_finite() && self.intensity_step >= 0.0) {
             return Err(Error::input("intensity_step", "a finite value ≥ 0", self.intensity_step));
+        }
+        if !(self.intensity_ratio.is_finite() && self.intensity_ratio >= 1.0) {
+            return Err(Error::input("intensity_ratio", "a finite value ≥ 1", self.intensity_ratio));
         }
         if !(0.0..=1.0).contains(&self.min_candidate_fraction) {
             return Err(Error::input(
@@ -505,6 +512,7 @@ fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], ipref: &[f64], 
     let inside = (ipref[e] - ipref[s]) / (e - s) as f64;
     let before = med(s.saturating_sub(cfg.before.max(1)), s);
     let after = med(e, (e + cfg.after.max(1)).min(seq.len()));
+    let inside = inside * cfg.intensity_ratio;
     inside < before - cfg.intensity_step && inside < after - cfg.intensity_step
 }
 
