@@ -66,8 +66,8 @@ def test_paper_experiments(config, name):
 # The goals (≥ 98 % detected, ≥ 98 % rejected, RMSD ≤ 0.02 m) are NOT reached on these scenes (see
 # docs/ring_variance.md): filter 1's σ evidence is weak inside spans, and spans that close on an object
 # seen through the pane put D2 behind the glass. The levels asserted below are those honestly reached
-# (seeds 7, 8; measured: office 39.9 % / 99.98 % / 0.74 m, double glazing 0.02 % / 100 % / –, two
-# panes 48.5 % / 99.95 % / 0.31 m), with some margin.
+# (seeds 7, 8; measured: office 39.9 % / 99.98 % / 0.72 m, double glazing 0.02 % / 100 % / –, two
+# panes 48.5 % / 99.95 % / 0.30 m), with some margin.
 GOALS = {
     "office_glass_wall": {"detected": 0.3, "rejected": 0.99, "rmsd_m": 0.9},
     "double_glazing": {"detected": 0.0, "rejected": 0.99, "rmsd_m": 0.1},

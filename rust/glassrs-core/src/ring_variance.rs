@@ -24,7 +24,8 @@
 //!    along its own beam onto the straight segment D1–D2 in the horizontal plane (exact for a
 //!    vertical planar pane; [`Correction::Beam`]), or, with [`Correction::Index`], its range is
 //!    the paper's linear interpolation D1 + (D2 − D1)·k/N by sample count. Beam mode falls back to
-//!    Index where the segment is nearly parallel to the beam. A corrected range never exceeds the
+//!    Index where the segment is nearly parallel to the beam, and uses a least-squares line through
+//!    the ends and up to 3 returns beside each when they are collinear within 3 cm. A corrected range never exceeds the
 //!    raw one. Raw and corrected ranges and coordinates are both kept.
 //!
 //! Labels: [`Label::BehindGlass`] for beams judged through glass, [`Label::Opaque`] for other
@@ -532,7 +533,39 @@ fn apply_span(
     let (x1, y1) = (inp.x[c1] as f64, inp.y[c1] as f64);
     let (x2, y2) = (inp.x[c2] as f64, inp.y[c2] as f64);
     let (d1, d2) = (inp.range[c1] as f64, inp.range[c2] as f64);
-    let (ex, ey) = (x2 - x1, y2 - y1);
+    let width = (x2 - x1).hypot(y2 - y1);
+    // The pane line: a least-squares fit through the ends and up to 3 more returns beside each end
+    // (on the surface around the pane) when they are collinear within 3 cm, else the segment D1–D2.
+    let (mut px0, mut py0, mut ex, mut ey) = (x1, y1, x2 - x1, y2 - y1);
+    {
+        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(8);
+        for (range, d) in [(s.saturating_sub(4)..s, d1), (e..(e + 4).min(seq.len()), d2)] {
+            for k in range {
+                let c = seq[k];
+                if ((inp.range[c] as f64) - d).abs() < 0.3 {
+                    pts.push((inp.x[c] as f64, inp.y[c] as f64));
+                }
+            }
+        }
+        if pts.len() >= 4 {
+            let nf = pts.len() as f64;
+            let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf));
+            let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+            for p in &pts {
+                let (dx, dy) = (p.0 - mx, p.1 - my);
+                sxx += dx * dx;
+                sxy += dx * dy;
+                syy += dy * dy;
+            }
+            let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+            let (ux, uy) = (ang.cos(), ang.sin());
+            let resid = pts.iter().map(|p| ((p.0 - mx) * uy - (p.1 - my) * ux).powi(2)).sum::<f64>() / nf;
+            if resid.sqrt() < 0.03 && width > 0.0 {
+                (px0, py0, ex, ey) = (mx, my, ux * width, uy * width);
+            }
+        }
+    }
+    let (x1, y1) = (px0, py0);
     let elen = ex.hypot(ey);
     let nspan = (e - (s - 1)) as f64;
     for k in s..e {
@@ -572,7 +605,7 @@ fn apply_span(
         points: e - s,
         d1_m: d1 as f32,
         d2_m: d2 as f32,
-        width_m: elen as f32,
+        width_m: width as f32,
         candidate_fraction: q as f32,
     });
 }
