@@ -10,7 +10,7 @@
 //! 2. **Filter 2** (Algorithm 2): along the ring's sequence of returns (no-return samples are
 //!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and ends
 //!    where range falls by that much; intensity must fall into the span and rise out of it (the
-//!    span's median intensity below the medians of the `before` returns ahead and the `after`
+//!    span's mean intensity below the medians of the `before` returns ahead and the `after`
 //!    returns behind it, by more than `intensity_step`). A span is
 //!    accepted when at least `min_candidate_fraction` of its interior points (those more than
 //!    `after` / `before` samples from its ends, whose windows do not straddle the jumps) are
@@ -24,7 +24,8 @@
 //!    along its own beam onto the straight segment D1–D2 in the horizontal plane (exact for a
 //!    vertical planar pane; [`Correction::Beam`]), or, with [`Correction::Index`], its range is
 //!    the paper's linear interpolation D1 + (D2 − D1)·k/N by sample count. Beam mode falls back to
-//!    Index where the segment is nearly parallel to the beam. A corrected range never exceeds the
+//!    Index where the segment is nearly parallel to the beam, and uses a least-squares line through
+//!    the ends and up to 3 returns beside each when they are collinear within 3 cm. A corrected range never exceeds the
 //!    raw one. Raw and corrected ranges and coordinates are both kept.
 //!
 //! Labels: [`Label::BehindGlass`] for beams judged through glass, [`Label::Opaque`] for other
@@ -96,6 +97,9 @@ pub struct Config {
     pub jump_rel: f64,
     /// Intensity must fall (rise) by more than this at a span start (end).
     pub intensity_step: f64,
+    /// The span's mean intensity times this must stay below the intensity around it (≥ 1; a
+    /// XX
+    pub intensity_ratio: f64,
     /// Intensity use in filter 2.
     pub intensity: IntensityMode,
     /// Share of candidates among a span's interior points for the span to be accepted.
@@ -117,6 +121,7 @@ impl Default for Config {
             jump_abs_m: 0.2,
             jump_rel: 0.05,
             intensity_step: 0.0,
+            intensity_ratio: 1.0,
             intensity: IntensityMode::Auto,
             min_candidate_fraction: 0.5,
             whole_span: true,
@@ -139,6 +144,9 @@ impl Config {
         }
         if !(self.intensity_step.is_finite() && self.intensity_step >= 0.0) {
             return Err(Error::input("intensity_step", "a finite value ≥ 0", self.intensity_step));
+        }
+        if !(self.intensity_ratio.is_finite() && self.intensity_ratio >= 1.0) {
+            return Err(Error::input("intensity_ratio", "a finite value ≥ 1", self.intensity_ratio));
         }
         if !(0.0..=1.0).contains(&self.min_candidate_fraction) {
             return Err(Error::input(
@@ -372,6 +380,7 @@ struct RingOut {
 fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> RingOut {
     let cols = inp.range.len();
     let thr = cfg.threshold_m;
+    let inv_thr = 1.0 / thr;
     let mut out = RingOut {
         labels: vec![Label::None as u8; cols],
         prob: vec![0.0; cols],
@@ -382,7 +391,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let f1 = |c: usize| -> f64 {
         let s = inp.sigma[c];
         if s.is_finite() {
-            let z = s / thr;
+            let z = s * inv_thr;
             z * z / (1.0 + z * z)
         } else {
             0.0
@@ -406,14 +415,33 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         rp - rc > cfg.jump_abs_m + cfg.jump_rel * rc
     };
     // The sequence of returns scanned: linear, or for a closed ring rotated to start at the first
-    // return after a fall, with that return repeated at the end.
+    // return after a fall, with that return repeated at the end, and `ctx` returns of context on
+    // both sides (events are taken only inside).
+    let ctx = 3 * cfg.before.max(cfg.after).max(1);
+    let (mut first_event, mut last_event) = (1, nv - 1);
     let seq: Vec<usize> = match edge {
         Edge::Truncate => valid.clone(),
         Edge::Wrap => {
-            let first_fall = (0..nv).find(|&k| fall(valid[(k + nv - 1) % nv], valid[k]));
+            let first_fall = if fall(valid[nv - 1], valid[0]) {
+                Some(0)
+            } else {
+                (1..nv).find(|&k| fall(valid[k - 1], valid[k]))
+            };
             match first_fall {
                 None => return out,
-                Some(f) => (0..=nv).map(|k| valid[(f + k) % nv]).collect(),
+                Some(f) => {
+                    // context: `ctx` returns before the rotated ring and after its repeated end
+                    let ctx = ctx.min(nv);
+                    let mut v = Vec::with_capacity(nv + 1 + 2 * ctx);
+                    v.extend((0..ctx).map(|k| valid[(f + 2 * nv - ctx + k) % nv]));
+                    v.extend(&valid[f..]);
+                    v.extend(&valid[..f]);
+                    v.push(valid[f]);
+                    v.extend((1..=ctx).map(|k| valid[(f + k) % nv]));
+                    first_event = ctx + 1;
+                    last_event = ctx + nv;
+                    v
+                }
             }
         }
     };
@@ -425,10 +453,19 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         pref[k + 1] = pref[k] + u32::from(s.is_finite() && s > thr);
     }
     let is_cand = |k: usize| pref[k + 1] > pref[k];
+    let mut ipref = vec![0f64; if use_int { m + 1 } else { 0 }];
+    if use_int {
+        for k in 0..m {
+            ipref[k + 1] = ipref[k] + inp.intensity[seq[k]] as f64;
+        }
+    }
     let mut starts: Vec<usize> = Vec::new();
-    for k in 1..m {
+    for k in first_event..=last_event.min(m - 1) {
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
+            if starts.len() == MAX_OPEN_STARTS {
+                starts.remove(0);
+            }
             starts.push(k);
         } else if fall(p, c) {
             // earliest pending start whose span [s, k) passes
@@ -442,7 +479,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                 let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
                 if q >= cfg.min_candidate_fraction
                     && q > 0.0
-                    && (!use_int || intensity_dips(&inp, cfg, &seq, s, k))
+                    && (!use_int || intensity_dips(&inp, cfg, &seq, &ipref, s, k))
                 {
                     accepted = Some((s, q));
                     break;
@@ -459,20 +496,24 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     out
 }
 
-/// Filter 2's intensity condition at span level: the median intensity inside the span is below
+/// Open span starts kept per ring (the oldest is dropped beyond it).
+const MAX_OPEN_STARTS: usize = 8;
+
+/// Filter 2's intensity condition at span level: the mean intensity inside the span is below
 /// the medians of the `before` returns ahead of it and of the `after` returns behind it (intensity
 /// falls at the start and rises at the end). Comparing medians rather than the two samples at each
 /// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
 /// edge.
-fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> bool {
+fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], ipref: &[f64], s: usize, e: usize) -> bool {
     let med = |a: usize, b: usize| -> f64 {
         let mut v: Vec<f32> = seq[a..b].iter().map(|&c| inp.intensity[c]).collect();
         let mid = v.len() / 2;
         *v.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
     };
-    let inside = med(s, e);
+    let inside = (ipref[e] - ipref[s]) / (e - s) as f64;
     let before = med(s.saturating_sub(cfg.before.max(1)), s);
     let after = med(e, (e + cfg.after.max(1)).min(seq.len()));
+    let inside = inside * cfg.intensity_ratio;
     inside < before - cfg.intensity_step && inside < after - cfg.intensity_step
 }
 
@@ -492,7 +533,39 @@ fn apply_span(
     let (x1, y1) = (inp.x[c1] as f64, inp.y[c1] as f64);
     let (x2, y2) = (inp.x[c2] as f64, inp.y[c2] as f64);
     let (d1, d2) = (inp.range[c1] as f64, inp.range[c2] as f64);
-    let (ex, ey) = (x2 - x1, y2 - y1);
+    let width = (x2 - x1).hypot(y2 - y1);
+    // The pane line: a least-squares fit through the ends and up to 3 more returns beside each end
+    // (on the surface around the pane) when they are collinear within 3 cm, else the segment D1–D2.
+    let (mut px0, mut py0, mut ex, mut ey) = (x1, y1, x2 - x1, y2 - y1);
+    {
+        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(8);
+        for (range, d) in [(s.saturating_sub(4)..s, d1), (e..(e + 4).min(seq.len()), d2)] {
+            for k in range {
+                let c = seq[k];
+                if ((inp.range[c] as f64) - d).abs() < 0.3 {
+                    pts.push((inp.x[c] as f64, inp.y[c] as f64));
+                }
+            }
+        }
+        if pts.len() >= 4 {
+            let nf = pts.len() as f64;
+            let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf));
+            let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+            for p in &pts {
+                let (dx, dy) = (p.0 - mx, p.1 - my);
+                sxx += dx * dx;
+                sxy += dx * dy;
+                syy += dy * dy;
+            }
+            let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+            let (ux, uy) = (ang.cos(), ang.sin());
+            let resid = pts.iter().map(|p| ((p.0 - mx) * uy - (p.1 - my) * ux).powi(2)).sum::<f64>() / nf;
+            if resid.sqrt() < 0.03 && width > 0.0 {
+                (px0, py0, ex, ey) = (mx, my, ux * width, uy * width);
+            }
+        }
+    }
+    let (x1, y1) = (px0, py0);
     let elen = ex.hypot(ey);
     let nspan = (e - (s - 1)) as f64;
     for k in s..e {
@@ -532,7 +605,7 @@ fn apply_span(
         points: e - s,
         d1_m: d1 as f32,
         d2_m: d2 as f32,
-        width_m: elen as f32,
+        width_m: width as f32,
         candidate_fraction: q as f32,
     });
 }
