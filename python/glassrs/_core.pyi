@@ -1,6 +1,6 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
 import os
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from os import PathLike
 from typing import Any, final
 
