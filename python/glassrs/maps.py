@@ -14,64 +14,15 @@ Poses come from TUM trajectory files (``t tx ty tz qx qy qz qw``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._core import OccupancyGrid
-from .errors import FormatError, InputError, SourceError
+from .errors import InputError
+from .trajectory import pose_at, quat_to_matrix, read_tum
 
 __all__ = ["OccupancyGrid", "grid_from_frames", "pose_at", "read_tum", "quat_to_matrix"]
-
-
-def quat_to_matrix(t: Sequence[float], q: Sequence[float]) -> np.ndarray:
-    """4×4 sensor → world from a translation and a unit quaternion (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in q)
-    n = np.sqrt(x * x + y * y + z * z + w * w)
-    if not np.isfinite(n) or n < 1e-12:
-        raise InputError(f"quaternion: expected a non-zero quaternion, got {tuple(q)}")
-    x, y, z, w = x / n, y / n, z / n, w / n
-    m = np.eye(4)
-    m[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    m[:3, 3] = [float(v) for v in t]
-    return m
-
-
-def read_tum(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a TUM trajectory: (times (N,) float64, poses (N, 4, 4) sensor → world)."""
-    p = Path(path)
-    try:
-        lines = p.read_text().splitlines()
-    except OSError as e:
-        raise SourceError(f"poses {p}: {e}") from e
-    ts, ps = [], []
-    for k, line in enumerate(lines, 1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        parts = s.split()
-        if len(parts) != 8:
-            raise FormatError(f"{p}:{k}: expected 8 values 't tx ty tz qx qy qz qw', got {len(parts)}")
-        try:
-            v = [float(x) for x in parts]
-        except ValueError as e:
-            raise FormatError(f"{p}:{k}: {e}") from e
-        ts.append(v[0])
-        ps.append(quat_to_matrix(v[1:4], v[4:8]))
-    if not ts:
-        raise FormatError(f"{p}: no poses")
-    return np.array(ts), np.stack(ps)
-
-
-def pose_at(times: np.ndarray, poses: np.ndarray, t: float) -> np.ndarray:
-    """The pose nearest in time to ``t``."""
-    i = int(np.argmin(np.abs(np.asarray(times) - t)))
-    return np.asarray(poses[i])
 
 
 def grid_from_frames(

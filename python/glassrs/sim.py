@@ -25,6 +25,7 @@ import numpy.typing as npt
 from . import _core
 from ._core import Frame
 from .errors import FormatError, InputError
+from .trajectory import read_tum, write_tum
 
 __all__ = [
     "DepthImage",
@@ -313,16 +314,6 @@ def random_scene(
 ) -> Scene:
     """A random room with furniture, pillars and glass panes; the same for the same seed."""
     return Scene(_core.SimScene.random(seed, objects, glass_fraction, room_min_m, room_max_m))
-
-
-def read_tum(path: str | os.PathLike[str]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Read a TUM trajectory (``t tx ty tz qx qy qz qw`` lines): (timestamps, poses (N, 4, 4))."""
-    return _core.sim_read_tum(Path(path))
-
-
-def write_tum(path: str | os.PathLike[str], timestamps: npt.ArrayLike, poses: npt.ArrayLike) -> None:
-    """Write a TUM trajectory from timestamps (N,) and poses (N, 4, 4) or (N, 7)."""
-    _core.sim_write_tum(Path(path), timestamps, poses)
 
 
 def _xy(v: Sequence[float], what: str, n: int) -> list[float]:
