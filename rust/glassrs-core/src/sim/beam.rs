@@ -72,6 +72,17 @@ fn deviate(d: [f64; 3], sigma: f64, rng: &mut BeamRng) -> [f64; 3] {
     [w[0] / n, w[1] / n, w[2] / n]
 }
 
+/// `x.round()` (half away from zero) without the libm call baseline x86-64 makes for it.
+#[inline]
+fn round(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        // exact: |x| + 0.5 < 2^52 keeps the integer part; NaN takes the other branch
+        ((x.abs() + 0.5) as i64 as f64).copysign(x)
+    } else {
+        x.round()
+    }
+}
+
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -281,9 +292,9 @@ impl BeamContext<'_> {
             let mut e = echoes[j];
             if e.range >= sm.min_range_m && e.range <= sm.max_range_m {
                 if sm.range_resolution_m > 0.0 {
-                    e.range = (e.range / sm.range_resolution_m).round() * sm.range_resolution_m;
+                    e.range = round(e.range / sm.range_resolution_m) * sm.range_resolution_m;
                 }
-                e.intensity = e.intensity.round();
+                e.intensity = round(e.intensity);
                 echoes[nk] = e;
                 nk += 1;
             }

@@ -69,9 +69,18 @@ impl Span {
         let mid = 0.5 * (lo + hi);
         let w = 0.5 * (hi - lo);
         let cm = self.cm;
-        let mut d = (mid - cm).rem_euclid(std::f64::consts::TAU);
+        // angular distance in [0, π] without fmod: both angles are within a few turns of 0
+        let mut d = (mid - cm).abs();
+        let mut k = 0;
+        while d > std::f64::consts::PI && k < 8 {
+            d = (d - std::f64::consts::TAU).abs();
+            k += 1;
+        }
         if d > std::f64::consts::PI {
-            d = std::f64::consts::TAU - d;
+            d = (mid - cm).rem_euclid(std::f64::consts::TAU);
+            if d > std::f64::consts::PI {
+                d = std::f64::consts::TAU - d;
+            }
         }
         d <= self.half + w
     }
