@@ -107,6 +107,19 @@ impl BeamContext<'_> {
         candidates: &[u32],
         rng: &mut BeamRng,
     ) -> BeamResult {
+        self.trace_in(origin, dir, candidates, None, rng)
+    }
+
+    /// [`BeamContext::trace`] with `candidates` sorted by `dmin`, the
+    /// [`Tracer::min_distances`] from `origin`, so each ray cast stops early.
+    pub fn trace_in(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        candidates: &[u32],
+        dmin: Option<&[f32]>,
+        rng: &mut BeamRng,
+    ) -> BeamResult {
         let ph = self.physics;
         let sm = self.sensor;
         let max_t = sm.max_range_m * 1.05 + 1.0;
@@ -131,7 +144,7 @@ impl BeamContext<'_> {
         let dev = ph.transmission_deviation_mrad * 1e-3;
         for _ in 0..MAX_SURFACES {
             let Some(Hit { object, t: dt, normal }) =
-                self.tracer.nearest(p, dir, max_t - t, candidates, skip)
+                self.tracer.nearest_in(p, dir, max_t - t, candidates, skip, dmin.map(|d| (d, t)))
             else {
                 break;
             };

@@ -358,7 +358,12 @@ pub fn simulate_frame(
         })
         .collect();
     let margin = (0.5 + 360.0 * model.rotation_hz * fire_span + step).to_radians();
-    let (offs, items) = column_candidates(tracer, origin, &lo_hi, margin);
+    let (offs, mut items) = column_candidates(tracer, origin, &lo_hi, margin);
+    // nearest first, so each ray cast stops at the first object beyond its best hit
+    let dmin = tracer.min_distances(origin);
+    for w in offs.windows(2) {
+        items[w[0] as usize..w[1] as usize].sort_by(|&a, &b| dmin[a as usize].total_cmp(&dmin[b as usize]));
+    }
     let az_sc: Vec<(f64, f64)> = az_col.iter().map(|a| a.to_radians().sin_cos()).collect();
     let all: Vec<u32> = (0..tracer.objects.len() as u32).collect();
     let ctx = BeamContext { tracer, physics, sensor: &model.sensor, all: &all };
@@ -387,7 +392,7 @@ pub fn simulate_frame(
                     let dw = rot(pose, ds);
                     let cands = &items[offs[c] as usize..offs[c + 1] as usize];
                     let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
-                    Cell::of(&ctx.trace(origin, dw, cands, &mut rng), mode, ds)
+                    Cell::of(&ctx.trace_in(origin, dw, cands, Some(&dmin), &mut rng), mode, ds)
                 })
                 .collect()
         })

@@ -1,8 +1,8 @@
-//! Ray casting against a compiled scene with parry3d. parry3d works in f32 with its own
-//! glam-based math types; they stay inside this module: callers pass and get plain arrays.
+//! Ray casting against a compiled scene. Boxes are parry3d cuboids, cast by an exact slab test
+//! in their local frame (parry's own cuboid cast is the reference in the tests below); vertical
+//! cylinders in closed form. f32 inside this module; callers pass and get plain arrays.
 
 use parry3d::math::Vector;
-use parry3d::query::{Ray, RayCast};
 use parry3d::shape::Cuboid;
 
 use super::scene::{MaterialKind, Primitive, Scene};
@@ -186,6 +186,38 @@ impl Tracer {
         candidates: &[u32],
         skip: Option<usize>,
     ) -> Option<Hit> {
+        self.nearest_in(origin, dir, max_t, candidates, skip, None)
+    }
+
+    /// Distance from `origin` to every object's AABB, less a small slack: a lower bound of the
+    /// distance along any ray from `origin` to the object.
+    pub fn min_distances(&self, origin: [f64; 3]) -> Vec<f32> {
+        self.objects
+            .iter()
+            .map(|o| {
+                let mut d2 = 0.0f64;
+                for (k, &ok) in origin.iter().enumerate() {
+                    let e = (o.min[k] as f64 - ok).max(ok - o.max[k] as f64).max(0.0);
+                    d2 += e * e;
+                }
+                (d2.sqrt() - 1e-3).max(0.0) as f32
+            })
+            .collect()
+    }
+
+    /// [`Tracer::nearest`], optionally with `bound = (dmin, travelled)`: `candidates` sorted by
+    /// `dmin` (from [`Tracer::min_distances`] of a point P) and the ray's origin no farther than
+    /// `travelled` from P, so the scan stops at the first candidate that cannot be nearer than
+    /// the best hit so far.
+    pub fn nearest_in(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        max_t: f64,
+        candidates: &[u32],
+        skip: Option<usize>,
+        bound: Option<(&[f32], f64)>,
+    ) -> Option<Hit> {
         let o = [origin[0] as f32, origin[1] as f32, origin[2] as f32];
         let d = [dir[0] as f32, dir[1] as f32, dir[2] as f32];
         let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
@@ -195,6 +227,11 @@ impl Tracer {
             let i = ci as usize;
             if Some(i) == skip {
                 continue;
+            }
+            if let Some((dm, trav)) = bound {
+                if dm.get(i).is_some_and(|&d| d as f64 - trav > best as f64) {
+                    break;
+                }
             }
             let ob = &self.objects[i];
             if let Some((mn, mx)) = &ob.aligned {
@@ -237,9 +274,11 @@ impl Tracer {
             let ld = [c * d[0] + sn * d[1], -sn * d[0] + c * d[1], d[2]];
             let r = match &ob.shape {
                 Shape::Cuboid(s) => {
-                    let ray = Ray::new(Vector::new(lo[0], lo[1], lo[2]), Vector::new(ld[0], ld[1], ld[2]));
-                    s.cast_local_ray_and_get_normal(&ray, best, false)
-                        .map(|ri| (ri.time_of_impact, [ri.normal.x, ri.normal.y, ri.normal.z]))
+                    // exact slab test in the box's frame (what parry's cuboid cast computes,
+                    // without its generic dispatch)
+                    let h = [s.half_extents.x, s.half_extents.y, s.half_extents.z];
+                    let inv_l = [1.0 / ld[0], 1.0 / ld[1], inv[2]];
+                    slab_hit(lo, ld, inv_l, &[-h[0], -h[1], -h[2]], &h, best)
                 }
                 Shape::Cylinder { radius, half_h } => cylinder_hit(lo, ld, *radius, *half_h, best),
             };
@@ -347,4 +386,53 @@ fn slab_hit(
     let mut n = [0.0f32; 3];
     n[k] = sign;
     Some((t, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::rng::BeamRng;
+    use parry3d::query::{Ray, RayCast};
+
+    /// The local-frame slab test agrees with parry3d's cuboid ray cast (time and normal).
+    #[test]
+    fn slab_matches_parry_cuboid_cast() {
+        let mut g = BeamRng::new(3, 0, 0);
+        let mut hits = 0;
+        for _ in 0..20_000 {
+            let h = [0.05 + g.uniform() as f32, 0.01 + g.uniform() as f32, 0.1 + g.uniform() as f32];
+            let o = [
+                4.0 * g.uniform() as f32 - 2.0,
+                4.0 * g.uniform() as f32 - 2.0,
+                2.0 * g.uniform() as f32 - 1.0,
+            ];
+            let mut d = [g.normal() as f32, g.normal() as f32, g.normal() as f32];
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            d = [d[0] / n, d[1] / n, d[2] / n];
+            let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+            let ours = slab_hit(o, d, inv, &[-h[0], -h[1], -h[2]], &h, 10.0);
+            let cub = Cuboid::new(Vector::new(h[0], h[1], h[2]));
+            let ray = Ray::new(Vector::new(o[0], o[1], o[2]), Vector::new(d[0], d[1], d[2]));
+            let theirs = cub.cast_local_ray_and_get_normal(&ray, 10.0, false);
+            match (ours, theirs) {
+                (Some((t, n)), Some(ri)) => {
+                    hits += 1;
+                    assert!((t - ri.time_of_impact).abs() < 1e-4, "{t} vs {}", ri.time_of_impact);
+                    let pn = [ri.normal.x, ri.normal.y, ri.normal.z];
+                    let dotn = n[0] * pn[0] + n[1] * pn[1] + n[2] * pn[2];
+                    // the tracer turns the normal to face the ray: compare the face, not the sign
+                    assert!(dotn.abs() > 0.999 || t < 1e-4, "normal {n:?} vs {pn:?}");
+                }
+                (None, None) => {}
+                (a, b) => {
+                    // only on a grazing touch of an edge or corner
+                    let t = a.map(|x| x.0).or(b.map(|x| x.time_of_impact)).unwrap_or(0.0);
+                    let p = [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
+                    let near_edge = (0..3).filter(|&k| (p[k].abs() - h[k]).abs() < 1e-4).count() >= 2;
+                    assert!(near_edge || t < 1e-4, "{a:?} vs {b:?}");
+                }
+            }
+        }
+        assert!(hits > 1000);
+    }
 }
