@@ -194,7 +194,7 @@ impl BeamContext<'_> {
                     let hit_p = [p[0] + dir[0] * dt, p[1] + dir[1] * dt, p[2] + dir[2] * dt];
                     if ph.ghosts {
                         // the part mirrored by the sheet (two faces), returning along the same path
-                        let rf = 1.0 - (1.0 - ph.face_reflectance(theta)).powi(2);
+                        let rf = 1.0 - (1.0 - ph.face_reflectance_cos(cos_t)).powi(2);
                         let k = 2.0 * dot(dir, normal);
                         let md = [dir[0] - k * normal[0], dir[1] - k * normal[1], dir[2] - k * normal[2]];
                         if let Some(g) = self.tracer.nearest(hit_p, md, max_t - r, self.all, Some(object)) {
@@ -218,9 +218,9 @@ impl BeamContext<'_> {
                             }
                         }
                     }
-                    let tr = ph.sheet_transmittance(theta);
+                    let tr = ph.sheet_transmittance_cos(cos_t);
                     t2 *= tr * tr;
-                    bias += ph.sheet_range_bias(theta, ob.thickness);
+                    bias += ph.sheet_range_bias_cos(cos_t, ob.thickness);
                     t = r;
                     p = hit_p;
                     skip = Some(object);

@@ -114,6 +114,39 @@ impl GlassPhysics {
         0.5 * (rs + rp)
     }
 
+    /// [`GlassPhysics::face_reflectance`] from the cosine of the incidence angle.
+    #[inline]
+    pub fn face_reflectance_cos(&self, cos_theta: f64) -> f64 {
+        let n = self.refractive_index;
+        let ci = cos_theta.clamp(0.0, 1.0);
+        let si = (1.0 - ci * ci).sqrt();
+        let st = si / n;
+        let ct = (1.0 - st * st).max(0.0).sqrt();
+        let rs = ((ci - n * ct) / (ci + n * ct)).powi(2);
+        let rp = ((ct - n * ci) / (ct + n * ci)).powi(2);
+        0.5 * (rs + rp)
+    }
+
+    /// [`GlassPhysics::sheet_transmittance`] from the cosine of the incidence angle.
+    #[inline]
+    pub fn sheet_transmittance_cos(&self, cos_theta: f64) -> f64 {
+        let r = self.face_reflectance_cos(cos_theta);
+        (1.0 - r) * (1.0 - r) * self.internal_transmittance
+    }
+
+    /// [`GlassPhysics::sheet_range_bias`] from the cosine of the incidence angle, without
+    /// trigonometric calls: cos(θi − θt) = cos θi·cos θt + sin θi·sin θt.
+    #[inline]
+    pub fn sheet_range_bias_cos(&self, cos_theta: f64, thickness: f64) -> f64 {
+        let n = self.refractive_index;
+        let ci = cos_theta.clamp(0.0, 1.0);
+        let si = (1.0 - ci * ci).sqrt();
+        let st = si / n;
+        let ct = (1.0 - st * st).max(0.0).sqrt();
+        let l = thickness / ct;
+        n * l - l * (ci * ct + si * st)
+    }
+
     /// One-way power transmittance of one sheet at incidence `theta` (two faces, internal loss).
     pub fn sheet_transmittance(&self, theta: f64) -> f64 {
         let r = self.face_reflectance(theta);
@@ -324,6 +357,18 @@ mod tests {
         assert!(p.face_reflectance(89.9f64.to_radians()) > 0.95);
         // normal incidence bias: (n − 1)·t
         assert!((p.sheet_range_bias(0.0, 0.006) - 0.52 * 0.006).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cosine_forms_match_the_angle_forms() {
+        let p = GlassPhysics::default();
+        for i in 0..=900 {
+            let th = (i as f64 * 0.1).to_radians();
+            let c = th.cos();
+            assert!((p.face_reflectance_cos(c) - p.face_reflectance(th)).abs() < 1e-12);
+            assert!((p.sheet_transmittance_cos(c) - p.sheet_transmittance(th)).abs() < 1e-12);
+            assert!((p.sheet_range_bias_cos(c, 0.006) - p.sheet_range_bias(th, 0.006)).abs() < 1e-12);
+        }
     }
 
     #[test]
