@@ -375,36 +375,51 @@ pub fn simulate_frame(
     frame.timestamp = timestamp;
     frame.pose = Some(*pose);
     let n = rings * cols;
-    // trace ring by ring in parallel; each ring fills its own row
     let mode = model.return_mode;
-    // trace ring by ring in parallel; each beam is reduced at once to what the frame keeps
-    let rows: Vec<Vec<Cell>> = (0..rings)
-        .into_par_iter()
+    // per ring: sin/cos of the elevation and of the laser's azimuth offset
+    let ring_sc: Vec<[f64; 4]> = (0..rings)
         .map(|ring| {
             let (se, ce) = model.elevation_deg[ring].to_radians().sin_cos();
             let (sd, cd) = laser_az(ring).to_radians().sin_cos();
-            (0..cols)
-                .map(|c| {
-                    // sin/cos of (column azimuth + laser offset) by the addition formulas
-                    let (sa, ca) = az_sc[c];
-                    let (s, co) = (sa * cd + ca * sd, ca * cd - sa * sd);
-                    let ds = [ce * co, ce * s, se];
-                    let dw = rot(pose, ds);
-                    let cands = &items[offs[c] as usize..offs[c + 1] as usize];
-                    let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
-                    Cell::of(&ctx.trace_in(origin, dw, cands, Some(&dmin), &mut rng), mode, ds)
-                })
-                .collect()
+            [se, ce, sd, cd]
         })
         .collect();
+    // trace chunks of columns in parallel (the rings differ in cost, the columns average it out);
+    // each beam is reduced at once to what the frame keeps, column-major
+    const CHUNK_COLS: usize = 32;
+    let blank = Cell {
+        layers: [Slot::default(); 2],
+        glass_range: f32::NAN,
+        true_range: f32::NAN,
+        pane_id: -1,
+        dir: [0.0; 3],
+    };
+    let mut cells = vec![blank; n];
+    cells.par_chunks_mut(rings * CHUNK_COLS).enumerate().for_each(|(chunk, out)| {
+        for (k, col) in out.chunks_mut(rings).enumerate() {
+            let c = chunk * CHUNK_COLS + k;
+            let (sa, ca) = az_sc[c];
+            let cands = &items[offs[c] as usize..offs[c + 1] as usize];
+            for (ring, cell) in col.iter_mut().enumerate() {
+                let [se, ce, sd, cd] = ring_sc[ring];
+                // sin/cos of (column azimuth + laser offset) by the addition formulas
+                let (s, co) = (sa * cd + ca * sd, ca * cd - sa * sd);
+                let ds = [ce * co, ce * s, se];
+                let dw = rot(pose, ds);
+                let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
+                *cell = Cell::of(&ctx.trace_in(origin, dw, cands, Some(&dmin), &mut rng), mode, ds);
+            }
+        }
+    });
     let mut labels = vec![0u8; n];
     let mut glass_range = vec![f32::NAN; n];
     let mut true_range = vec![f32::NAN; n];
     let mut pane = vec![-1i16; n];
     let mut labels2 = if dual { Some(vec![0u8; n]) } else { None };
-    for (ring, row) in rows.iter().enumerate() {
+    for ring in 0..rings {
         let toff = model.fire_slot[ring] as f64 * model.laser_dt_s;
-        for (c, cell) in row.iter().enumerate() {
+        for c in 0..cols {
+            let cell = &cells[c * rings + ring];
             let i = ring * cols + c;
             glass_range[i] = cell.glass_range;
             true_range[i] = cell.true_range;
