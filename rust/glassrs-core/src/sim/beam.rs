@@ -72,6 +72,17 @@ fn deviate(d: [f64; 3], sigma: f64, rng: &mut BeamRng) -> [f64; 3] {
     [w[0] / n, w[1] / n, w[2] / n]
 }
 
+/// `x.round()` (half away from zero) without the libm call baseline x86-64 makes for it.
+#[inline]
+fn round(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        // exact: |x| + 0.5 < 2^52 keeps the integer part; NaN takes the other branch
+        ((x.abs() + 0.5) as i64 as f64).copysign(x)
+    } else {
+        x.round()
+    }
+}
+
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -94,6 +105,19 @@ impl BeamContext<'_> {
         origin: [f64; 3],
         dir: [f64; 3],
         candidates: &[u32],
+        rng: &mut BeamRng,
+    ) -> BeamResult {
+        self.trace_in(origin, dir, candidates, None, rng)
+    }
+
+    /// [`BeamContext::trace`] with `candidates` sorted by `dmin`, the
+    /// [`Tracer::min_distances`] from `origin`, so each ray cast stops early.
+    pub fn trace_in(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        candidates: &[u32],
+        dmin: Option<&[f32]>,
         rng: &mut BeamRng,
     ) -> BeamResult {
         let ph = self.physics;
@@ -120,7 +144,7 @@ impl BeamContext<'_> {
         let dev = ph.transmission_deviation_mrad * 1e-3;
         for _ in 0..MAX_SURFACES {
             let Some(Hit { object, t: dt, normal }) =
-                self.tracer.nearest(p, dir, max_t - t, candidates, skip)
+                self.tracer.nearest_in(p, dir, max_t - t, candidates, skip, dmin.map(|d| (d, t)))
             else {
                 break;
             };
@@ -170,7 +194,7 @@ impl BeamContext<'_> {
                     let hit_p = [p[0] + dir[0] * dt, p[1] + dir[1] * dt, p[2] + dir[2] * dt];
                     if ph.ghosts {
                         // the part mirrored by the sheet (two faces), returning along the same path
-                        let rf = 1.0 - (1.0 - ph.face_reflectance(theta)).powi(2);
+                        let rf = 1.0 - (1.0 - ph.face_reflectance_cos(cos_t)).powi(2);
                         let k = 2.0 * dot(dir, normal);
                         let md = [dir[0] - k * normal[0], dir[1] - k * normal[1], dir[2] - k * normal[2]];
                         if let Some(g) = self.tracer.nearest(hit_p, md, max_t - r, self.all, Some(object)) {
@@ -194,9 +218,9 @@ impl BeamContext<'_> {
                             }
                         }
                     }
-                    let tr = ph.sheet_transmittance(theta);
+                    let tr = ph.sheet_transmittance_cos(cos_t);
                     t2 *= tr * tr;
-                    bias += ph.sheet_range_bias(theta, ob.thickness);
+                    bias += ph.sheet_range_bias_cos(cos_t, ob.thickness);
                     t = r;
                     p = hit_p;
                     skip = Some(object);
@@ -281,9 +305,9 @@ impl BeamContext<'_> {
             let mut e = echoes[j];
             if e.range >= sm.min_range_m && e.range <= sm.max_range_m {
                 if sm.range_resolution_m > 0.0 {
-                    e.range = (e.range / sm.range_resolution_m).round() * sm.range_resolution_m;
+                    e.range = round(e.range / sm.range_resolution_m) * sm.range_resolution_m;
                 }
-                e.intensity = e.intensity.round();
+                e.intensity = round(e.intensity);
                 echoes[nk] = e;
                 nk += 1;
             }
