@@ -6,9 +6,10 @@ The compiled core (:mod:`glassrs._core`) holds every algorithm; this package com
 
 from __future__ import annotations
 
-from . import sensors
+from . import sensors, sim
 from ._core import Frame, PacketDecoder, PcapFrames, __version__
 from .errors import FormatError, GlassrsError, InputError, SourceError
+from .io import open
 from .labels import Label, ReturnType
 from .sensors import decode_scan, encode_packets, read_pcap, write_pcap
 
@@ -22,10 +23,12 @@ __all__ = [
     "PcapFrames",
     "ReturnType",
     "SourceError",
+    "open",
     "__version__",
     "decode_scan",
     "encode_packets",
     "read_pcap",
     "sensors",
+    "sim",
     "write_pcap",
 ]

@@ -1,4 +1,5 @@
 # Type stubs of the compiled core, checked against the built module by mypy stubtest.
+import os
 from collections.abc import Iterable, Iterator
 from os import PathLike
 from typing import Any, final
@@ -8,12 +9,28 @@ import numpy.typing as npt
 
 __all__ = [
     "Frame",
+    "OccupancyGrid",
     "PacketDecoder",
     "PcapFrames",
+    "SimScene",
+    "UdpReceiver",
     "__version__",
     "decode_scan",
     "default_calibration",
+    "elevation_table",
     "encode_packets",
+    "organize_cloud",
+    "ring_variance_calibrate",
+    "ring_variance_defaults",
+    "ring_variance_detect",
+    "ring_variance_detect_many",
+    "rolling_stats",
+    "sim_builtin_scenes",
+    "sim_default_depth_camera",
+    "sim_default_physics",
+    "sim_default_sensor",
+    "sim_read_tum",
+    "sim_write_tum",
     "write_pcap",
 ]
 
@@ -76,6 +93,175 @@ class Frame:
     @property
     def pose(self) -> npt.NDArray[np.float64] | None: ...
     def layer(self, index: int) -> dict[str, npt.NDArray[Any]]: ...
+
+# stats
+def rolling_stats(
+    a: npt.ArrayLike,
+    before: int = 5,
+    after: int = 5,
+    *,
+    min_count: int = 1,
+    ddof: int = 0,
+    edge: str = "truncate",
+    mean: bool = True,
+    std: bool = True,
+    float32: bool = False,
+) -> tuple[npt.NDArray[np.floating[Any]] | None, npt.NDArray[np.floating[Any]] | None]: ...
+
+# ring variance
+def ring_variance_defaults() -> dict[str, Any]: ...
+def ring_variance_detect(frame: Frame, config: dict[str, Any] | None = None) -> dict[str, Any]: ...
+def ring_variance_detect_many(
+    frames: Iterable[Frame], config: dict[str, Any] | None = None
+) -> list[dict[str, Any]]: ...
+def ring_variance_calibrate(
+    frames: Iterable[Frame], labels: Iterable[npt.ArrayLike], config: dict[str, Any] | None = None
+) -> dict[str, Any]: ...
+
+# grid
+@final
+class OccupancyGrid:
+    """A 2-D log-odds occupancy grid (row 0 = lowest y)."""
+
+    def __new__(
+        cls,
+        resolution: float,
+        origin: tuple[float, float],
+        width: int,
+        height: int,
+        *,
+        l_occ: float = 0.85,
+        l_free: float = ...,
+        l_min: float = ...,
+        l_max: float = 5.0,
+    ) -> OccupancyGrid: ...
+    @property
+    def resolution(self) -> float: ...
+    @property
+    def origin(self) -> tuple[float, float]: ...
+    @property
+    def shape(self) -> tuple[int, int]: ...
+    @property
+    def log_odds(self) -> npt.NDArray[np.float32]: ...
+    def probability(self) -> npt.NDArray[np.float32]: ...
+    def cell(self, x: float, y: float) -> tuple[int, int] | None: ...
+    def integrate(
+        self,
+        x: npt.ArrayLike,
+        y: npt.ArrayLike,
+        z: npt.ArrayLike,
+        pose: npt.ArrayLike,
+        *,
+        z_min: float = ...,
+        z_max: float = 1e9,
+        max_range: float = ...,
+    ) -> int: ...
+    def trinary_image(
+        self, occupied_thresh: float = 0.65, free_thresh: float = 0.25
+    ) -> npt.NDArray[np.uint8]: ...
+    def save(
+        self, stem: str | PathLike[str], occupied_thresh: float = 0.65, free_thresh: float = 0.25
+    ) -> None: ...
+
+# --- io: organising clouds, elevation tables, live UDP ---
+def organize_cloud(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    z: npt.ArrayLike,
+    *,
+    rings: int,
+    intensity: npt.ArrayLike | None = None,
+    ring: npt.ArrayLike | None = None,
+    time: npt.ArrayLike | None = None,
+    column: npt.ArrayLike | None = None,
+    columns: int | None = None,
+    resolution_deg: float = 0.2,
+    elevation_table_deg: npt.ArrayLike | None = None,
+    returns: int = 1,
+    timestamp: float = 0.0,
+) -> tuple[Frame, dict[str, Any]]: ...
+def elevation_table(sensor: str) -> npt.NDArray[np.float32]: ...
+
+@final
+class UdpReceiver:
+    """Live UDP receiver: a Rust thread fills a bounded queue (oldest dropped and counted)."""
+
+    def __new__(
+        cls, address: str, *, capacity: int = 1024, max_datagram: int = 2048, poll: float = 0.05
+    ) -> UdpReceiver: ...
+    def recv(self, timeout: float | None = None) -> tuple[bytes, float] | None: ...
+    @property
+    def stats(self) -> dict[str, int]: ...
+    @property
+    def local_addr(self) -> tuple[str, int]: ...
+    @property
+    def capacity(self) -> int: ...
+    @property
+    def running(self) -> bool: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> UdpReceiver: ...
+    def __exit__(self, *_args: object) -> bool: ...
+
+@final
+class SimScene:
+    """A simulator scene (compiled objects)."""
+
+    @staticmethod
+    def builtin(name: str) -> SimScene: ...
+    @staticmethod
+    def from_toml(text: str) -> SimScene: ...
+    @staticmethod
+    def from_json(text: str) -> SimScene: ...
+    @staticmethod
+    def load(path: os.PathLike[str] | str) -> SimScene: ...
+    @staticmethod
+    def random(
+        seed: int,
+        objects: int = 20,
+        glass_fraction: float = 0.3,
+        room_min_m: float = 8.0,
+        room_max_m: float = 25.0,
+    ) -> SimScene: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def pane_count(self) -> int: ...
+    @property
+    def object_count(self) -> int: ...
+    def to_toml(self) -> str: ...
+    def to_json(self) -> str: ...
+    def default_trajectory(
+        self, frames: int, rate_hz: float = 10.0, t0: float = 0.0
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def simulate_lidar(
+        self,
+        poses: npt.ArrayLike,
+        *,
+        sensor: str = "VLP-16",
+        timestamps: npt.ArrayLike | None = None,
+        seed: int = 0,
+        return_mode: str = "strongest",
+        physics: dict[str, Any] | None = None,
+        sensor_params: dict[str, Any] | None = None,
+    ) -> tuple[list[Frame], dict[str, Any]]: ...
+    def simulate_depth(
+        self,
+        pose: npt.ArrayLike,
+        *,
+        camera: str = "640x480",
+        camera_params: dict[str, Any] | None = None,
+        seed: int = 0,
+        frame: int = 0,
+    ) -> dict[str, npt.NDArray[Any]]: ...
+
+def sim_builtin_scenes() -> list[str]: ...
+def sim_default_depth_camera(camera: str = "640x480") -> dict[str, Any]: ...
+def sim_default_physics() -> dict[str, Any]: ...
+def sim_default_sensor(sensor: str = "VLP-16") -> dict[str, Any]: ...
+def sim_read_tum(
+    path: os.PathLike[str] | str,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def sim_write_tum(path: os.PathLike[str] | str, timestamps: npt.ArrayLike, poses: npt.ArrayLike) -> None: ...
 
 @final
 class PacketDecoder:
