@@ -208,3 +208,31 @@ def test_payloads_as_bytearray_memoryview_and_numpy():
         np.testing.assert_array_equal(g.x, ref.x)
     with pytest.raises(glassrs.InputError, match="payload"):
         glassrs.PacketDecoder().push(12345, 0.0)
+
+
+@pytest.mark.parametrize("n", [3, 10])
+def test_write_pcap_streams_frames_continuously(tmp_path, n):
+    import glassrs.sim as sim
+
+    frames, _ = sim.scene("office_glass_wall").simulate("VLP-16", frames=n, seed=1)
+    p = tmp_path / "stream.pcap"
+    c = frames[0].columns
+    assert glassrs.write_pcap(p, frames, "VLP-16") == -(-n * c // 24)
+    back = list(glassrs.read_pcap(p))
+    assert len(back) == n
+    assert back[0].partial  # the first frame of a stream
+    for i, (a, b) in enumerate(zip(frames, back, strict=True)):
+        if i < n - 1:
+            assert b.columns == a.columns
+        else:  # padding of the last packet: trailing no-return columns, no new frame
+            assert a.columns <= b.columns < a.columns + 24
+            assert np.isnan(b.range[:, a.columns :]).all()
+        ra, rb = a.range, b.range[:, : a.columns]
+        np.testing.assert_array_equal(np.isfinite(ra), np.isfinite(rb))
+        ok = np.isfinite(ra)
+        assert np.max(np.abs(ra[ok] - rb[ok])) <= 0.002 + 1e-6
+        d = (a.azimuth_deg - b.azimuth_deg[: a.columns] + 180) % 360 - 180
+        assert np.max(np.abs(d)) < 0.01
+        # the decoder times firings by the sensor cadence from the packet time: simulated frames
+        # start every 0.1 s, 25 µs after the cadence would place the firing after the last one
+        assert abs(b.timestamp - a.timestamp) < 3e-5

@@ -469,6 +469,9 @@ impl Clock {
 /// Streaming decoder: packets in, frames out. One column per firing; a frame ends where the
 /// block azimuth wraps past 0° (a whole block stays in one frame). The first frame and the one
 /// [`PacketDecoder::finish`] returns are flagged `partial`.
+/// See [`PacketDecoder::seam_step`] (0.01° units).
+const SEAM_TOLERANCE: f32 = 5.0;
+
 pub struct PacketDecoder {
     sensor: Sensor,
     calibration: Calibration,
@@ -612,6 +615,20 @@ impl PacketDecoder {
     #[inline(always)]
     pub(crate) fn last_delta(&self) -> f32 {
         self.last_delta
+    }
+
+    /// The step to the next block, unless it crosses the azimuth wrap and differs from the
+    /// previous step by more than [`SEAM_TOLERANCE`] (0.05°): a sensor keeps its step across the
+    /// wrap, so such a step is a seam between frames that each start at 0° (as simulated frames
+    /// written into one stream do), and the previous step is used (−1). Real captures keep
+    /// their step at the wrap within the azimuth jitter (±0.02°), so this never applies there.
+    #[inline(always)]
+    pub(crate) fn seam_step(&self, az: i32, next: i32, measured: i32) -> i32 {
+        if next < az && self.last_delta > 0.0 && (measured as f32 - self.last_delta).abs() > SEAM_TOLERANCE {
+            -1
+        } else {
+            measured
+        }
     }
 
     #[inline(always)]

@@ -6,9 +6,11 @@
 //! the first; RS-16 single return likewise, dual: one firing per block); column azimuths in ROS
 //! degrees. Only ranges, intensities, column azimuths and times are written: the decoder
 //! recomputes x/y/z by its per-laser azimuth interpolation. Per packet: 24 columns (single
-//! return) or 12 (dual, `returns = 2`); a last incomplete packet is padded with no-return
-//! columns whose azimuth continues the last step. The packet time is the frame timestamp plus
-//! the time offset of the packet's first column (ring of laser 0). Dual frames: layer 0 holds the
+//! return) or 12 (dual, `returns = 2`). [`write_pcap`] streams consecutive frames' firings
+//! continuously (packets straddle frame boundaries; only the capture's last packet is padded);
+//! [`encode_packets`] encodes one frame and pads its own last packet. Padding firings are no
+//! return. The packet time is the timestamp of the frame of the packet's first column plus that
+//! column's time offset (ring of laser 0). Dual frames: layer 0 holds the
 //! strongest echo, layer 1 the other one (NaN when there is a single echo), as the decoder writes.
 
 use std::path::Path;
@@ -47,15 +49,26 @@ fn check_frame(frame: &Frame, cal: &Calibration) -> Result<()> {
     Ok(())
 }
 
-/// Sensor azimuth (clockwise, 0.01° units) of every column, padded to `n` columns.
-fn column_alphas(frame: &Frame, n: usize) -> Vec<f64> {
-    let mut a: Vec<f64> =
-        frame.azimuth_deg.iter().map(|&z| (360.0 - z as f64).rem_euclid(360.0) * 100.0).collect();
+/// Sensor azimuth (clockwise, 0.01° units) of every column of `cols`, padded to `n` columns with
+/// the last step. `wrap`: the padding may pass 360° (one frame); otherwise it stops just before
+/// the wrap (a stream: no azimuth decrease, so the decoder starts no frame in the padding).
+fn column_alphas(frames: &[&Frame], cols: &[(usize, usize)], n: usize, wrap: bool) -> Vec<f64> {
+    let mut a: Vec<f64> = cols
+        .iter()
+        .map(|&(f, c)| (360.0 - frames[f].azimuth_deg[c] as f64).rem_euclid(360.0) * 100.0)
+        .collect();
     let step = if a.len() >= 2 { (a[a.len() - 1] - a[a.len() - 2]).rem_euclid(36000.0) } else { 20.0 };
     let step = if step > 200.0 { 20.0 } else { step };
     while a.len() < n {
         let last = a[a.len() - 1];
-        a.push((last + step).rem_euclid(36000.0));
+        let next = last + step;
+        a.push(if wrap {
+            next.rem_euclid(36000.0)
+        } else if next.round() < 36000.0 {
+            next
+        } else {
+            last
+        });
     }
     a
 }
@@ -80,44 +93,73 @@ struct Cell {
     i: u8,
 }
 
-#[allow(clippy::needless_range_loop)]
-/// Encode `frame` as data packets of `sensor` (factory calibration unless given).
+/// Encode `frame` as data packets of `sensor` (factory calibration unless given). A last
+/// incomplete packet is padded with no-return firings whose azimuth continues the last step (past
+/// 360° if need be): decoded on its own with `decode_scan` the frame gets those extra columns.
 pub fn encode_packets(
     frame: &Frame,
     sensor: Sensor,
     calibration: Option<&Calibration>,
 ) -> Result<Vec<Packet>> {
+    encode_stream(&[frame], sensor, calibration, true, 0)
+}
+
+/// Encode consecutive `frames` (same return mode) as one continuous stream of firings chunked
+/// into packets: a packet may hold the end of one frame and the start of the next, as a real
+/// sensor sends them. Only the last packet is padded (see [`column_alphas`] for `wrap`); `counter`
+/// is the RS-16 packet counter of the first packet.
+#[allow(clippy::needless_range_loop)]
+fn encode_stream(
+    frames: &[&Frame],
+    sensor: Sensor,
+    calibration: Option<&Calibration>,
+    wrap: bool,
+    counter: usize,
+) -> Result<Vec<Packet>> {
     let default = sensor.default_calibration();
     let cal = calibration.unwrap_or(&default);
     cal.validate()?;
-    check_frame(frame, cal)?;
-    let dual = frame.returns == 2;
+    for f in frames {
+        check_frame(f, cal)?;
+    }
+    let Some(frame0) = frames.first() else {
+        return Ok(Vec::new());
+    };
+    let dual = frame0.returns == 2;
     let mode = if dual {
         ReturnMode::Dual
-    } else if frame.return_type.contains(&rt::LAST) {
+    } else if frame0.return_type.contains(&rt::LAST) {
         ReturnMode::Last
     } else {
         ReturnMode::Strongest
     };
+    let cols: Vec<(usize, usize)> =
+        frames.iter().enumerate().flat_map(|(i, f)| (0..f.columns).map(move |c| (i, c))).collect();
+    let total = cols.len();
     let per_packet = if dual { 12 } else { 24 };
-    let packets = frame.columns.div_ceil(per_packet);
-    let alphas = column_alphas(frame, packets * per_packet);
+    let packets = total.div_ceil(per_packet);
+    let alphas = column_alphas(frames, &cols, packets * per_packet, wrap);
     let laser_ring = cal.rings();
     let laser0_ring = laser_ring[0];
     let unit = match sensor {
         Sensor::Vlp16 => velodyne::DISTANCE_UNIT_M,
         Sensor::Rs16 => robosense::DISTANCE_UNIT_M,
     };
-    let cell = |layer: usize, laser: usize, col: usize| -> Cell {
-        if col >= frame.columns || layer >= frame.returns {
+    let cell = |layer: usize, laser: usize, gcol: usize| -> Cell {
+        let Some(&(fi, col)) = cols.get(gcol) else {
+            return Cell { d: 0, i: 0 };
+        };
+        let frame = frames[fi];
+        if layer >= frame.returns {
             return Cell { d: 0, i: 0 };
         }
         let i = frame.index(layer, laser_ring[laser], col);
         let d = quantise(frame.range[i], unit);
         Cell { d, i: if d == 0 { 0 } else { intensity_u8(frame.intensity[i]) } }
     };
-    let time_of = |col: usize| -> f64 {
-        let c = col.min(frame.columns - 1);
+    let time_of = |gcol: usize| -> f64 {
+        let (fi, c) = cols[gcol.min(total - 1)];
+        let frame = frames[fi];
         let t = frame.time_offset[frame.index(0, laser0_ring, c)] as f64;
         frame.timestamp + if t.is_finite() { t } else { 0.0 }
     };
@@ -143,9 +185,10 @@ pub fn encode_packets(
                                 cell(0, k, c)
                             } else {
                                 let (s0, s1) = (cell(0, k, c), cell(1, k, c));
-                                let strongest_is_last = c < frame.columns
-                                    && frame.return_type[frame.index(0, laser_ring[k], c)]
-                                        == rt::STRONGEST_AND_LAST;
+                                let strongest_is_last = cols.get(c).is_some_and(|&(fi, cc)| {
+                                    let fr = frames[fi];
+                                    fr.return_type[fr.index(0, laser_ring[k], cc)] == rt::STRONGEST_AND_LAST
+                                });
                                 let (last, strong) = if s1.d == 0 {
                                     (Cell { d: s0.d, i: s0.i }, s0)
                                 } else if strongest_is_last {
@@ -205,7 +248,7 @@ pub fn encode_packets(
                     }
                 }
                 let tail = robosense::PACKET_LEN - 6;
-                p[tail..tail + 4].copy_from_slice(&(pk as u32).to_be_bytes());
+                p[tail..tail + 4].copy_from_slice(&((counter + pk) as u32).to_be_bytes());
                 p[tail + 5] = 0xFF;
                 p
             }
@@ -232,18 +275,31 @@ pub fn rs16_difop(mode: ReturnMode) -> Vec<u8> {
 /// Write `frames` as a pcap of `sensor` packets (Ethernet/IPv4/UDP, ports 2368 or 6699, an RS-16
 /// DIFOP packet on 7788 before the first frame). Record times are the packets' end times
 /// (first firing + packet duration), never before 0.
+///
+/// The frames are one continuous stream of firings (as a sensor sends them): packets straddle
+/// frame boundaries and the decoder cuts the frames again at the azimuth wrap. Only the last
+/// packet of the capture (or of a run of frames in one return mode) is padded, with no-return
+/// firings whose azimuth continues the last step but never wraps: they become trailing no-return
+/// columns of the last decoded frame (at most 23, single return, or 11, dual), not a new frame.
 pub fn write_pcap<'a>(
     path: impl AsRef<Path>,
     frames: impl IntoIterator<Item = &'a Frame>,
     sensor: Sensor,
     calibration: Option<&Calibration>,
 ) -> Result<u64> {
+    let frames: Vec<&Frame> = frames.into_iter().collect();
+    let mode_of = |f: &Frame| (f.returns, f.returns == 1 && f.return_type.contains(&rt::LAST));
     let mut w = PcapWriter::create(path)?;
     let mut n = 0u64;
     let mut first = true;
-    for frame in frames {
-        let packets = encode_packets(frame, sensor, calibration)?;
-        let dual = frame.returns == 2;
+    let mut start = 0;
+    while start < frames.len() {
+        // one continuous stream per run of frames in the same return mode
+        let m = mode_of(frames[start]);
+        let end = (start..frames.len()).find(|&i| mode_of(frames[i]) != m).unwrap_or(frames.len());
+        let packets = encode_stream(&frames[start..end], sensor, calibration, false, n as usize)?;
+        let dual = frames[start].returns == 2;
+        start = end;
         for p in packets {
             match sensor {
                 Sensor::Vlp16 => {

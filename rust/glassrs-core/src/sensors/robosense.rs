@@ -209,7 +209,12 @@ pub(crate) fn decode(
     let block_us = if dual { FIRING_US } else { 2.0 * FIRING_US };
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
-        let measured = if b + 1 < BLOCKS { (azimuth(p, b + 1) - az).rem_euclid(36000) } else { -1 };
+        let measured = if b + 1 < BLOCKS {
+            let next = azimuth(p, b + 1);
+            dec.seam_step(az, next, (next - az).rem_euclid(36000))
+        } else {
+            -1
+        };
         let delta = if (0..=MAX_DELTA).contains(&measured) {
             dec.set_last_delta(measured as f32);
             measured as f32

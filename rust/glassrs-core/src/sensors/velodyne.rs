@@ -144,7 +144,12 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
     let mut tile = Tile::new();
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
-        let measured = if b + 1 < BLOCKS { step(az, azimuth(p, b + 1)) } else { -1 };
+        let measured = if b + 1 < BLOCKS {
+            let next = azimuth(p, b + 1);
+            dec.seam_step(az, next, step(az, next))
+        } else {
+            -1
+        };
         let delta = if (0..=MAX_DELTA).contains(&measured) {
             dec.set_last_delta(measured as f32);
             measured as f32
@@ -240,7 +245,12 @@ fn decode_any(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, o
     for g in 0..groups {
         let b = g * stride;
         let az = azimuth(p, b);
-        let mut delta = if g + 1 < groups { step(az, azimuth(p, b + stride)) } else { -1 };
+        let mut delta = if g + 1 < groups {
+            let next = azimuth(p, b + stride);
+            dec.seam_step(az, next, step(az, next))
+        } else {
+            -1
+        };
         if !(0..=MAX_DELTA).contains(&delta) {
             delta = -1;
         }
