@@ -487,6 +487,8 @@ pub struct PacketDecoder {
     first: bool,
     col_hint: usize,
     stats: DecodeStats,
+    /// The single-return packet tile, kept between packets (not zeroed per packet).
+    tile: Option<Box<Tile>>,
 }
 
 impl PacketDecoder {
@@ -507,6 +509,7 @@ impl PacketDecoder {
             split: true,
             first: true,
             col_hint: 2048,
+            tile: None,
             stats: DecodeStats::default(),
         })
     }
@@ -605,6 +608,17 @@ impl PacketDecoder {
     }
 
     // ---- hooks used by the packet decoders ----
+
+    /// The kept packet tile (a new one the first time); give it back with [`Self::put_tile`].
+    #[inline]
+    pub(crate) fn take_tile(&mut self) -> Box<Tile> {
+        self.tile.take().unwrap_or_else(|| Box::new(Tile::new()))
+    }
+
+    #[inline]
+    pub(crate) fn put_tile(&mut self, t: Box<Tile>) {
+        self.tile = Some(t);
+    }
 
     #[inline(always)]
     pub(crate) fn parts(&mut self) -> (&LaserTables, &mut Builder) {

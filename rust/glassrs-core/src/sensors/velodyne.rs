@@ -8,7 +8,7 @@
 //! α = α_block + Δ·(k·2.304 + f·55.296)/110.592. Dual mode: blocks 2p (last echo) and 2p+1
 //! (strongest, or second strongest when the strongest is the last) share one azimuth.
 
-use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt, Tile};
+use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
 use super::{le16, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
@@ -127,6 +127,13 @@ const fn timing() -> Timing {
 
 static TIMING: Timing = timing();
 
+/// Per packet: laser id of each ring lane and the timing tables in ring order.
+struct Lanes {
+    laser: [usize; 16],
+    frac: [[f32; 16]; 2],
+    secs: [[f32; 16]; 2],
+}
+
 /// Decode a checked packet whose first firing happened at `t_packet` (absolute seconds).
 pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
     if head.mode != ReturnMode::Dual && p.len() == PACKET_LEN {
@@ -141,7 +148,21 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
 fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
     let trig = trig_table();
     let rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
-    let mut tile = Tile::new();
+    let mut tile = dec.take_tile();
+    tile.n = 0;
+    // ring-ordered lane tables, once per packet (not per firing)
+    let mut lanes = Lanes { laser: [0; 16], frac: [[0.0; 16]; 2], secs: [[0.0; 16]; 2] };
+    {
+        let (tables, _) = dec.parts();
+        for (r, &k) in tables.laser_of_ring.iter().enumerate() {
+            let k = k % 16;
+            lanes.laser[r] = k;
+            for f in 0..2 {
+                lanes.frac[f][r] = TIMING.frac[f][k];
+                lanes.secs[f][r] = TIMING.secs[f][k];
+            }
+        }
+    }
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
         let measured = if b + 1 < BLOCKS {
@@ -179,14 +200,10 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             // lanes in ring order: ring r is laser laser_of_ring[r]
             let mut dist = [0u16; 16];
             let mut refl = [0u8; 16];
-            let mut frac = [0f32; 16];
-            let mut secs = [0f32; 16];
-            for (r, &k) in tables.laser_of_ring.iter().enumerate() {
-                let k = k % 16;
+            let (frac, secs) = (&lanes.frac[f], &lanes.secs[f]);
+            for (r, &k) in lanes.laser.iter().enumerate() {
                 dist[r] = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
                 refl[r] = raw[3 * k + 2];
-                frac[r] = TIMING.frac[f][k];
-                secs[r] = TIMING.secs[f][k];
             }
             let j = j.min(23);
             let (range, inten, xs, ys, zs, time, rts) = (
@@ -233,6 +250,7 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
     }
     let (_, builder) = dec.parts();
     builder.flush(&mut tile);
+    dec.put_tile(tile);
 }
 
 /// Any mode (dual return above all), point by point.
