@@ -21,7 +21,17 @@ from glassrs.detectors.ring_variance import (
 ELEV = np.arange(-15, 16, 2, dtype=np.float64)
 
 
-def room(seed, *, cols=1800, rings=ELEV, pane=(3.0, 1.2), behind=7.0, glass_noise=0.05, intensity=True):
+def room(
+    seed,
+    *,
+    cols=1800,
+    rings=ELEV,
+    pane=(3.0, 1.2),
+    behind=7.0,
+    glass_noise=0.05,
+    intensity=True,
+    dim_behind=8.0,
+):
     """One frame; returns (frame, truth labels, true range to the pane)."""
     rng = np.random.default_rng(seed)
     az = np.arange(cols) * 360.0 / cols
@@ -46,7 +56,7 @@ def room(seed, *, cols=1800, rings=ELEV, pane=(3.0, 1.2), behind=7.0, glass_nois
     r = r + rng.normal(0, 1, r.shape) * noise
     labels = np.where(through[None, :], Label.BEHIND_GLASS, Label.OPAQUE).astype(np.uint8)
     labels = np.broadcast_to(labels, r.shape).copy()
-    inten = np.where(through[None, :], 8.0, 40.0) + rng.uniform(0, 4, r.shape)
+    inten = np.where(through[None, :], dim_behind, 40.0) + rng.uniform(0, 4, r.shape)
     # a few lost returns
     lost = rng.uniform(size=r.shape) < 0.01
     r[lost] = np.nan
@@ -140,10 +150,11 @@ def test_partial_scan_is_truncated_and_open_spans_dropped(calibrated):
 
 
 def test_quiet_surfaces_behind_a_depth_edge_are_not_glass(calibrated):
-    """Same room, but the 'pane' is an opening to a quiet wall (no extra noise): filter 2 finds the
-    rise and fall, filter 1 finds no σ evidence inside, so nothing is glass."""
+    """Same room, but the 'pane' is an opening to a quiet wall as bright as the room's (no extra
+    noise, no transmission loss): filter 2 finds the rise and fall, but neither the σ evidence nor
+    the intensity ratio of a pane, so nothing is glass."""
     cfg, _ = calibrated
-    f, _, _ = room(51, glass_noise=0.002)
+    f, _, _ = room(51, glass_noise=0.002, dim_behind=40.0)
     det = RingVarianceDetector(cfg).detect(f)
     assert (det.labels == Label.BEHIND_GLASS).mean() < 0.002
 

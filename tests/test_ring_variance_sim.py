@@ -63,15 +63,16 @@ def test_paper_experiments(config, name):
     assert not m["rmsd_m"] > GOALS[name]["rmsd_m"], m  # NaN when nothing was detected
 
 
-# The goals (≥ 98 % detected, ≥ 98 % rejected, RMSD ≤ 0.02 m) are NOT reached on these scenes (see
-# docs/ring_variance.md): filter 1's σ evidence is weak inside spans, and spans that close on an object
-# seen through the pane put D2 behind the glass. The levels asserted below are those honestly reached
-# (seeds 7, 8; measured: office 39.9 % / 99.98 % / 0.72 m, double glazing 0.02 % / 100 % / –, two
-# panes 48.5 % / 99.95 % / 0.30 m), with some margin.
+# The goals (≥ 98 % detected, ≥ 98 % rejected, RMSD ≤ 0.02 m) are reached only in part (see
+# docs/ring_variance.md): spans that fail both the σ and the transmission-loss evidence stay
+# undetected, and the pane line through the span's ends lies on the wall face around the pane, not
+# on the recessed pane. The levels asserted below are those honestly reached (seeds 7, 8; measured:
+# office 82.6 % / 99.99 % / 0.026 m, double glazing 97.8 % / 100 % / 0.009 m, two panes 86.3 % /
+# 99.99 % / 0.030 m), with some margin.
 GOALS = {
-    "office_glass_wall": {"detected": 0.3, "rejected": 0.99, "rmsd_m": 0.9},
-    "double_glazing": {"detected": 0.0, "rejected": 0.99, "rmsd_m": 0.1},
-    "two_panes": {"detected": 0.35, "rejected": 0.99, "rmsd_m": 0.5},
+    "office_glass_wall": {"detected": 0.78, "rejected": 0.995, "rmsd_m": 0.035},
+    "double_glazing": {"detected": 0.93, "rejected": 0.995, "rmsd_m": 0.02},
+    "two_panes": {"detected": 0.8, "rejected": 0.995, "rmsd_m": 0.04},
 }
 
 

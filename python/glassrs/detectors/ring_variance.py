@@ -50,6 +50,7 @@ class RingVarianceConfig:
     jump_rel: float = _DEFAULTS["jump_rel"]
     intensity_step: float = _DEFAULTS["intensity_step"]
     intensity_ratio: float = _DEFAULTS["intensity_ratio"]
+    transmission_ratio: float = _DEFAULTS["transmission_ratio"]
     intensity: str = _DEFAULTS["intensity"]
     min_candidate_fraction: float = _DEFAULTS["min_candidate_fraction"]
     whole_span: bool = _DEFAULTS["whole_span"]

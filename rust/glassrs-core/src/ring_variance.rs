@@ -97,9 +97,12 @@ pub struct Config {
     pub jump_rel: f64,
     /// Intensity must fall (rise) by more than this at a span start (end).
     pub intensity_step: f64,
-    /// The span's mean intensity times this must stay below the intensity around it (≥ 1; a
-    /// XX
+    /// The span's median intensity times this must stay below the intensity around it (≥ 1).
     pub intensity_ratio: f64,
+    /// A span whose surroundings are at least this many times brighter than it (median
+    /// intensities) is accepted without the σ evidence: a beam through glass loses the round-trip
+    /// transmittance T² of the pane (0 disables this rule; else > 1).
+    pub transmission_ratio: f64,
     /// Intensity use in filter 2.
     pub intensity: IntensityMode,
     /// Share of candidates among a span's interior points for the span to be accepted.
@@ -122,6 +125,7 @@ impl Default for Config {
             jump_rel: 0.05,
             intensity_step: 0.0,
             intensity_ratio: 1.0,
+            transmission_ratio: 1.5,
             intensity: IntensityMode::Auto,
             min_candidate_fraction: 0.5,
             whole_span: true,
@@ -147,6 +151,15 @@ impl Config {
         }
         if !(self.intensity_ratio.is_finite() && self.intensity_ratio >= 1.0) {
             return Err(Error::input("intensity_ratio", "a finite value ≥ 1", self.intensity_ratio));
+        }
+        if !(self.transmission_ratio.is_finite()
+            && (self.transmission_ratio == 0.0 || self.transmission_ratio > 1.0))
+        {
+            return Err(Error::input(
+                "transmission_ratio",
+                "0 or a finite value > 1",
+                self.transmission_ratio,
+            ));
         }
         if !(0.0..=1.0).contains(&self.min_candidate_fraction) {
             return Err(Error::input(
@@ -318,6 +331,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     if cols == 0 {
         return Ok(det);
     }
+    let horiz = horizontal_surface(frame);
     let per_ring: Vec<RingOut> = (0..rings)
         .into_par_iter()
         .with_min_len(4)
@@ -331,6 +345,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
                     x: &frame.x[o..o + cols],
                     y: &frame.y[o..o + cols],
                     sigma: &sigma[o..o + cols],
+                    horiz: &horiz[o..o + cols],
                 },
                 cfg,
                 edge,
@@ -338,19 +353,72 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
             )
         })
         .collect();
-    for (r, ro) in per_ring.into_iter().enumerate() {
+    // Columns covered by spans that lie mostly on vertical surfaces. A span mostly on a horizontal
+    // surface (floor or ceiling seen through a pane, but also floor between objects, dim and noisy
+    // at grazing incidence) is kept only where such spans of other rings cover at least
+    // `FLOOR_SUPPORT` of its columns: a pane is vertical and also shows on the rings whose beams
+    // meet vertical surfaces behind it.
+    let mut support = vec![0u16; cols];
+    for ro in &per_ring {
+        for sp in ro.points.iter().filter(|sp| !sp.on_floor) {
+            for &c in &sp.cols {
+                support[c] = support[c].saturating_add(1);
+            }
+        }
+    }
+    let mut corr: Vec<(usize, f32)> = Vec::new();
+    for (r, mut ro) in per_ring.into_iter().enumerate() {
         let o = r * cols;
+        let mut keep = Vec::with_capacity(ro.spans.len());
+        for sp in &ro.points {
+            // own contribution to `support`
+            let own = u16::from(!sp.on_floor);
+            // (frames with too few rings to confirm anything, e.g. 2-D scans, are exempt)
+            let ok = !(sp.on_floor || sp.by_intensity)
+                || rings <= MIN_SUPPORT_RINGS as usize
+                || sp.cols.iter().filter(|&&c| support[c] >= own + MIN_SUPPORT_RINGS).count() as f64
+                    >= FLOOR_SUPPORT * sp.cols.len() as f64;
+            keep.push(ok);
+            if ok {
+                for (&c, &p) in sp.cols.iter().zip(&sp.prob) {
+                    ro.labels[c] = Label::BehindGlass as u8;
+                    ro.prob[c] = p;
+                }
+                corr.extend(sp.corrections.iter().map(|&(c, k)| (o + c, k)));
+            }
+        }
         det.labels[o..o + cols].copy_from_slice(&ro.labels);
         det.glass_prob[o..o + cols].copy_from_slice(&ro.prob);
-        for (c, scale) in ro.corrections {
-            let i = o + c;
-            det.range[i] *= scale;
-            det.x[i] *= scale;
-            det.y[i] *= scale;
-            det.z[i] *= scale;
-            det.reconstructed[i] = 1;
-        }
-        det.spans.extend(ro.spans);
+        det.spans.extend(ro.spans.into_iter().zip(keep).filter(|(_, k)| *k).map(|(s, _)| s));
+    }
+    // A pane is vertical: in one column its horizontal distance is the same on every ring. Where
+    // at least `MIN_COLUMN_RINGS` rings corrected a return in a column, each is moved to the median
+    // of their corrected horizontal distances (robust against a ring whose span ends lie behind
+    // the pane or off it).
+    let mut per_col: Vec<Vec<f32>> = vec![Vec::new(); cols];
+    let rho: Vec<f32> = corr.iter().map(|&(i, _)| (det.x[i] as f64).hypot(det.y[i] as f64) as f32).collect();
+    for (&(i, k), &p) in corr.iter().zip(&rho) {
+        per_col[i % cols].push(p * k);
+    }
+    let med: Vec<f32> = per_col
+        .iter_mut()
+        .map(|v| {
+            if v.len() >= MIN_COLUMN_RINGS {
+                let mid = v.len() / 2;
+                *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+            } else {
+                f32::NAN
+            }
+        })
+        .collect();
+    for ((i, k), p) in corr.into_iter().zip(rho) {
+        let m = med[i % cols];
+        let scale = if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k };
+        det.range[i] *= scale;
+        det.x[i] *= scale;
+        det.y[i] *= scale;
+        det.z[i] *= scale;
+        det.reconstructed[i] = 1;
     }
     Ok(det)
 }
@@ -367,13 +435,71 @@ struct RingIn<'a> {
     x: &'a [f32],
     y: &'a [f32],
     sigma: &'a [f64],
+    horiz: &'a [bool],
 }
 
-struct RingOut {
-    labels: Vec<u8>,
+/// Per return of layer 0: whether it lies on a near-horizontal surface (floor, ceiling, table
+/// top), judged from the returns of the rings above and below in the same column: with either,
+/// the height differs by less than half the horizontal distance (slope below ~27°); a vertical
+/// surface (wall, pane, object) gives the opposite. Returns below the sensor within 5 cm of the
+/// floor height (the median height of the returns so found below the sensor) count as well, so
+/// the floor's edge at the foot of a wall is included.
+fn horizontal_surface(frame: &Frame) -> Vec<bool> {
+    let (rings, cols) = (frame.rings, frame.columns);
+    let mut h = vec![false; rings * cols];
+    if rings < 2 {
+        return h;
+    }
+    let ok = |i: usize| frame.range[i].is_finite();
+    let flat = |i: usize, j: usize| -> bool {
+        if !(ok(i) && ok(j)) {
+            return false;
+        }
+        let rho_i = (frame.x[i] as f64).hypot(frame.y[i] as f64);
+        let rho_j = (frame.x[j] as f64).hypot(frame.y[j] as f64);
+        let dz = (frame.z[j] as f64 - frame.z[i] as f64).abs();
+        dz < 0.5 * (rho_j - rho_i).abs()
+    };
+    let mut below: Vec<f32> = Vec::new();
+    for r in 0..rings {
+        for c in 0..cols {
+            let i = r * cols + c;
+            h[i] = (r + 1 < rings && flat(i, i + cols)) || (r > 0 && flat(i, i - cols));
+            if h[i] && frame.z[i] < 0.0 {
+                below.push(frame.z[i]);
+            }
+        }
+    }
+    if below.len() >= 20 {
+        let mid = below.len() / 2;
+        let floor = *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+        for i in 0..rings * cols {
+            if ok(i) && (frame.z[i] - floor).abs() < 0.05 {
+                h[i] = true;
+            }
+        }
+    }
+    h
+}
+
+/// The through-glass returns of one accepted span, applied once the span is confirmed.
+#[derive(Default)]
+struct SpanPoints {
+    /// Most of the span's returns lie on a horizontal surface.
+    on_floor: bool,
+    /// Accepted on the intensity ratio alone.
+    by_intensity: bool,
+    cols: Vec<usize>,
     prob: Vec<f32>,
     /// (column, corrected/raw range ratio)
     corrections: Vec<(usize, f32)>,
+}
+
+struct RingOut {
+    /// One entry per span of `spans`.
+    points: Vec<SpanPoints>,
+    labels: Vec<u8>,
+    prob: Vec<f32>,
     spans: Vec<Span>,
 }
 
@@ -384,8 +510,8 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let mut out = RingOut {
         labels: vec![Label::None as u8; cols],
         prob: vec![0.0; cols],
-        corrections: Vec::new(),
         spans: Vec::new(),
+        points: Vec::new(),
     };
     // Filter 1 and the default labels.
     let f1 = |c: usize| -> f64 {
@@ -453,11 +579,9 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         pref[k + 1] = pref[k] + u32::from(s.is_finite() && s > thr);
     }
     let is_cand = |k: usize| pref[k + 1] > pref[k];
-    let mut ipref = vec![0f64; if use_int { m + 1 } else { 0 }];
-    if use_int {
-        for k in 0..m {
-            ipref[k + 1] = ipref[k] + inp.intensity[seq[k]] as f64;
-        }
+    let mut hpref = vec![0u32; m + 1];
+    for k in 0..m {
+        hpref[k + 1] = hpref[k] + u32::from(inp.horiz[seq[k]]);
     }
     let mut starts: Vec<usize> = Vec::new();
     for k in first_event..=last_event.min(m - 1) {
@@ -477,44 +601,97 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     b = k;
                 }
                 let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
-                if q >= cfg.min_candidate_fraction
+                let (dips, ratio) = if use_int { intensity_dips(&inp, cfg, &seq, s, k) } else { (true, 1.0) };
+                if !dips || behind_fraction(&inp, cfg, &seq, s, k) < MIN_BEHIND {
+                    continue;
+                }
+                let tr = cfg.transmission_ratio;
+                // σ evidence counts with at least part of the pane's transmission loss
+                let by_sigma = q >= cfg.min_candidate_fraction
                     && q > 0.0
-                    && (!use_int || intensity_dips(&inp, cfg, &seq, &ipref, s, k))
-                {
-                    accepted = Some((s, q));
+                    && (!use_int || tr <= 1.0 || ratio >= tr.sqrt());
+                let by_intensity = use_int && tr > 1.0 && ratio >= tr;
+                if by_sigma || by_intensity {
+                    // span evidence: the σ fraction, or from the intensity ratio ½ at `tr`
+                    let v = if by_intensity { 1.0 - 0.5 * (tr - 1.0) / (ratio - 1.0) } else { 0.0 };
+                    accepted = Some((s, q.max(v), !by_sigma));
                     break;
                 }
             }
             // A fall that closes no span (e.g. onto a nearer object seen through the pane) leaves
             // the starts open for a later fall.
-            if let Some((s, q)) = accepted {
+            if let Some((s, q, by_intensity)) = accepted {
                 starts.clear();
-                apply_span(&inp, cfg, &seq, s, k, q, &is_cand, f1, &mut out);
+                let on_floor = 2 * (hpref[k] - hpref[s]) as usize > k - s;
+                apply_span(&inp, cfg, &seq, s, k, q, on_floor, by_intensity, &is_cand, f1, &mut out);
             }
         }
     }
     out
 }
 
+/// Share of a horizontal-surface span's columns that spans on vertical surfaces must cover.
+const FLOOR_SUPPORT: f64 = 0.7;
+
+/// Other rings whose spans on vertical surfaces must cover a column for it to support a span
+/// accepted without σ evidence or lying on a horizontal surface.
+const MIN_SUPPORT_RINGS: u16 = 2;
+
+/// Fewest rings with a corrected return in a column for the column's median pane distance.
+const MIN_COLUMN_RINGS: usize = 3;
+
+/// Share of a span's returns that must lie behind the line through its ends.
+const MIN_BEHIND: f64 = 0.8;
+
+/// The share of the span's returns (`seq[s..e]`) whose beam meets the line through its ends D1
+/// (`seq[s - 1]`) and D2 (`seq[e]`) in the horizontal plane ahead of the return, by more than half
+/// the jump threshold: a pane lies between its ends, so everything seen through it lies behind
+/// that line. A span around the sensor (more than 180° between its ends) or one over a surface
+/// that bulges towards the sensor fails.
+fn behind_fraction(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> f64 {
+    let (c1, c2) = (seq[s - 1], seq[e]);
+    let (x1, y1) = (inp.x[c1] as f64, inp.y[c1] as f64);
+    let (ex, ey) = (inp.x[c2] as f64 - x1, inp.y[c2] as f64 - y1);
+    let mut n = 0usize;
+    for k in s..e {
+        let c = seq[k];
+        let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
+        let rho = px.hypot(py);
+        let den = px * ey - py * ex;
+        if rho <= 0.0 || den.abs() < 1e-12 {
+            continue;
+        }
+        // the beam's horizontal point p·t meets the line at t (t = 1 at the return)
+        let t = (x1 * ey - y1 * ex) / den;
+        if t > 0.0 && rho * (1.0 - t) > 0.5 * (cfg.jump_abs_m + cfg.jump_rel * rho * t) {
+            n += 1;
+        }
+    }
+    n as f64 / (e - s).max(1) as f64
+}
+
 /// Open span starts kept per ring (the oldest is dropped beyond it).
 const MAX_OPEN_STARTS: usize = 8;
 
-/// Filter 2's intensity condition at span level: the mean intensity inside the span is below
+/// Filter 2's intensity condition at span level: the median intensity inside the span is below
 /// the medians of the `before` returns ahead of it and of the `after` returns behind it (intensity
 /// falls at the start and rises at the end). Comparing medians rather than the two samples at each
 /// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
-/// edge.
-fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], ipref: &[f64], s: usize, e: usize) -> bool {
+/// edge. Also returns the ratio of the dimmer surrounding median to the inside median.
+fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> (bool, f64) {
     let med = |a: usize, b: usize| -> f64 {
         let mut v: Vec<f32> = seq[a..b].iter().map(|&c| inp.intensity[c]).collect();
         let mid = v.len() / 2;
         *v.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
     };
-    let inside = (ipref[e] - ipref[s]) / (e - s) as f64;
-    let before = med(s.saturating_sub(cfg.before.max(1)), s);
-    let after = med(e, (e + cfg.after.max(1)).min(seq.len()));
-    let inside = inside * cfg.intensity_ratio;
-    inside < before - cfg.intensity_step && inside < after - cfg.intensity_step
+    // the median (not the mean) inside: a short run of bright direct hits on the pane at normal
+    // incidence does not lift it
+    let inside = med(s, e);
+    let before = med(s.saturating_sub(3 * cfg.before.max(1)), s);
+    let after = med(e, (e + 3 * cfg.after.max(1)).min(seq.len()));
+    let ratio = before.min(after) / inside.max(1e-6);
+    let scaled = inside * cfg.intensity_ratio;
+    (scaled < before - cfg.intensity_step && scaled < after - cfg.intensity_step, ratio)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -525,6 +702,8 @@ fn apply_span(
     s: usize,
     e: usize,
     q: f64,
+    on_floor: bool,
+    by_intensity: bool,
     is_cand: &dyn Fn(usize) -> bool,
     f1: impl Fn(usize) -> f64,
     out: &mut RingOut,
@@ -568,6 +747,8 @@ fn apply_span(
     let (x1, y1) = (px0, py0);
     let elen = ex.hypot(ey);
     let nspan = (e - (s - 1)) as f64;
+    let mut rec =
+        SpanPoints { on_floor, by_intensity, cols: Vec::with_capacity(e - s), ..SpanPoints::default() };
     for k in s..e {
         if !(cfg.whole_span || is_cand(k)) {
             continue;
@@ -593,11 +774,12 @@ fn apply_span(
         }
         let corrected = corrected.min(raw);
         if raw > 0.0 && corrected > 0.0 {
-            out.corrections.push((c, (corrected / raw) as f32));
+            rec.corrections.push((c, (corrected / raw) as f32));
         }
-        out.labels[c] = Label::BehindGlass as u8;
-        out.prob[c] = (0.5 + 0.25 * (q + f1(c))) as f32;
+        rec.cols.push(c);
+        rec.prob.push((0.5 + 0.25 * (q + f1(c))) as f32);
     }
+    out.points.push(rec);
     out.spans.push(Span {
         ring: inp.ring,
         first_column: seq[s],
@@ -689,6 +871,10 @@ mod tests {
     /// A wall at 3 m along x = 3 (one ring, elevation 0) with a glass pane for |y| < 1: through
     /// the pane the beams return from a wall at x = 8 with range noise and low intensity.
     fn wall_frame(noise: f64) -> (Frame, Vec<bool>) {
+        wall_frame_dim(noise, 10.0)
+    }
+
+    fn wall_frame_dim(noise: f64, behind_intensity: f32) -> (Frame, Vec<bool>) {
         let cols = 400;
         let az: Vec<f32> = (0..cols).map(|c| -40.0 + 80.0 * c as f32 / cols as f32).collect();
         let mut range = vec![0f32; cols];
@@ -702,7 +888,7 @@ mod tests {
                 seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
                 let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
                 range[c] = (8.0 / a.cos() + noise * u) as f32;
-                inten[c] = 10.0;
+                inten[c] = behind_intensity;
                 glass[c] = true;
             } else {
                 range[c] = (3.0 / a.cos()) as f32;
@@ -736,10 +922,26 @@ mod tests {
 
     #[test]
     fn a_quiet_far_patch_is_not_glass() {
-        // same geometry, no noise: the σ evidence is missing, the span is rejected
-        let (f, _) = wall_frame(0.0);
+        // same geometry, no noise, the far wall 1.2× dimmer than the near one (an opening, not
+        // the transmission loss of a pane): neither σ nor intensity evidence, the span is rejected
+        let (f, _) = wall_frame_dim(0.0, 50.0);
         let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
         assert!(d.labels.iter().all(|&l| l == Label::Opaque as u8));
+    }
+
+    #[test]
+    fn a_quiet_dim_patch_is_glass_by_its_transmission_loss() {
+        // no σ evidence, but 6× dimmer than the wall around it: accepted by the intensity ratio,
+        // unless that rule is off
+        let (f, glass) = wall_frame(0.0);
+        let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
+        for c in 0..f.columns {
+            assert_eq!(d.labels[c] == Label::BehindGlass as u8, glass[c], "column {c}");
+        }
+        let off = Config { threshold_m: 0.05, transmission_ratio: 0.0, ..Config::default() };
+        let d = detect(&f, &off).unwrap();
+        assert!(d.labels.iter().all(|&l| l == Label::Opaque as u8));
+        assert!(detect(&f, &Config { transmission_ratio: 1.0, ..Config::default() }).is_err());
     }
 
     #[test]

@@ -38,6 +38,7 @@ fn config_to_dict<'py>(py: Python<'py>, c: &Config) -> PyResult<Bound<'py, PyDic
     d.set_item("jump_rel", c.jump_rel)?;
     d.set_item("intensity_step", c.intensity_step)?;
     d.set_item("intensity_ratio", c.intensity_ratio)?;
+    d.set_item("transmission_ratio", c.transmission_ratio)?;
     d.set_item(
         "intensity",
         match c.intensity {
@@ -87,6 +88,7 @@ fn config_from(config: Option<&Bound<'_, PyDict>>) -> PyResult<Config> {
             "jump_rel" => c.jump_rel = num(&v)?,
             "intensity_step" => c.intensity_step = num(&v)?,
             "intensity_ratio" => c.intensity_ratio = num(&v)?,
+            "transmission_ratio" => c.transmission_ratio = num(&v)?,
             "min_candidate_fraction" => c.min_candidate_fraction = num(&v)?,
             "whole_span" => {
                 c.whole_span = v.extract().map_err(|_| input_error(&key, "a bool", v.to_string()))?
