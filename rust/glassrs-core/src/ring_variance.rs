@@ -10,11 +10,14 @@
 //! 2. **Filter 2** (Algorithm 2): along the ring's sequence of returns (no-return samples are
 //!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and ends
 //!    where range falls by that much; intensity must fall into the span and rise out of it (the
-//!    span's mean intensity below the medians of the `before` returns ahead and the `after`
-//!    returns behind it, by more than `intensity_step`). A span is
-//!    accepted when at least `min_candidate_fraction` of its interior points (those more than
-//!    `after` / `before` samples from its ends, whose windows do not straddle the jumps) are
-//!    candidates; for each end the earliest open start whose span passes is taken, and a fall that
+//!    span's median intensity below the medians of the 3·`before` returns ahead and the 3·`after`
+//!    returns behind it, by more than `intensity_step`), and 80 % of its returns must lie behind
+//!    the line through its ends. A span is accepted when at least `min_candidate_fraction` of its
+//!    interior points (those more than `after` / `before` samples from its ends, whose windows do
+//!    not straddle the jumps) are candidates and its surroundings are √`transmission_ratio` times
+//!    brighter, or when they are `transmission_ratio` times brighter (the pane's transmission
+//!    loss). Spans accepted on intensity alone or lying mostly on horizontal surfaces are kept only
+//!    where spans of 2 other rings on vertical surfaces cover 70 % of their columns; for each end the earliest open start whose span passes is taken, and a fall that
 //!    closes no span leaves the starts open (so objects seen through the pane at other ranges do not
 //!    split the span). Candidates outside accepted spans go back
 //!    to opaque. With `whole_span` every return of an accepted span is judged through glass (the
