@@ -587,6 +587,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         hpref[k + 1] = hpref[k] + u32::from(inp.horiz[seq[k]]);
     }
     let mut starts: Vec<usize> = Vec::new();
+    let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
     for k in first_event..=last_event.min(m - 1) {
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
@@ -604,7 +605,8 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     b = k;
                 }
                 let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
-                let (dips, ratio) = if use_int { intensity_dips(&inp, cfg, &seq, s, k) } else { (true, 1.0) };
+                let (dips, ratio) =
+                    if use_int { intensity_dips(&inp, cfg, &seq, s, k, &mut buf) } else { (true, 1.0) };
                 if !dips || behind_fraction(&inp, cfg, &seq, s, k) < MIN_BEHIND {
                     continue;
                 }
@@ -643,6 +645,9 @@ const MIN_SUPPORT_RINGS: u16 = 2;
 /// Fewest rings with a corrected return in a column for the column's median pane distance.
 const MIN_COLUMN_RINGS: usize = 3;
 
+/// Most returns of a span sampled for its median intensity and the behind-the-pane check.
+const SAMPLE: usize = 64;
+
 /// Share of a span's returns that must lie behind the line through its ends.
 const MIN_BEHIND: f64 = 0.8;
 
@@ -656,7 +661,11 @@ fn behind_fraction(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: u
     let (x1, y1) = (inp.x[c1] as f64, inp.y[c1] as f64);
     let (ex, ey) = (inp.x[c2] as f64 - x1, inp.y[c2] as f64 - y1);
     let mut n = 0usize;
-    for k in s..e {
+    // at most `SAMPLE` returns, evenly spaced (the span is re-checked at every fall)
+    let step = (e - s).div_ceil(SAMPLE).max(1);
+    let mut tried = 0usize;
+    for k in (s..e).step_by(step) {
+        tried += 1;
         let c = seq[k];
         let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
         let rho = px.hypot(py);
@@ -670,7 +679,7 @@ fn behind_fraction(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: u
             n += 1;
         }
     }
-    n as f64 / (e - s).max(1) as f64
+    n as f64 / tried.max(1) as f64
 }
 
 /// Open span starts kept per ring (the oldest is dropped beyond it).
@@ -681,17 +690,27 @@ const MAX_OPEN_STARTS: usize = 8;
 /// falls at the start and rises at the end). Comparing medians rather than the two samples at each
 /// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
 /// edge. Also returns the ratio of the dimmer surrounding median to the inside median.
-fn intensity_dips(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> (bool, f64) {
-    let med = |a: usize, b: usize| -> f64 {
-        let mut v: Vec<f32> = seq[a..b].iter().map(|&c| inp.intensity[c]).collect();
-        let mid = v.len() / 2;
-        *v.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
-    };
+fn intensity_dips(
+    inp: &RingIn<'_>,
+    cfg: &Config,
+    seq: &[usize],
+    s: usize,
+    e: usize,
+    buf: &mut Vec<f32>,
+) -> (bool, f64) {
+    fn med(buf: &mut Vec<f32>, it: impl Iterator<Item = f32>) -> f64 {
+        buf.clear();
+        buf.extend(it);
+        let mid = buf.len() / 2;
+        *buf.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
+    }
+    let int = |k: &usize| inp.intensity[*k];
     // the median (not the mean) inside: a short run of bright direct hits on the pane at normal
-    // incidence does not lift it
-    let inside = med(s, e);
-    let before = med(s.saturating_sub(3 * cfg.before.max(1)), s);
-    let after = med(e, (e + 3 * cfg.after.max(1)).min(seq.len()));
+    // incidence does not lift it; at most `SAMPLE` returns, evenly spaced
+    let step = (e - s).div_ceil(SAMPLE).max(1);
+    let inside = med(buf, seq[s..e].iter().step_by(step).map(int));
+    let before = med(buf, seq[s.saturating_sub(3 * cfg.before.max(1))..s].iter().map(int));
+    let after = med(buf, seq[e..(e + 3 * cfg.after.max(1)).min(seq.len())].iter().map(int));
     let ratio = before.min(after) / inside.max(1e-6);
     let scaled = inside * cfg.intensity_ratio;
     (scaled < before - cfg.intensity_step && scaled < after - cfg.intensity_step, ratio)
