@@ -67,7 +67,7 @@ def test_paper_experiments(config, name):
 # docs/ring_variance.md): spans that fail both the σ and the transmission-loss evidence stay
 # undetected, and the pane line through the span's ends lies on the wall face around the pane, not
 # on the recessed pane. The levels asserted below are those honestly reached (seeds 7, 8; measured:
-# office 82.6 % / 99.99 % / 0.026 m, double glazing 97.8 % / 100 % / 0.009 m, two panes 86.3 % /
+# office 83.2 % / 99.98 % / 0.026 m, double glazing 97.8 % / 100 % / 0.009 m, two panes 86.6 % /
 # 99.99 % / 0.030 m), with some margin.
 GOALS = {
     "office_glass_wall": {"detected": 0.78, "rejected": 0.995, "rmsd_m": 0.035},
