@@ -18,11 +18,13 @@ def test_glass_is_occupied_only_with_corrected_data():
     kw = dict(resolution=0.05, bounds=(-5.0, -4.0, 8.0, 4.0), z_band=(-1.0, 1.0))
     raw = grid_from_frames([f], [pose], **kw)
     cor = grid_from_frames([f], [pose], points=[(det.extra["x"], det.extra["y"], det.extra["z"])], **kw)
-    # true occupancy of the pane: cells of x = 3 m (the first cell at or beyond it), |y| < 1 m
-    pane = [raw.cell(3.0 + 0.01, y) for y in np.arange(-1.0, 1.0, 0.05)]
+    # true occupancy of the pane: the plane x = 3 m, |y| < 1 m, lies on a cell boundary, so at each y
+    # the pane is the pair of cells that touch it (just before and just beyond x = 3 m)
+    ys = np.arange(-1.0, 1.0, 0.05)
+    pane = [(raw.cell(3.0 - 0.01, y), raw.cell(3.0 + 0.01, y)) for y in ys]
     p_raw, p_cor = raw.probability(), cor.probability()
-    raw_free = np.mean([p_raw[i, j] < 0.25 for i, j in pane])
-    cor_occ = np.mean([p_cor[i, j] > 0.65 for i, j in pane])
+    raw_free = np.mean([p_raw[a] < 0.25 and p_raw[b] < 0.25 for a, b in pane])
+    cor_occ = np.mean([p_cor[a] > 0.65 or p_cor[b] > 0.65 for a, b in pane])
     assert raw_free >= 0.95 and cor_occ >= 0.95, (raw_free, cor_occ)
     # the corridor wall behind the glass is seen only through it
     i, j = raw.cell(7.01, 0.0)

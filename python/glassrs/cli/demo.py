@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
     _say("[2/5] writing the capture as VLP-16 packets and decoding it back")
     write_pcap(out / "capture.pcap", frames, "VLP-16")
-    decoded = [f for f in glassrs.open(str(out / "capture.pcap")) if not _is_stub(f)]
+    decoded = list(glassrs.open(str(out / "capture.pcap")))
     if len(decoded) != len(frames):
         raise InputError(f"decoded capture: expected {len(frames)} frames, got {len(decoded)}")
 
@@ -101,11 +101,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"corrected-range RMSD   {m.rmsd_m:.4f} m over {m.corrected_points} points (paper: 0.0429 m)")
     print(f"outputs                {out}/: capture.pcap truth.npz detections.npz map_raw.* map_corrected.*")
     return 0
-
-
-def _is_stub(frame: Any) -> bool:
-    """The encoder pads a capture's last packet: drop the few-column tail frame it leaves."""
-    return bool(frame.valid_points == 0)
 
 
 def _bounds(grid: Any) -> tuple[float, float, float, float]:
