@@ -122,6 +122,15 @@ pub trait Output: Copy + Send + Sync + Default {
     fn from_f64(v: f64) -> Self;
     /// `sqrt(num / den)`, float32 outputs divide and take the root in float32.
     fn std_of(num: f64, den: f64) -> Self;
+    /// `sqrt(var)`; float32 outputs take the root in float32.
+    fn std_from_var(var: f64) -> Self;
+    /// `out[i] = sqrt(var[i])` (NaN stays NaN).
+    #[inline(always)]
+    fn std_block(var: &[f64], out: &mut [Self]) {
+        for (o, &v) in out.iter_mut().zip(var) {
+            *o = Self::std_from_var(v);
+        }
+    }
 }
 impl Output for f64 {
     const NAN: Self = f64::NAN;
@@ -133,6 +142,28 @@ impl Output for f64 {
     fn std_of(num: f64, den: f64) -> Self {
         (num / den).sqrt()
     }
+    #[inline(always)]
+    fn std_from_var(var: f64) -> Self {
+        var.sqrt()
+    }
+    /// A float32 reciprocal root refined by one float64 Newton step (relative error ≈ 1e-14,
+    /// far below the float64 sums' own) where every value of the block lies in [1e-30, 1e30];
+    /// the exact root otherwise.
+    #[inline(always)]
+    fn std_block(var: &[f64], out: &mut [Self]) {
+        if var.iter().fold(true, |ok, &v| ok & (1e-30..=1e30).contains(&v)) {
+            for (o, &v) in out.iter_mut().zip(var) {
+                let y = 1.0 / (v as f32).sqrt();
+                let y = y as f64;
+                let y = y * (1.5 - 0.5 * v * y * y);
+                *o = v * y;
+            }
+        } else {
+            for (o, &v) in out.iter_mut().zip(var) {
+                *o = v.sqrt();
+            }
+        }
+    }
 }
 impl Output for f32 {
     const NAN: Self = f32::NAN;
@@ -143,6 +174,10 @@ impl Output for f32 {
     #[inline(always)]
     fn std_of(num: f64, den: f64) -> Self {
         (num as f32 / den as f32).sqrt()
+    }
+    #[inline(always)]
+    fn std_from_var(var: f64) -> Self {
+        (var as f32).sqrt()
     }
 }
 
@@ -214,20 +249,28 @@ pub fn rolling<T: Sample, O: Output>(
         None => (0..data_chunks.len()).map(|_| None).collect(),
     };
     let tasks: Vec<_> = data_chunks.zip(mean_chunks).zip(std_chunks).map(|((d, m), s)| (d, m, s)).collect();
-    let run = |scratch: &mut Scratch<O>, (d, mut m, mut s): (&[T], Option<&mut [O]>, Option<&mut [O]>)| {
+    let fast = win.len() <= FAST_MAX_W;
+    let run = |scratch: &mut (Scratch<O>, FastScratch),
+               (d, mut m, mut s): (&[T], Option<&mut [O]>, Option<&mut [O]>)| {
         for (r, row) in d.chunks(cols).enumerate() {
             let mr = m.as_deref_mut().map(|m| &mut m[r * cols..(r + 1) * cols]);
             let sr = s.as_deref_mut().map(|s| &mut s[r * cols..(r + 1) * cols]);
-            row_stats(row, win, mr, sr, scratch);
+            if fast {
+                row_fast(row, win, mr, sr, &mut scratch.1);
+            } else {
+                row_stats(row, win, mr, sr, &mut scratch.0);
+            }
         }
     };
-    if tasks.len() == 1 {
-        let mut scratch = Scratch::<O>::default();
+    // Small inputs (one frame) run on the calling thread: handing ~30k samples to the pool costs
+    // more than it saves.
+    if tasks.len() == 1 || n < 1 << 16 || rayon::current_num_threads() == 1 {
+        let mut scratch = (Scratch::<O>::default(), FastScratch::default());
         for t in tasks {
             run(&mut scratch, t);
         }
     } else {
-        tasks.into_par_iter().for_each_init(Scratch::default, run);
+        tasks.into_par_iter().for_each_init(Default::default, run);
     }
     Ok(())
 }
@@ -456,6 +499,278 @@ fn scatter<O: Output>(src: &[O], lanes: usize, blk: usize, dst: &mut [O]) {
             // SAFETY: i * lanes + l < blk * lanes <= src.len(), asserted above.
             *o = unsafe { *sp.add(i * lanes + l) };
         }
+    }
+}
+
+/// Windows up to this length take the blocked direct-sum kernel ([`row_fast`]); longer ones the
+/// lane-interleaved running-sum kernel.
+const FAST_MAX_W: usize = 64;
+/// Output columns per block of the direct-sum kernel (one anchor per block).
+const FAST_BLK: usize = 128;
+
+/// Span of a block of the direct-sum kernel: [`FAST_BLK`] outputs plus a window, padded so that
+/// the doubling passes read in bounds.
+const FAST_CAP: usize = 2 * (FAST_BLK + FAST_MAX_W);
+
+/// Scratch of the direct-sum kernel: per block, the anchored inputs `y`, their squares `q`, the
+/// presence flags `f`, and the doubling buffers.
+struct FastScratch {
+    y: [f64; FAST_CAP],
+    q: [f64; FAST_CAP],
+    f: [f64; FAST_CAP],
+    t: [[f64; FAST_CAP]; 3],
+    u: [[f64; FAST_CAP]; 3],
+    acc: [[f64; FAST_BLK]; 3],
+    var: [f64; FAST_BLK],
+}
+
+impl Default for FastScratch {
+    fn default() -> Self {
+        FastScratch {
+            y: [0.0; FAST_CAP],
+            q: [0.0; FAST_CAP],
+            f: [0.0; FAST_CAP],
+            t: [[0.0; FAST_CAP]; 3],
+            u: [[0.0; FAST_CAP]; 3],
+            acc: [[0.0; FAST_BLK]; 3],
+            var: [0.0; FAST_BLK],
+        }
+    }
+}
+
+/// `acc_j[i] = Σ_{k<w} a_j[i+k]` for `i < m` and the first `NQ` quantities (`a_j` holds
+/// `m + w − 1` values, `w ≤ FAST_MAX_W`, `m ≤ FAST_BLK`) by doubling: partial sums of 1, 2, 4, …
+/// samples, added where `w` has a bit set: O(log w) vector passes, no running sum (no latency
+/// chain, no accumulated rounding).
+#[inline(always)]
+fn window_sums<const NQ: usize>(
+    a: [&[f64; FAST_CAP]; NQ],
+    w: usize,
+    m: usize,
+    t: &mut [[f64; FAST_CAP]; 3],
+    u: &mut [[f64; FAST_CAP]; 3],
+    acc: &mut [[f64; FAST_BLK]; 3],
+) {
+    // lengths rounded up to whole vectors (no scalar tails): the extra slots hold finite stale
+    // values that reach no result (result i reads slots i .. i + w − 1 only)
+    let len = (m + w - 1).next_multiple_of(8);
+    let m = m.next_multiple_of(8);
+    for j in 0..NQ {
+        t[j][..len].copy_from_slice(&a[j][..len]);
+    }
+    let (mut p, mut off, mut valid) = (1usize, 0usize, len);
+    let mut first = true;
+    let (mut t, mut u) = (t, u);
+    loop {
+        if w & p != 0 {
+            for j in 0..NQ {
+                let (o, src) = (&mut acc[j][..m], &t[j][off..off + m]);
+                if first {
+                    o.copy_from_slice(src);
+                } else {
+                    for i in 0..m {
+                        o[i] += src[i];
+                    }
+                }
+            }
+            first = false;
+            off += p;
+        }
+        if 2 * p > w {
+            break;
+        }
+        // t ← sums of 2p samples
+        let nv = valid - p;
+        for j in 0..NQ {
+            let (lo, hi, o) = (&t[j][..nv], &t[j][p..p + nv], &mut u[j][..nv]);
+            for i in 0..nv {
+                o[i] = lo[i] + hi[i];
+            }
+        }
+        std::mem::swap(&mut t, &mut u);
+        valid = nv;
+        p *= 2;
+    }
+}
+
+fn row_fast<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut FastScratch,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            unsafe { row_fast_avx512(row, win, mean, std, sc) };
+            return;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: as above.
+            unsafe { row_fast_avx2(row, win, mean, std, sc) };
+            return;
+        }
+    }
+    row_fast_body(row, win, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn row_fast_avx512<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut FastScratch,
+) {
+    row_fast_body(row, win, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn row_fast_avx2<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut FastScratch,
+) {
+    row_fast_body(row, win, mean, std, sc)
+}
+
+/// One row, blocks of [`FAST_BLK`] output columns: anchored float64 inputs of the block's span
+/// (read in place from the row), window sums by doubling, results written straight to the row.
+#[inline(always)]
+fn row_fast_body<T: Sample, O: Output>(
+    row: &[T],
+    win: &Window,
+    mut mean: Option<&mut [O]>,
+    mut std: Option<&mut [O]>,
+    sc: &mut FastScratch,
+) {
+    let n = row.len();
+    let w = win.len();
+    let minc = win.min_count.max(win.ddof + 1) as f64;
+    let minm = win.min_count as f64;
+    let ddof = win.ddof as f64;
+    let wf = w as f64;
+    let (inv_full, inv_den_full) = (1.0 / wf, 1.0 / (wf * (wf - ddof)));
+    let mut b0 = 0;
+    while b0 < n {
+        let bl = FAST_BLK.min(n - b0);
+        let span = bl + w - 1;
+        let first = b0 as isize - win.before as isize;
+        // span slots [lo, hi) lie inside the row
+        let lo = (-first).max(0) as usize;
+        let hi = ((n as isize - first).max(0) as usize).min(span).max(lo);
+        let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
+        let wrap = win.edge == Edge::Wrap;
+        let at = |i: usize| -> f64 {
+            if (lo..hi).contains(&i) {
+                inside[i - lo].to_f64()
+            } else if wrap {
+                row[(first + i as isize).rem_euclid(n as isize) as usize].to_f64()
+            } else {
+                f64::NAN
+            }
+        };
+        let anchor = inside
+            .iter()
+            .map(|v| v.to_f64())
+            .find(|v| v.is_finite())
+            .unwrap_or_else(|| (0..span).map(at).find(|v| v.is_finite()).unwrap_or(0.0));
+        let (y, q, f) = (&mut sc.y, &mut sc.q, &mut sc.f);
+        let mut dense = lo == 0 && hi == span;
+        for i in (0..lo).chain(hi..span) {
+            let a = at(i);
+            let ok = a.is_finite();
+            y[i] = if ok { a - anchor } else { 0.0 };
+            f[i] = if ok { 1.0 } else { 0.0 };
+        }
+        let mut all_ok = true;
+        for ((yo, fo), a) in y[lo..hi].iter_mut().zip(&mut f[lo..hi]).zip(inside) {
+            let a = a.to_f64();
+            let ok = a.is_finite();
+            all_ok &= ok;
+            *yo = if ok { a - anchor } else { 0.0 };
+            *fo = if ok { 1.0 } else { 0.0 };
+        }
+        dense &= all_ok;
+        for i in 0..span {
+            q[i] = y[i] * y[i];
+        }
+        if dense {
+            window_sums([&*y, &*q], w, bl, &mut sc.t, &mut sc.u, &mut sc.acc);
+            sc.acc[2][..bl].fill(wf);
+        } else {
+            window_sums([&*y, &*q, &*f], w, bl, &mut sc.t, &mut sc.u, &mut sc.acc);
+        }
+        let (y, f) = (&sc.y, &sc.f);
+        let [a0, a1, a2] = &sc.acc;
+        let (s1, s2, cn) = (&a0[..bl], &a1[..bl], &a2[..bl]);
+        let full = dense || cn.iter().all(|&c| c == wf);
+        let mut flagged = false;
+        if let Some(so) = std.as_deref_mut() {
+            let so = &mut so[b0..b0 + bl];
+            if full {
+                let var = &mut sc.var[..bl];
+                for i in 0..bl {
+                    let nu = (wf * s2[i] - s1[i] * s1[i]).max(0.0);
+                    var[i] = nu * inv_den_full;
+                    flagged |= nu * 1e6 < s1[i] * s1[i];
+                }
+                O::std_block(var, so);
+                flagged &= wf > 1.5 && wf >= minc;
+                if wf < minc {
+                    so.fill(O::NAN);
+                }
+            } else {
+                let var = &mut sc.var[..bl];
+                for i in 0..bl {
+                    let c = cn[i];
+                    let nu = (c * s2[i] - s1[i] * s1[i]).max(0.0);
+                    let ok = c >= minc;
+                    let val = nu / (c * (c - ddof));
+                    var[i] = if ok { val } else { f64::NAN };
+                    flagged |= ok & (c > 1.5) & (nu * 1e6 < s1[i] * s1[i]);
+                }
+                O::std_block(var, so);
+            }
+            if flagged {
+                // Where the window's spread is tiny against its distance from the anchor, the
+                // one-pass sums cancel: recompute those windows exactly (two passes).
+                for i in 0..bl {
+                    let slots = (i..i + w).filter(|&k| f[k] != 0.0);
+                    let c = slots.clone().count() as f64;
+                    if c < minc {
+                        continue;
+                    }
+                    let sum = slots.clone().map(|k| y[k]).sum::<f64>();
+                    let mu = sum / c;
+                    let ss: f64 = slots.map(|k| (y[k] - mu) * (y[k] - mu)).sum();
+                    if ss * c * 1e6 < sum * sum * c || ss == 0.0 {
+                        so[i] = O::std_of(ss, c - ddof);
+                    }
+                }
+            }
+        }
+        if let Some(mo) = mean.as_deref_mut() {
+            let mo = &mut mo[b0..b0 + bl];
+            if full && wf >= minm {
+                for i in 0..bl {
+                    mo[i] = O::from_f64(anchor + s1[i] * inv_full);
+                }
+            } else {
+                for i in 0..bl {
+                    let c = cn[i];
+                    let val = O::from_f64(anchor + s1[i] / c);
+                    mo[i] = if c >= minm { val } else { O::NAN };
+                }
+            }
+        }
+        b0 += bl;
     }
 }
 

@@ -1,7 +1,7 @@
 //! Bindings: stats (rolling mean / standard deviation on any numpy array).
 
 use glassrs_core::stats::{self, Edge, Window};
-use numpy::ndarray::{Array, IxDyn};
+use numpy::ndarray::IxDyn;
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -69,14 +69,31 @@ fn rolling_stats<'py>(
         }
     };
     let (rows, cols) = shape_of(&shape)?;
-    let n = rows * cols;
+    let _ = rows.checked_mul(cols).ok_or_else(|| input_error("a", "a size that fits", "overflow"))?;
     macro_rules! run {
         ($t:ty) => {{
-            let mut m: Option<Vec<$t>> = mean.then(|| vec![<$t>::default(); n]);
-            let mut s: Option<Vec<$t>> = std.then(|| vec![<$t>::default(); n]);
-            let res = {
-                let (mm, ss) = (m.as_deref_mut(), s.as_deref_mut());
-                match &data {
+            // numpy-owned results, allocated once (uninitialised: the kernel writes every value)
+            let alloc = |want: bool| -> Option<Bound<'py, PyArrayDyn<$t>>> {
+                // SAFETY: every element is written by `stats::rolling` below before the array is
+                // returned; on error the array is dropped unread.
+                want.then(|| unsafe { PyArrayDyn::<$t>::new(py, IxDyn(&shape), false) })
+            };
+            let (m, s) = (alloc(mean), alloc(std));
+            {
+                // SAFETY: the arrays were just created here, are C-contiguous and not shared.
+                let mm = match &m {
+                    Some(a) => {
+                        Some(unsafe { a.as_slice_mut() }.map_err(|e| input_error("mean", "contiguous", e))?)
+                    }
+                    None => None,
+                };
+                let ss = match &s {
+                    Some(a) => {
+                        Some(unsafe { a.as_slice_mut() }.map_err(|e| input_error("std", "contiguous", e))?)
+                    }
+                    None => None,
+                };
+                let res = match &data {
                     Data::F32(r) => {
                         let d = r.as_slice().map_err(|e| input_error("a", "contiguous", e))?;
                         py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss))
@@ -87,15 +104,10 @@ fn rolling_stats<'py>(
                     }
                     Data::OwnedF32(d) => py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss)),
                     Data::OwnedF64(d) => py.detach(|| stats::rolling(d, rows, cols, &win, mm, ss)),
-                }
-            };
-            res.py_err()?;
-            let wrap = |v: Vec<$t>| -> PyResult<Bound<'py, PyAny>> {
-                let arr = Array::from_shape_vec(IxDyn(&shape), v)
-                    .map_err(|e| input_error("a", "a consistent shape", e))?;
-                Ok(PyArrayDyn::from_owned_array(py, arr).into_any())
-            };
-            (m.map(wrap).transpose()?, s.map(wrap).transpose()?)
+                };
+                res.py_err()?;
+            }
+            (m.map(|a| a.into_any()), s.map(|a| a.into_any()))
         }};
     }
     if float32 {
