@@ -6,17 +6,20 @@ The window of sample ``c`` holds samples ``c - before ... c + after`` (the paper
 - **Input**: any array-like of any real dtype and any strides. float32 and float64 C-contiguous arrays
   are read in place (no copy); strided float32/float64 arrays are copied once; every other dtype
   (float16, integers, lists) is converted once to float64.
-- **Output**: Rust-owned buffers handed to numpy without a copy, float64 by default or float32 with
-  ``dtype="float32"`` (statistics computed in float64, rounded once).
+- **Output**: numpy arrays allocated once and written in place by the kernel, float64 by default or
+  float32 with ``dtype="float32"`` (statistics computed in float64, rounded once).
 - **Missing values**: non-finite samples (NaN = no return, ±Inf) are skipped: a window's statistic is
   that of its finite samples; with fewer than ``min_count`` finite samples (or not more than ``ddof``
   for the std) the result is NaN. A row that is all NaN gives all NaN.
 - **Edges**: ``edge="truncate"`` cuts windows at the row's ends (a window longer than the row covers the
   whole row); ``edge="wrap"`` treats each row as a closed ring (a full 360° rotation), which needs
   ``before + 1 + after <= row length`` (else :class:`glassrs.InputError`).
-- **Accuracy**: float64 running sums on locally re-anchored data, restarted every 64 samples: the error
-  stays below 1e-9 of the data's spread, also on data offset by +1000.
-- The kernel releases the GIL and runs rows in parallel (rayon; ``RAYON_NUM_THREADS`` caps threads).
+- **Accuracy**: float64 sums on locally re-anchored data (direct per-window sums for windows up to 64
+  samples, running sums restarted every 64 samples beyond), exact two-pass recomputation where the
+  spread is tiny against the offset: the error stays below 1e-9 of the data's spread, also on data
+  offset by +1000.
+- The kernel releases the GIL; inputs of 65,536 values or more run rows in parallel (rayon;
+  ``RAYON_NUM_THREADS`` caps threads), smaller ones on the calling thread.
 """
 
 from __future__ import annotations

@@ -11,14 +11,17 @@
 //!   a window longer than the row covers the whole row). [`Edge::Wrap`]: the row is a closed ring
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
-//! - **Accuracy.** Running float64 sums over data shifted by a local anchor (the first finite
-//!   value of each block of at most 64 columns); every block starts from sums computed afresh
-//!   (re-anchoring), so rounding never accumulates over more than 64 steps. Windows whose spread
-//!   is below 1e-3 of their distance from the anchor (where one-pass sums would cancel) are
-//!   recomputed exactly with two passes. The result matches a two-pass float64 reference to about
-//!   1e-12 relative, also on data offset by +1000 (where float32 running sums lose the third digit).
-//! - **Cost.** O(n) per row independent of the window length; rows run in parallel on rayon; the
-//!   kernel is vectorised over 8 blocks of a row at once (AVX-512 / AVX2 chosen at run time).
+//! - **Accuracy.** float64 sums over data shifted by a local anchor (the first finite value of
+//!   each block of columns). Windows of up to 64 samples (the usual case) are summed directly per
+//!   block of 128 columns, by doubling (sums of 1, 2, 4, … samples), so no rounding accumulates;
+//!   longer windows use running sums restarted every 64 columns. Windows whose spread is below
+//!   1e-3 of their distance from the anchor (where one-pass sums would cancel) are recomputed
+//!   exactly with two passes. The result matches a two-pass float64 reference to about 1e-12
+//!   relative, also on data offset by +1000 (where float32 running sums lose the third digit).
+//! - **Cost.** Windows up to 64: O(log w) vector passes per sample, input read in place, results
+//!   written in place; longer windows: O(n) per row independent of the window length (running sums
+//!   vectorised over 8 blocks of a row at once). AVX-512 / AVX2 chosen at run time. Inputs of a
+//!   frame's size (under 65,536 values) run on the calling thread; larger ones split rows over rayon.
 
 #![allow(clippy::needless_range_loop)]
 
