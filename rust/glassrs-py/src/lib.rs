@@ -13,6 +13,13 @@ mod sensors;
 mod sim;
 mod stats;
 
+/// Rust allocations of the extension (frame buffers above all) come from mimalloc: it keeps freed
+/// pages mapped for reuse, where the system allocator hands them back to the OS and every new
+/// frame pays a page fault per 4 KiB (measured: ~260 µs for the 7 arrays of one VLP-16 rotation,
+/// more than decoding it). Python's own allocations are not affected.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The compiled core of glassrs. Use it through the `glassrs` package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -15,13 +15,6 @@ use crate::convert::{array_of, expect_ndim, to_vec};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
-/// Rust allocations of the extension (frame buffers above all) come from mimalloc: it keeps freed
-/// pages mapped for reuse, where the system allocator hands them back to the OS and every new
-/// frame pays a page fault per 4 KiB (measured: ~260 µs for the 7 arrays of one VLP-16 rotation,
-/// more than decoding it). Python's own allocations are not affected.
-#[global_allocator]
-static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPacketDecoder>()?;
     m.add_class::<PyPcapFrames>()?;
