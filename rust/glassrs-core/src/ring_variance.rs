@@ -586,7 +586,8 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     for k in 0..m {
         hpref[k + 1] = hpref[k] + u32::from(inp.horiz[seq[k]]);
     }
-    let mut starts: Vec<usize> = Vec::new();
+    // open starts with their `before` median, computed once per start when first needed
+    let mut starts: Vec<(usize, Option<f64>)> = Vec::with_capacity(MAX_OPEN_STARTS);
     let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
     for k in first_event..=last_event.min(m - 1) {
         let (p, c) = (seq[k - 1], seq[k]);
@@ -594,19 +595,27 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
             if starts.len() == MAX_OPEN_STARTS {
                 starts.remove(0);
             }
-            starts.push(k);
+            starts.push((k, None));
         } else if fall(p, c) {
-            // earliest pending start whose span [s, k) passes
+            // earliest pending start whose span [s, k) passes; the `after` median is one per fall
             let mut accepted = None;
-            for &s in &starts {
+            let mut after_med = None;
+            for (s, before_med) in starts.iter_mut() {
+                let s = *s;
                 let (mut a, mut b) = (s + cfg.after, k.saturating_sub(cfg.before));
                 if b < a + 3 {
                     a = s;
                     b = k;
                 }
                 let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
-                let (dips, ratio) =
-                    if use_int { intensity_dips(&inp, cfg, &seq, s, k, &mut buf) } else { (true, 1.0) };
+                let (dips, ratio) = if use_int {
+                    let before =
+                        *before_med.get_or_insert_with(|| before_median(&inp, cfg, &seq, s, &mut buf));
+                    let after = *after_med.get_or_insert_with(|| after_median(&inp, cfg, &seq, k, &mut buf));
+                    intensity_dips(&inp, cfg, &seq, s, k, before, after, &mut buf)
+                } else {
+                    (true, 1.0)
+                };
                 if !dips || behind_fraction(&inp, cfg, &seq, s, k) < MIN_BEHIND {
                     continue;
                 }
@@ -685,32 +694,48 @@ fn behind_fraction(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: u
 /// Open span starts kept per ring (the oldest is dropped beyond it).
 const MAX_OPEN_STARTS: usize = 8;
 
+/// Median of the values (`buf` is reused).
+fn median(buf: &mut Vec<f32>, it: impl Iterator<Item = f32>) -> f64 {
+    buf.clear();
+    buf.extend(it);
+    if buf.is_empty() {
+        // as the empty slice's selection would panic; never reached (a start has returns before it)
+        return f64::NAN;
+    }
+    let mid = buf.len() / 2;
+    *buf.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
+}
+
+/// Median intensity of the `3 · before` returns ahead of a span starting at `s`.
+fn before_median(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, buf: &mut Vec<f32>) -> f64 {
+    median(buf, seq[s.saturating_sub(3 * cfg.before.max(1))..s].iter().map(|&c| inp.intensity[c]))
+}
+
+/// Median intensity of the `3 · after` returns from a span's end `e` on.
+fn after_median(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], e: usize, buf: &mut Vec<f32>) -> f64 {
+    median(buf, seq[e..(e + 3 * cfg.after.max(1)).min(seq.len())].iter().map(|&c| inp.intensity[c]))
+}
+
 /// Filter 2's intensity condition at span level: the median intensity inside the span is below
 /// the medians of the `before` returns ahead of it and of the `after` returns behind it (intensity
 /// falls at the start and rises at the end). Comparing medians rather than the two samples at each
 /// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
-/// edge. Also returns the ratio of the dimmer surrounding median to the inside median.
+/// edge. `before` and `after` are those medians. Also returns the ratio of the dimmer surrounding median to the inside median.
+#[allow(clippy::too_many_arguments)]
 fn intensity_dips(
     inp: &RingIn<'_>,
     cfg: &Config,
     seq: &[usize],
     s: usize,
     e: usize,
+    before: f64,
+    after: f64,
     buf: &mut Vec<f32>,
 ) -> (bool, f64) {
-    fn med(buf: &mut Vec<f32>, it: impl Iterator<Item = f32>) -> f64 {
-        buf.clear();
-        buf.extend(it);
-        let mid = buf.len() / 2;
-        *buf.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
-    }
-    let int = |k: &usize| inp.intensity[*k];
     // the median (not the mean) inside: a short run of bright direct hits on the pane at normal
     // incidence does not lift it; at most `SAMPLE` returns, evenly spaced
     let step = (e - s).div_ceil(SAMPLE).max(1);
-    let inside = med(buf, seq[s..e].iter().step_by(step).map(int));
-    let before = med(buf, seq[s.saturating_sub(3 * cfg.before.max(1))..s].iter().map(int));
-    let after = med(buf, seq[e..(e + 3 * cfg.after.max(1)).min(seq.len())].iter().map(int));
+    let inside = median(buf, seq[s..e].iter().step_by(step).map(|&c| inp.intensity[c]));
     let ratio = before.min(after) / inside.max(1e-6);
     let scaled = inside * cfg.intensity_ratio;
     (scaled < before - cfg.intensity_step && scaled < after - cfg.intensity_step, ratio)
