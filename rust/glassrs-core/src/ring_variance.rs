@@ -454,20 +454,25 @@ fn horizontal_surface(frame: &Frame) -> Vec<bool> {
         return h;
     }
     let ok = |i: usize| frame.range[i].is_finite();
-    let flat = |i: usize, j: usize| -> bool {
-        if !(ok(i) && ok(j)) {
-            return false;
+    // horizontal distance once per return; NaN marks a lost return
+    let rho: Vec<f64> = (0..rings * cols)
+        .map(|i| if ok(i) { (frame.x[i] as f64).hypot(frame.y[i] as f64) } else { f64::NAN })
+        .collect();
+    // `up[i]`: the return and the one of the next ring in its column lie on a flat surface (the
+    // test is symmetric, so it serves both rings)
+    let mut up = vec![false; (rings - 1) * cols];
+    for (i, u) in up.iter_mut().enumerate() {
+        let j = i + cols;
+        if ok(i) && ok(j) {
+            let dz = (frame.z[j] as f64 - frame.z[i] as f64).abs();
+            *u = dz < 0.5 * (rho[j] - rho[i]).abs();
         }
-        let rho_i = (frame.x[i] as f64).hypot(frame.y[i] as f64);
-        let rho_j = (frame.x[j] as f64).hypot(frame.y[j] as f64);
-        let dz = (frame.z[j] as f64 - frame.z[i] as f64).abs();
-        dz < 0.5 * (rho_j - rho_i).abs()
-    };
+    }
     let mut below: Vec<f32> = Vec::new();
     for r in 0..rings {
         for c in 0..cols {
             let i = r * cols + c;
-            h[i] = (r + 1 < rings && flat(i, i + cols)) || (r > 0 && flat(i, i - cols));
+            h[i] = (r + 1 < rings && up[i]) || (r > 0 && up[i - cols]);
             if h[i] && frame.z[i] < 0.0 {
                 below.push(frame.z[i]);
             }
