@@ -334,7 +334,10 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     if cols == 0 {
         return Ok(det);
     }
-    let horiz = horizontal_surface(frame);
+    // horizontal distance of every return, once
+    let rho: Vec<f64> =
+        frame.x[..n].iter().zip(&frame.y[..n]).map(|(&x, &y)| (x as f64).hypot(y as f64)).collect();
+    let horiz = horizontal_surface(frame, &rho);
     let per_ring: Vec<RingOut> = (0..rings)
         .into_par_iter()
         .with_min_len(4)
@@ -347,6 +350,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
                     intensity: &frame.intensity[o..o + cols],
                     x: &frame.x[o..o + cols],
                     y: &frame.y[o..o + cols],
+                    rho: &rho[o..o + cols],
                     sigma: &sigma[o..o + cols],
                     horiz: &horiz[o..o + cols],
                 },
@@ -399,7 +403,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
     // the pane or off it).
     let mut per_col: Vec<Vec<f32>> = vec![Vec::new(); cols];
-    let rho: Vec<f32> = corr.iter().map(|&(i, _)| (det.x[i] as f64).hypot(det.y[i] as f64) as f32).collect();
+    let rho: Vec<f32> = corr.iter().map(|&(i, _)| rho[i] as f32).collect();
     for (&(i, k), &p) in corr.iter().zip(&rho) {
         per_col[i % cols].push(p * k);
     }
@@ -437,6 +441,8 @@ struct RingIn<'a> {
     intensity: &'a [f32],
     x: &'a [f32],
     y: &'a [f32],
+    /// Horizontal distance of each return, m.
+    rho: &'a [f64],
     sigma: &'a [f64],
     horiz: &'a [bool],
 }
@@ -447,17 +453,13 @@ struct RingIn<'a> {
 /// surface (wall, pane, object) gives the opposite. Returns below the sensor within 5 cm of the
 /// floor height (the median height of the returns so found below the sensor) count as well, so
 /// the floor's edge at the foot of a wall is included.
-fn horizontal_surface(frame: &Frame) -> Vec<bool> {
+fn horizontal_surface(frame: &Frame, rho: &[f64]) -> Vec<bool> {
     let (rings, cols) = (frame.rings, frame.columns);
     let mut h = vec![false; rings * cols];
     if rings < 2 {
         return h;
     }
     let ok = |i: usize| frame.range[i].is_finite();
-    // horizontal distance once per return; NaN marks a lost return
-    let rho: Vec<f64> = (0..rings * cols)
-        .map(|i| if ok(i) { (frame.x[i] as f64).hypot(frame.y[i] as f64) } else { f64::NAN })
-        .collect();
     // `up[i]`: the return and the one of the next ring in its column lie on a flat surface (the
     // test is symmetric, so it serves both rings)
     let mut up = vec![false; (rings - 1) * cols];
@@ -682,7 +684,7 @@ fn behind_fraction(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: u
         tried += 1;
         let c = seq[k];
         let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
-        let rho = px.hypot(py);
+        let rho = inp.rho[c];
         let den = px * ey - py * ex;
         if rho <= 0.0 || den.abs() < 1e-12 {
             continue;
@@ -811,7 +813,7 @@ fn apply_span(
         let mut corrected = index_range;
         if cfg.correction == Correction::Beam {
             let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
-            let rho = px.hypot(py);
+            let rho = inp.rho[c];
             if rho > 0.0 && elen > 0.0 {
                 let (dx, dy) = (px / rho, py / rho);
                 let den = dx * ey - dy * ex;
