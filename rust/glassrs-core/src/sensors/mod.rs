@@ -218,6 +218,34 @@ impl DecodeStats {
     }
 }
 
+/// Check the `blocks` data blocks of a packet (the first at `first`, `block_len` bytes apart): each
+/// starts with the flag FF EE followed by an azimuth in 0.01° (read with `azimuth`) of at most 36000.
+/// `what` names the packet in the error. The caller has checked the packet's length.
+pub(crate) fn check_blocks(
+    p: &[u8],
+    what: &str,
+    first: usize,
+    block_len: usize,
+    blocks: usize,
+    azimuth: fn(&[u8], usize) -> u16,
+) -> Result<()> {
+    for b in 0..blocks {
+        let o = first + b * block_len;
+        if p[o] != 0xFF || p[o + 1] != 0xEE {
+            return Err(Error::format(format!(
+                "{what}: block {b} flag is {:02X} {:02X}, expected FF EE",
+                p[o],
+                p[o + 1]
+            )));
+        }
+        let az = azimuth(p, o + 2);
+        if az > 36000 {
+            return Err(Error::format(format!("{what}: block {b} azimuth {az} (0.01°) is above 36000")));
+        }
+    }
+    Ok(())
+}
+
 /// Read a little-endian u16 at `i` (callers check the length first).
 #[inline(always)]
 pub(crate) fn le16(b: &[u8], i: usize) -> u16 {

@@ -12,7 +12,7 @@
 //! from the rotation axis.
 
 use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
-use super::{be16, PacketDecoder, ReturnMode};
+use super::{be16, check_blocks, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
 
@@ -130,22 +130,7 @@ pub fn check(p: &[u8]) -> Result<Header> {
             &p[..8]
         )));
     }
-    for b in 0..BLOCKS {
-        let o = HEADER_LEN + b * BLOCK_LEN;
-        if p[o] != 0xFF || p[o + 1] != 0xEE {
-            return Err(Error::format(format!(
-                "RS-16 MSOP packet: block {b} flag is {:02X} {:02X}, expected FF EE",
-                p[o],
-                p[o + 1]
-            )));
-        }
-        let az = be16(p, o + 2);
-        if az > 36000 {
-            return Err(Error::format(format!(
-                "RS-16 MSOP packet: block {b} azimuth {az} (0.01°) is above 36000"
-            )));
-        }
-    }
+    check_blocks(p, "RS-16 MSOP packet", HEADER_LEN, BLOCK_LEN, BLOCKS, be16)?;
     Ok(Header { sensor_time: header_time(p) })
 }
 

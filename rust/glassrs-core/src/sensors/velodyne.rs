@@ -9,7 +9,7 @@
 //! (strongest, or second strongest when the strongest is the last) share one azimuth.
 
 use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
-use super::{le16, PacketDecoder, ReturnMode};
+use super::{check_blocks, le16, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
 
@@ -60,22 +60,7 @@ pub fn check(p: &[u8]) -> Result<Header> {
             p.len()
         )));
     }
-    for b in 0..BLOCKS {
-        let o = b * BLOCK_LEN;
-        if p[o] != 0xFF || p[o + 1] != 0xEE {
-            return Err(Error::format(format!(
-                "VLP-16 data packet: block {b} flag is {:02X} {:02X}, expected FF EE",
-                p[o],
-                p[o + 1]
-            )));
-        }
-        let az = le16(p, o + 2);
-        if az > 36000 {
-            return Err(Error::format(format!(
-                "VLP-16 data packet: block {b} azimuth {az} (0.01°) is above 36000"
-            )));
-        }
-    }
+    check_blocks(p, "VLP-16 data packet", 0, BLOCK_LEN, BLOCKS, le16)?;
     let toh_us = u32::from_le_bytes([p[1200], p[1201], p[1202], p[1203]]);
     let mode = match p[1204] {
         MODE_STRONGEST => ReturnMode::Strongest,
