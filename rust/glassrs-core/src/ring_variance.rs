@@ -596,59 +596,151 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // open starts with their `before` median, computed once per start when first needed
     let mut starts: Vec<(usize, Option<f64>)> = Vec::with_capacity(MAX_OPEN_STARTS);
     let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
-    for k in first_event..=last_event.min(m - 1) {
+    let judge = JudgeCtx { inp: &inp, cfg, seq: &seq, pref: &pref, use_int };
+    let last = last_event.min(m - 1);
+    // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
+    // foot returns a range in between): a rise or fall over two steps counts when neither step
+    // alone does; the return in between then belongs to the span.
+    let event = |k: usize| -> Event {
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
-            if starts.len() == MAX_OPEN_STARTS {
-                starts.remove(0);
-            }
-            starts.push((k, None));
+            Event::Rise(k)
         } else if fall(p, c) {
-            // earliest pending start whose span [s, k) passes; the `after` median is one per fall
-            let mut accepted = None;
+            Event::Fall
+        } else if k < 2 {
+            Event::None
+        } else if rise(seq[k - 2], c) && !rise(seq[k - 2], p) {
+            Event::Rise(k - 1)
+        } else if fall(seq[k - 2], c) && !fall(seq[k - 2], p) {
+            Event::Fall
+        } else {
+            Event::None
+        }
+    };
+    let falls: Vec<usize> = (first_event..=last).filter(|&k| event(k) == Event::Fall).collect();
+    let mut k = first_event;
+    while k <= last {
+        let ev = event(k);
+        if let Event::Rise(start) = ev {
+            // (a two-step rise right after a one-step one adds no start)
+            if !starts.last().is_some_and(|&(s, _)| s + 1 >= start) {
+                // a start half a ring back can end no span (its ends would be 180° apart)
+                starts.retain(|&(s, _)| s + nv / 2 > start);
+                if starts.len() == MAX_OPEN_STARTS {
+                    starts.remove(0);
+                }
+                starts.push((start, None));
+            }
+        } else if ev == Event::Fall {
+            // earliest open start whose span [s, k) passes
             let mut after_med = None;
-            for (s, before_med) in starts.iter_mut() {
-                let s = *s;
-                let (mut a, mut b) = (s + cfg.after, k.saturating_sub(cfg.before));
-                if b < a + 3 {
-                    a = s;
-                    b = k;
-                }
-                let q = (pref[b] - pref[a]) as f64 / (b - a) as f64;
-                let (dips, ratio) = if use_int {
-                    let before =
-                        *before_med.get_or_insert_with(|| before_median(&inp, cfg, &seq, s, &mut buf));
-                    let after = *after_med.get_or_insert_with(|| after_median(&inp, cfg, &seq, k, &mut buf));
-                    intensity_dips(&inp, cfg, &seq, s, k, before, after, &mut buf)
-                } else {
-                    (true, 1.0)
-                };
-                if !dips || behind_fraction(&inp, cfg, &seq, s, k) < MIN_BEHIND {
-                    continue;
-                }
-                let tr = cfg.transmission_ratio;
-                // σ evidence counts with at least part of the pane's transmission loss
-                let by_sigma = q >= cfg.min_candidate_fraction
-                    && q > 0.0
-                    && (!use_int || tr <= 1.0 || ratio >= tr.sqrt());
-                let by_intensity = use_int && tr > 1.0 && ratio >= tr;
-                if by_sigma || by_intensity {
-                    // span evidence: the σ fraction, or from the intensity ratio ½ at `tr`
-                    let v = if by_intensity { 1.0 - 0.5 * (tr - 1.0) / (ratio - 1.0) } else { 0.0 };
-                    accepted = Some((s, q.max(v), !by_sigma));
+            let mut accepted = None;
+            for (i, (s, before_med)) in starts.iter_mut().enumerate() {
+                if let Some(ev) = judge.span(*s, k, before_med, &mut after_med, &mut buf) {
+                    accepted = Some((i, *s, ev, before_med.unwrap_or(f64::NAN)));
                     break;
                 }
             }
             // A fall that closes no span (e.g. onto a nearer object seen through the pane) leaves
             // the starts open for a later fall.
-            if let Some((s, q, by_intensity)) = accepted {
+            if let Some((i, mut s, mut ev, before)) = accepted {
+                // The span ends at the farthest of the next falls whose span passes too: objects
+                // seen through the pane (nearer than what lies behind them, yet behind the pane)
+                // make falls and rises inside one pane. An earlier open start whose span to that
+                // end passes then starts it (the pane's edge, before such an object).
+                let mut end = k;
+                let next = falls.partition_point(|&f| f <= k);
+                for &f in falls[next..].iter().take(MAX_EXTENSIONS) {
+                    if let Some(e) = judge.span(s, f, &mut Some(before), &mut None, &mut buf) {
+                        (end, ev) = (f, e);
+                    }
+                }
+                if end > k {
+                    let mut after_med = None;
+                    for (s0, before_med) in starts[..i].iter_mut() {
+                        if let Some(e) = judge.span(*s0, end, before_med, &mut after_med, &mut buf) {
+                            (s, ev) = (*s0, e);
+                            break;
+                        }
+                    }
+                }
                 starts.clear();
-                let on_floor = 2 * (hpref[k] - hpref[s]) as usize > k - s;
-                apply_span(&inp, cfg, &seq, s, k, q, on_floor, by_intensity, &is_cand, f1, &mut out);
+                let on_floor = 2 * (hpref[end] - hpref[s]) as usize > end - s;
+                apply_span(&inp, cfg, &seq, s, end, ev.0, on_floor, ev.1, &is_cand, f1, &mut out);
+                k = end + 1;
+                continue;
             }
         }
+        k += 1;
     }
     out
+}
+
+/// A range jump between consecutive returns of a ring, or over two steps where neither alone is
+/// one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Event {
+    /// The span would start at this index of the sequence.
+    Rise(usize),
+    /// The span would end before the return at the current index (D2).
+    Fall,
+    None,
+}
+
+/// Later falls tried as the end of an accepted span.
+const MAX_EXTENSIONS: usize = 8;
+
+/// What filter 2 judges a span with.
+struct JudgeCtx<'a> {
+    inp: &'a RingIn<'a>,
+    cfg: &'a Config,
+    seq: &'a [usize],
+    /// prefix count of σ candidates along `seq`
+    pref: &'a [u32],
+    use_int: bool,
+}
+
+impl JudgeCtx<'_> {
+    /// Filter 2 on the span `seq[s..k]` (rise before `s`, fall before `k`): `Some((evidence,
+    /// accepted on intensity alone))` when accepted. The medians of the intensity around it are
+    /// computed once, when first needed.
+    fn span(
+        &self,
+        s: usize,
+        k: usize,
+        before_med: &mut Option<f64>,
+        after_med: &mut Option<f64>,
+        buf: &mut Vec<f32>,
+    ) -> Option<(f64, bool)> {
+        let (inp, cfg, seq) = (self.inp, self.cfg, self.seq);
+        let (mut a, mut b) = (s + cfg.after, k.saturating_sub(cfg.before));
+        if b < a + 3 {
+            a = s;
+            b = k;
+        }
+        let q = (self.pref[b] - self.pref[a]) as f64 / (b - a) as f64;
+        let (dips, ratio) = if self.use_int {
+            let before = *before_med.get_or_insert_with(|| before_median(inp, cfg, seq, s, buf));
+            let after = *after_med.get_or_insert_with(|| after_median(inp, cfg, seq, k, buf));
+            intensity_dips(inp, cfg, seq, s, k, before, after, buf)
+        } else {
+            (true, 1.0)
+        };
+        if !dips || !lies_behind(inp, cfg, seq, s, k) {
+            return None;
+        }
+        let tr = cfg.transmission_ratio;
+        // σ evidence counts with at least part of the pane's transmission loss
+        let by_sigma =
+            q >= cfg.min_candidate_fraction && q > 0.0 && (!self.use_int || tr <= 1.0 || ratio >= tr.sqrt());
+        let by_intensity = self.use_int && tr > 1.0 && ratio >= tr;
+        if !(by_sigma || by_intensity) {
+            return None;
+        }
+        // span evidence: the σ fraction, or from the intensity ratio ½ at `tr`
+        let v = if by_intensity { 1.0 - 0.5 * (tr - 1.0) / (ratio - 1.0) } else { 0.0 };
+        Some((q.max(v), !by_sigma))
+    }
 }
 
 /// Share of a horizontal-surface span's columns that spans on vertical surfaces must cover.
@@ -661,45 +753,53 @@ const MIN_SUPPORT_RINGS: u16 = 2;
 /// Fewest rings with a corrected return in a column for the column's median pane distance.
 const MIN_COLUMN_RINGS: usize = 3;
 
-/// Most returns of a span sampled for its median intensity and the behind-the-pane check.
+/// Most returns of a span sampled for its median intensity.
 const SAMPLE: usize = 64;
 
 /// Share of a span's returns that must lie behind the line through its ends.
 const MIN_BEHIND: f64 = 0.8;
 
-/// The share of the span's returns (`seq[s..e]`) whose beam meets the line through its ends D1
-/// (`seq[s - 1]`) and D2 (`seq[e]`) in the horizontal plane ahead of the return, by more than half
-/// the jump threshold: a pane lies between its ends, so everything seen through it lies behind
-/// that line. A span around the sensor (more than 180° between its ends) or one over a surface
-/// that bulges towards the sensor fails.
-fn behind_fraction(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> f64 {
+/// Whether the span's returns (`seq[s..e]`) lie behind the line through its ends D1
+/// (`seq[s - 1]`) and D2 (`seq[e]`) in the horizontal plane: the beam meets the line ahead of the
+/// return by more than half the jump threshold for at least `MIN_BEHIND` of them, and no run of
+/// `FRONT_RUN` or more consecutive returns lies on (or before) the line. A pane lies between its
+/// ends, so everything seen through it lies behind that line; a surface on the line inside the
+/// span is a wall between two panes. A span around the sensor (more than 180° between its ends)
+/// or one over a surface that bulges towards the sensor fails.
+fn lies_behind(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> bool {
     let (c1, c2) = (seq[s - 1], seq[e]);
     let (x1, y1) = (inp.x[c1] as f64, inp.y[c1] as f64);
     let (ex, ey) = (inp.x[c2] as f64 - x1, inp.y[c2] as f64 - y1);
-    let mut n = 0usize;
-    // at most `SAMPLE` returns, evenly spaced (the span is re-checked at every fall)
-    let step = (e - s).div_ceil(SAMPLE).max(1);
-    let mut tried = 0usize;
-    for k in (s..e).step_by(step) {
-        tried += 1;
-        let c = seq[k];
+    let cross0 = x1 * ey - y1 * ex;
+    let (mut behind, mut run, mut tried) = (0usize, 0usize, 0usize);
+    for &c in &seq[s..e] {
         let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
         let rho = inp.rho[c];
         let den = px * ey - py * ex;
         if rho <= 0.0 || den.abs() < 1e-12 {
             continue;
         }
+        tried += 1;
         // the beam's horizontal point p·t meets the line at t (t = 1 at the return)
-        let t = (x1 * ey - y1 * ex) / den;
+        let t = cross0 / den;
         if t > 0.0 && rho * (1.0 - t) > 0.5 * (cfg.jump_abs_m + cfg.jump_rel * rho * t) {
-            n += 1;
+            behind += 1;
+            run = 0;
+        } else {
+            run += 1;
+            if run >= FRONT_RUN {
+                return false;
+            }
         }
     }
-    n as f64 / tried.max(1) as f64
+    behind as f64 >= MIN_BEHIND * tried.max(1) as f64
 }
 
-/// Open span starts kept per ring (the oldest is dropped beyond it).
-const MAX_OPEN_STARTS: usize = 8;
+/// Consecutive returns on the line through a span's ends that end it (a window's worth).
+const FRONT_RUN: usize = 11;
+
+/// Open span starts kept per ring (beyond it the oldest is dropped).
+const MAX_OPEN_STARTS: usize = 16;
 
 /// Median of the values (`buf` is reused).
 fn median(buf: &mut Vec<f32>, it: impl Iterator<Item = f32>) -> f64 {
