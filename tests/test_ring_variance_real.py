@@ -33,7 +33,7 @@ def test_flag_share_on_real_captures(shared_data, folder, name):
         valid = np.isfinite(np.asarray(f.range))
         assert (d.labels[~valid] == Label.NONE).all() and (d.labels[valid] != Label.NONE).all()
         assert (d.range_m[valid] <= d.raw_range_m[valid]).all()
-    # measured with the default config: 7.9 %, 6.4 %, 0.0 %, 0.0 %, 5.2 % (docs/ring_variance.md)
+    # measured with the default config: 7.4 %, 5.8 %, 0.0 %, 0.0 %, 3.7 % (docs/ring_variance.md)
     assert share < 0.3
 
 

@@ -55,6 +55,7 @@ class RingVarianceConfig:
     min_candidate_fraction: float = _DEFAULTS["min_candidate_fraction"]
     whole_span: bool = _DEFAULTS["whole_span"]
     correction: str = _DEFAULTS["correction"]
+    column_margin_m: float = _DEFAULTS["column_margin_m"]
     #: sensor model the threshold was calibrated for (informative)
     sensor: str = "VLP-16"
 

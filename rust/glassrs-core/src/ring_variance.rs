@@ -114,6 +114,10 @@ pub struct Config {
     pub whole_span: bool,
     /// Correction mode.
     pub correction: Correction,
+    /// Below the lowest through-glass return of a column, a return whose horizontal distance lies
+    /// more than this beyond the pane's met the floor (or an object) behind the same pane, m
+    /// (≈ 2σ of the range noise).
+    pub column_margin_m: f64,
 }
 
 impl Default for Config {
@@ -133,6 +137,7 @@ impl Default for Config {
             min_candidate_fraction: 0.5,
             whole_span: true,
             correction: Correction::Beam,
+            column_margin_m: 0.05,
         }
     }
 }
@@ -148,6 +153,9 @@ impl Config {
         }
         if !(self.jump_rel.is_finite() && self.jump_rel >= 0.0) {
             return Err(Error::input("jump_rel", "a finite value ≥ 0", self.jump_rel));
+        }
+        if !(self.column_margin_m.is_finite() && self.column_margin_m >= 0.0) {
+            return Err(Error::input("column_margin_m", "a finite value ≥ 0", self.column_margin_m));
         }
         if !(self.intensity_step.is_finite() && self.intensity_step >= 0.0) {
             return Err(Error::input("intensity_step", "a finite value ≥ 0", self.intensity_step));
@@ -335,8 +343,11 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
         return Ok(det);
     }
     // horizontal distance of every return, once
-    let rho: Vec<f64> =
-        frame.x[..n].iter().zip(&frame.y[..n]).map(|(&x, &y)| (x as f64).hypot(y as f64)).collect();
+    let rho: Vec<f64> = frame.x[..n]
+        .iter()
+        .zip(&frame.y[..n])
+        .map(|(&x, &y)| (x as f64).mul_add(x as f64, y as f64 * y as f64).sqrt())
+        .collect();
     let horiz = horizontal_surface(frame, &rho);
     let per_ring: Vec<RingOut> = (0..rings)
         .into_par_iter()
@@ -365,9 +376,10 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     // at grazing incidence) is kept only where such spans of other rings cover at least
     // `FLOOR_SUPPORT` of its columns: a pane is vertical and also shows on the rings whose beams
     // meet vertical surfaces behind it.
+    // Spans extended over objects seen through a pane need that support too, and give none.
     let mut support = vec![0u16; cols];
     for ro in &per_ring {
-        for sp in ro.points.iter().filter(|sp| !sp.on_floor) {
+        for sp in ro.points.iter().filter(|sp| sp.supports()) {
             for &c in &sp.cols {
                 support[c] = support[c].saturating_add(1);
             }
@@ -376,35 +388,38 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     let mut corr: Vec<(usize, f32)> = Vec::new();
     for (r, mut ro) in per_ring.into_iter().enumerate() {
         let o = r * cols;
-        let mut keep = Vec::with_capacity(ro.spans.len());
-        for sp in &ro.points {
-            // own contribution to `support`
-            let own = u16::from(!sp.on_floor);
+        for sp in ro.points {
             // (frames with too few rings to confirm anything, e.g. 2-D scans, are exempt)
-            let ok = !(sp.on_floor || sp.by_intensity)
-                || rings <= MIN_SUPPORT_RINGS as usize
-                || sp.cols.iter().filter(|&&c| support[c] >= own + MIN_SUPPORT_RINGS).count() as f64
-                    >= FLOOR_SUPPORT * sp.cols.len() as f64;
-            keep.push(ok);
-            if ok {
-                for (&c, &p) in sp.cols.iter().zip(&sp.prob) {
-                    ro.labels[c] = Label::BehindGlass as u8;
+            let confirmed = |sp: &SpanPoints| {
+                // own contribution to `support`
+                let own = u16::from(sp.supports());
+                !(sp.on_floor || sp.by_intensity || sp.extended)
+                    || rings <= MIN_SUPPORT_RINGS as usize
+                    || sp.cols.iter().filter(|&&c| support[c] >= own + MIN_SUPPORT_RINGS).count() as f64
+                        >= FLOOR_SUPPORT * sp.cols.len() as f64
+            };
+            // an extended span without support falls back to the span as first closed
+            let kept =
+                if confirmed(&sp) { Some(sp) } else { sp.fallback.map(|b| *b).filter(|b| confirmed(b)) };
+            if let Some(sp) = kept {
+                for ((&c, &p), &l) in sp.cols.iter().zip(&sp.prob).zip(&sp.labels) {
+                    ro.labels[c] = l;
                     ro.prob[c] = p;
                 }
                 corr.extend(sp.corrections.iter().map(|&(c, k)| (o + c, k)));
+                det.spans.push(sp.span);
             }
         }
         det.labels[o..o + cols].copy_from_slice(&ro.labels);
         det.glass_prob[o..o + cols].copy_from_slice(&ro.prob);
-        det.spans.extend(ro.spans.into_iter().zip(keep).filter(|(_, k)| *k).map(|(s, _)| s));
     }
     // A pane is vertical: in one column its horizontal distance is the same on every ring. Where
     // at least `MIN_COLUMN_RINGS` rings corrected a return in a column, each is moved to the median
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
     // the pane or off it).
     let mut per_col: Vec<Vec<f32>> = vec![Vec::new(); cols];
-    let rho: Vec<f32> = corr.iter().map(|&(i, _)| rho[i] as f32).collect();
-    for (&(i, k), &p) in corr.iter().zip(&rho) {
+    let corr_rho: Vec<f32> = corr.iter().map(|&(i, _)| rho[i] as f32).collect();
+    for (&(i, k), &p) in corr.iter().zip(&corr_rho) {
         per_col[i % cols].push(p * k);
     }
     let med: Vec<f32> = per_col
@@ -418,16 +433,57 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
             }
         })
         .collect();
-    for ((i, k), p) in corr.into_iter().zip(rho) {
+    for ((i, k), p) in corr.into_iter().zip(corr_rho) {
         let m = med[i % cols];
         let scale = if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k };
-        det.range[i] *= scale;
-        det.x[i] *= scale;
-        det.y[i] *= scale;
-        det.z[i] *= scale;
-        det.reconstructed[i] = 1;
+        det.reconstruct(i, scale);
     }
+    extend_down(&mut det, &rho, &horiz, &med, cfg.column_margin_m);
     Ok(det)
+}
+
+impl Detection {
+    /// Move return `i` along its beam to `scale` times its range and mark it reconstructed.
+    fn reconstruct(&mut self, i: usize, scale: f32) {
+        self.range[i] *= scale;
+        self.x[i] *= scale;
+        self.y[i] *= scale;
+        self.z[i] *= scale;
+        self.reconstructed[i] = 1;
+    }
+}
+
+/// A pane stands on the floor: going down a column from its through-glass returns, each floor
+/// return (on a horizontal surface) of the next rings whose horizontal distance lies more than
+/// `margin` beyond the pane's met the floor behind the same pane — the floor behind a pane's foot
+/// continues the floor before it without a range jump, so these rings show no span. Only columns
+/// where at least `MIN_COLUMN_RINGS` rings saw the pane (`pane[c]`, their median horizontal
+/// distance) are walked; any other return ends the walk until the next through-glass one. The
+/// returns are moved onto the
+/// pane.
+fn extend_down(det: &mut Detection, rho: &[f64], horiz: &[bool], pane: &[f32], margin: f64) {
+    let (rings, cols) = (det.rings, det.columns);
+    for c in (0..cols).filter(|&c| pane[c].is_finite()) {
+        let p = f64::from(pane[c]);
+        // the probability of the through-glass return above, once one is met
+        let mut donor: Option<f32> = None;
+        for r in (0..rings).rev() {
+            let i = r * cols + c;
+            if !det.raw_range[i].is_finite() || rho[i] <= 0.0 {
+                continue;
+            }
+            let label = det.labels[i];
+            if label == Label::BehindGlass as u8 || label == Label::Glass as u8 {
+                donor = Some(det.glass_prob[i]);
+            } else if let Some(prob) = donor.filter(|_| horiz[i] && rho[i] > p + margin) {
+                det.labels[i] = Label::BehindGlass as u8;
+                det.glass_prob[i] = prob;
+                det.reconstruct(i, (p / rho[i]) as f32);
+            } else {
+                donor = None;
+            }
+        }
+    }
 }
 
 /// Run the filter on many frames in parallel.
@@ -492,37 +548,54 @@ fn horizontal_surface(frame: &Frame, rho: &[f64]) -> Vec<bool> {
     h
 }
 
+/// How a span was accepted.
+#[derive(Clone, Copy)]
+struct SpanKind {
+    on_floor: bool,
+    by_intensity: bool,
+    extended: bool,
+}
+
 /// The through-glass returns of one accepted span, applied once the span is confirmed.
-#[derive(Default)]
 struct SpanPoints {
+    span: Span,
+    /// For an extended span: the span as it was first closed, kept when the extension is not
+    /// confirmed.
+    fallback: Option<Box<SpanPoints>>,
     /// Most of the span's returns lie on a horizontal surface.
     on_floor: bool,
     /// Accepted on the intensity ratio alone.
     by_intensity: bool,
+    /// Extended beyond the first fall that closed it, or to an earlier start.
+    extended: bool,
     cols: Vec<usize>,
+    /// GLASS (on the pane line) or BEHIND_GLASS, per column of `cols`
+    labels: Vec<u8>,
     prob: Vec<f32>,
-    /// (column, corrected/raw range ratio)
+    /// (column, corrected/raw range ratio) of the BEHIND_GLASS returns
     corrections: Vec<(usize, f32)>,
 }
 
+impl SpanPoints {
+    /// Whether the span confirms spans of other rings in its columns.
+    fn supports(&self) -> bool {
+        !(self.on_floor || self.extended)
+    }
+}
+
 struct RingOut {
-    /// One entry per span of `spans`.
+    /// The accepted spans, before their confirmation across rings.
     points: Vec<SpanPoints>,
     labels: Vec<u8>,
     prob: Vec<f32>,
-    spans: Vec<Span>,
 }
 
 fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> RingOut {
     let cols = inp.range.len();
     let thr = cfg.threshold_m;
     let inv_thr = 1.0 / thr;
-    let mut out = RingOut {
-        labels: vec![Label::None as u8; cols],
-        prob: vec![0.0; cols],
-        spans: Vec::new(),
-        points: Vec::new(),
-    };
+    let mut out =
+        RingOut { labels: vec![Label::None as u8; cols], prob: vec![0.0; cols], points: Vec::new() };
     // Filter 1 and the default labels.
     let f1 = |c: usize| -> f64 {
         let s = inp.sigma[c];
@@ -617,10 +690,13 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
             Event::None
         }
     };
-    let falls: Vec<usize> = (first_event..=last).filter(|&k| event(k) == Event::Fall).collect();
+    // the events of the sequence, once (`events[k - first_event]`)
+    let events: Vec<Event> = (first_event..=last).map(event).collect();
+    let falls: Vec<usize> =
+        (first_event..=last).filter(|&k| events[k - first_event] == Event::Fall).collect();
     let mut k = first_event;
     while k <= last {
-        let ev = event(k);
+        let ev = events[k - first_event];
         if let Event::Rise(start) = ev {
             // (a two-step rise right after a one-step one adds no start)
             if !starts.last().is_some_and(|&(s, _)| s + 1 >= start) {
@@ -637,36 +713,45 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
             let mut accepted = None;
             for (i, (s, before_med)) in starts.iter_mut().enumerate() {
                 if let Some(ev) = judge.span(*s, k, before_med, &mut after_med, &mut buf) {
-                    accepted = Some((i, *s, ev, before_med.unwrap_or(f64::NAN)));
+                    accepted = Some((i, *s, ev));
                     break;
                 }
             }
             // A fall that closes no span (e.g. onto a nearer object seen through the pane) leaves
             // the starts open for a later fall.
-            if let Some((i, mut s, mut ev, before)) = accepted {
-                // The span ends at the farthest of the next falls whose span passes too: objects
-                // seen through the pane (nearer than what lies behind them, yet behind the pane)
-                // make falls and rises inside one pane. An earlier open start whose span to that
-                // end passes then starts it (the pane's edge, before such an object).
-                let mut end = k;
+            if let Some((i, s_first, ev_first)) = accepted {
+                // The span may end at one of the next falls and start at an earlier open start:
+                // objects seen through the pane (nearer than what lies behind them, yet behind the
+                // pane) make falls and rises inside one pane. The longest span that passes is taken.
+                let (mut s, mut end, mut ev) = (s_first, k, ev_first);
                 let next = falls.partition_point(|&f| f <= k);
                 for &f in falls[next..].iter().take(MAX_EXTENSIONS) {
-                    if let Some(e) = judge.span(s, f, &mut Some(before), &mut None, &mut buf) {
-                        (end, ev) = (f, e);
-                    }
-                }
-                if end > k {
                     let mut after_med = None;
-                    for (s0, before_med) in starts[..i].iter_mut() {
-                        if let Some(e) = judge.span(*s0, end, before_med, &mut after_med, &mut buf) {
-                            (s, ev) = (*s0, e);
+                    for (s0, before_med) in starts[..=i].iter_mut() {
+                        if let Some(e) = judge.span(*s0, f, before_med, &mut after_med, &mut buf) {
+                            if f - *s0 > end - s {
+                                (s, end, ev) = (*s0, f, e);
+                            }
                             break;
                         }
                     }
                 }
                 starts.clear();
-                let on_floor = 2 * (hpref[end] - hpref[s]) as usize > end - s;
-                apply_span(&inp, cfg, &seq, s, end, ev.0, on_floor, ev.1, &is_cand, f1, &mut out);
+                let on_floor = |s: usize, e: usize| 2 * (hpref[e] - hpref[s]) as usize > e - s;
+                let extended = end > k || s < s_first;
+                let kind = SpanKind { on_floor: on_floor(s, end), by_intensity: ev.1, extended };
+                let mut sp = apply_span(&inp, cfg, &seq, s, end, ev.0, kind, &is_cand, f1);
+                if extended {
+                    let kind = SpanKind {
+                        on_floor: on_floor(s_first, k),
+                        by_intensity: ev_first.1,
+                        extended: false,
+                    };
+                    sp.fallback = Some(Box::new(apply_span(
+                        &inp, cfg, &seq, s_first, k, ev_first.0, kind, &is_cand, f1,
+                    )));
+                }
+                out.points.push(sp);
                 k = end + 1;
                 continue;
             }
@@ -688,7 +773,7 @@ enum Event {
 }
 
 /// Later falls tried as the end of an accepted span.
-const MAX_EXTENSIONS: usize = 8;
+const MAX_EXTENSIONS: usize = 24;
 
 /// What filter 2 judges a span with.
 struct JudgeCtx<'a> {
@@ -856,12 +941,10 @@ fn apply_span(
     s: usize,
     e: usize,
     q: f64,
-    on_floor: bool,
-    by_intensity: bool,
+    kind: SpanKind,
     is_cand: &dyn Fn(usize) -> bool,
     f1: impl Fn(usize) -> f64,
-    out: &mut RingOut,
-) {
+) -> SpanPoints {
     let (c1, c2) = (seq[s - 1], seq[e]);
     let (x1, y1) = (inp.x[c1] as f64, inp.y[c1] as f64);
     let (x2, y2) = (inp.x[c2] as f64, inp.y[c2] as f64);
@@ -901,8 +984,26 @@ fn apply_span(
     let (x1, y1) = (px0, py0);
     let elen = ex.hypot(ey);
     let nspan = (e - (s - 1)) as f64;
-    let mut rec =
-        SpanPoints { on_floor, by_intensity, cols: Vec::with_capacity(e - s), ..SpanPoints::default() };
+    let mut rec = SpanPoints {
+        span: Span {
+            ring: inp.ring,
+            first_column: seq[s],
+            last_column: seq[e - 1],
+            points: e - s,
+            d1_m: d1 as f32,
+            d2_m: d2 as f32,
+            width_m: width as f32,
+            candidate_fraction: q as f32,
+        },
+        fallback: None,
+        on_floor: kind.on_floor,
+        by_intensity: kind.by_intensity,
+        extended: kind.extended,
+        cols: Vec::with_capacity(e - s),
+        labels: Vec::with_capacity(e - s),
+        prob: Vec::with_capacity(e - s),
+        corrections: Vec::with_capacity(e - s),
+    };
     for k in s..e {
         if !(cfg.whole_span || is_cand(k)) {
             continue;
@@ -927,23 +1028,21 @@ fn apply_span(
             }
         }
         let corrected = corrected.min(raw);
-        if raw > 0.0 && corrected > 0.0 {
-            rec.corrections.push((c, (corrected / raw) as f32));
+        // a return on the pane line (within half the jump threshold) is the pane itself, seen
+        // near normal incidence (or what touches it from behind): GLASS, left where it is
+        let on_pane = raw - corrected <= 0.5 * (cfg.jump_abs_m + cfg.jump_rel * corrected);
+        if on_pane {
+            rec.labels.push(Label::Glass as u8);
+        } else {
+            rec.labels.push(Label::BehindGlass as u8);
+            if raw > 0.0 && corrected > 0.0 {
+                rec.corrections.push((c, (corrected / raw) as f32));
+            }
         }
         rec.cols.push(c);
         rec.prob.push((0.5 + 0.25 * (q + f1(c))) as f32);
     }
-    out.points.push(rec);
-    out.spans.push(Span {
-        ring: inp.ring,
-        first_column: seq[s],
-        last_column: seq[e - 1],
-        points: e - s,
-        d1_m: d1 as f32,
-        d2_m: d2 as f32,
-        width_m: width as f32,
-        candidate_fraction: q as f32,
-    });
+    rec
 }
 
 /// Threshold calibration (Eq. 1–3).
@@ -1096,6 +1195,117 @@ mod tests {
         let d = detect(&f, &off).unwrap();
         assert!(d.labels.iter().all(|&l| l == Label::Opaque as u8));
         assert!(detect(&f, &Config { transmission_ratio: 1.0, ..Config::default() }).is_err());
+    }
+
+    /// A room seen by rings at `elevations` from 0.9 m above the floor (z = −0.9 in the sensor
+    /// frame): a wall at x = 3 with a glass pane for |y| < 1 standing on the floor, a far wall at
+    /// x = 8 behind it and, with `object`, a box face at x = 5 for 0.2 < y < 0.5 behind the pane.
+    /// Through the pane the beams lose intensity and gain range noise. Returns the frame, which
+    /// returns went through the pane, and the true range to the pane (NaN elsewhere).
+    fn pane_room(elevations: &[f32], object: bool) -> (Frame, Vec<bool>, Vec<f64>) {
+        let cols = 400;
+        let az: Vec<f32> = (0..cols).map(|c| -40.0 + 80.0 * c as f32 / cols as f32).collect();
+        let n = elevations.len() * cols;
+        let (mut range, mut inten) = (vec![0f32; n], vec![0f32; n]);
+        let (mut glass, mut pane_range) = (vec![false; n], vec![f64::NAN; n]);
+        let mut seed = 11u64;
+        for (r, &el) in elevations.iter().enumerate() {
+            let (se, ce) = (el as f64).to_radians().sin_cos();
+            for c in 0..cols {
+                let (sa, ca) = (az[c] as f64).to_radians().sin_cos();
+                let (dx, dy) = (ce * ca, ce * sa);
+                // distance along the beam to the floor and to the plane x = `x`
+                let floor = if se < 0.0 { -0.9 / se } else { f64::INFINITY };
+                let plane = |x: f64| x / dx;
+                let t3 = plane(3.0);
+                let i = r * cols + c;
+                let through = (t3 * dy).abs() < 1.0 && t3 < floor;
+                let (t, lum) = if !through {
+                    (t3.min(floor), 60.0)
+                } else {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    let t5 = plane(5.0);
+                    let behind = if object && (0.2..0.5).contains(&(t5 * dy)) { t5 } else { plane(8.0) };
+                    glass[i] = true;
+                    pane_range[i] = t3;
+                    (behind.min(floor) + 0.3 * u, 10.0)
+                };
+                range[i] = t as f32;
+                inten[i] = lum;
+            }
+        }
+        let mut f = Frame::from_ranges(range, az, elevations.to_vec()).unwrap();
+        f.intensity = inten;
+        (f, glass, pane_range)
+    }
+
+    fn check_pane(d: &Detection, glass: &[bool], pane_range: &[f64], tol: f64) {
+        for i in 0..glass.len() {
+            let (r, c) = (i / d.columns, i % d.columns);
+            assert_eq!(d.labels[i] == Label::BehindGlass as u8, glass[i], "ring {r} column {c}");
+            if glass[i] {
+                let err = d.range[i] as f64 - pane_range[i];
+                assert!(err.abs() < tol, "ring {r} column {c}: {} vs {}", d.range[i], pane_range[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn an_object_seen_through_the_pane_stays_in_its_span() {
+        // the box behind the pane makes a fall and a rise inside it: one span from edge to edge
+        let (f, glass, pane_range) = pane_room(&[0.0], true);
+        let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
+        assert_eq!(d.spans.len(), 1, "{:?}", d.spans);
+        check_pane(&d, &glass, &pane_range, 0.01);
+    }
+
+    #[test]
+    fn a_jump_over_two_returns_starts_a_span() {
+        // the return before the pane's first through-glass one lies half-way (a beam grazing
+        // the edge): neither step alone is a jump, both together are
+        let (mut f, glass) = wall_frame(0.3);
+        let first = glass.iter().position(|&g| g).unwrap();
+        let (near, far) = (f.range[first - 1], f.range[first]);
+        f.range[first] = 0.5 * (near + far) - 0.1;
+        f.compute_xyz();
+        let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
+        assert_eq!(d.spans.len(), 1);
+        assert!(glass
+            .iter()
+            .zip(&d.labels)
+            .skip(first + 1)
+            .all(|(&g, &l)| g == (l == Label::BehindGlass as u8)));
+    }
+
+    #[test]
+    fn the_floor_just_behind_the_pane_is_through_glass() {
+        // rings 2° apart from −15° to 5°: the lowest rings cross the pane close to its foot and
+        // meet the floor a little behind it, without a range jump; the rings above show the pane
+        let el: Vec<f32> = (0..11).map(|k| -15.0 + 2.0 * k as f32).collect();
+        let (f, glass, pane_range) = pane_room(&el, false);
+        let low = (0..f.columns).filter(|&c| glass[c]).count();
+        assert!(low > 0, "ring 0 crosses the pane");
+        let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
+        // (returns within the margin of the pane stay as they are: a few at the foot)
+        let near = |i: usize| (f.range[i] as f64 - pane_range[i]) < 0.06;
+        for i in (0..glass.len()).filter(|&i| glass[i] && !near(i)) {
+            assert_eq!(
+                d.labels[i],
+                Label::BehindGlass as u8,
+                "ring {} column {}",
+                i / f.columns,
+                i % f.columns
+            );
+            assert!((d.range[i] as f64 - pane_range[i]).abs() < 0.01);
+        }
+        assert!((0..glass.len()).all(|i| glass[i] || d.labels[i] != Label::BehindGlass as u8));
+        // those floor returns are found by the column rule alone
+        let off =
+            detect(&f, &Config { threshold_m: 0.05, column_margin_m: 1e9, ..Config::default() }).unwrap();
+        let missed =
+            (0..glass.len()).filter(|&i| glass[i] && off.labels[i] != Label::BehindGlass as u8).count();
+        assert!(missed > 20, "{missed}");
     }
 
     #[test]

@@ -39,6 +39,7 @@ fn config_to_dict<'py>(py: Python<'py>, c: &Config) -> PyResult<Bound<'py, PyDic
     d.set_item("intensity_step", c.intensity_step)?;
     d.set_item("intensity_ratio", c.intensity_ratio)?;
     d.set_item("transmission_ratio", c.transmission_ratio)?;
+    d.set_item("column_margin_m", c.column_margin_m)?;
     d.set_item(
         "intensity",
         match c.intensity {
@@ -89,6 +90,7 @@ fn config_from(config: Option<&Bound<'_, PyDict>>) -> PyResult<Config> {
             "intensity_step" => c.intensity_step = num(&v)?,
             "intensity_ratio" => c.intensity_ratio = num(&v)?,
             "transmission_ratio" => c.transmission_ratio = num(&v)?,
+            "column_margin_m" => c.column_margin_m = num(&v)?,
             "min_candidate_fraction" => c.min_candidate_fraction = num(&v)?,
             "whole_span" => {
                 c.whole_span = v.extract().map_err(|_| input_error(&key, "a bool", v.to_string()))?
