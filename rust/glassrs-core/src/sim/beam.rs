@@ -2,7 +2,7 @@
 //! the receiver makes of them (DESIGN.md §4). Shared by the spinning LiDAR and the 2-D scanner.
 
 use super::physics::{GlassPhysics, SensorModel};
-use super::raycast::{Hit, Tracer};
+use super::raycast::{Candidates, Hit, Tracer};
 use super::rng::BeamRng;
 use super::scene::MaterialKind;
 use crate::labels::Label;
@@ -93,31 +93,17 @@ pub struct BeamContext<'a> {
     pub tracer: &'a Tracer,
     pub physics: &'a GlassPhysics,
     pub sensor: &'a SensorModel,
-    /// Every object index (mirrored ghost rays leave the beam's sector).
-    pub all: &'a [u32],
 }
 
 impl BeamContext<'_> {
     /// Follow one pulse from `origin` along unit `dir` (world frame) and return its echoes.
-    /// `candidates` lists the objects that can lie along the beam.
+    /// `candidates` holds the objects that can lie along the beam (distance bounds measured from
+    /// `origin`, see [`Tracer::fill_candidates`]).
     pub fn trace(
         &self,
         origin: [f64; 3],
         dir: [f64; 3],
-        candidates: &[u32],
-        rng: &mut BeamRng,
-    ) -> BeamResult {
-        self.trace_in(origin, dir, candidates, None, rng)
-    }
-
-    /// [`BeamContext::trace`] with `candidates` sorted by `dmin`, the
-    /// [`Tracer::min_distances`] from `origin`, so each ray cast stops early.
-    pub fn trace_in(
-        &self,
-        origin: [f64; 3],
-        dir: [f64; 3],
-        candidates: &[u32],
-        dmin: Option<&[f32]>,
+        candidates: &Candidates,
         rng: &mut BeamRng,
     ) -> BeamResult {
         let ph = self.physics;
@@ -144,7 +130,7 @@ impl BeamContext<'_> {
         let dev = ph.transmission_deviation_mrad * 1e-3;
         for _ in 0..MAX_SURFACES {
             let Some(Hit { object, t: dt, normal }) =
-                self.tracer.nearest_in(p, dir, max_t - t, candidates, skip, dmin.map(|d| (d, t)))
+                self.tracer.nearest_in(p, dir, max_t - t, candidates, skip, t)
             else {
                 break;
             };
@@ -153,13 +139,19 @@ impl BeamContext<'_> {
             let cos_t = (-dot(dir, normal)).clamp(0.0, 1.0);
             match ob.material {
                 MaterialKind::Glass => {
-                    let theta = cos_t.acos();
-                    let theta_deg = theta.to_degrees();
                     if first_pane.is_none() {
                         first_pane = Some((ob.pane_id, r));
                     }
                     let rr = r + bias;
                     let vis = ph.visibility_deg(r);
+                    // θ ≤ θ_vis needs cos θ ≥ 1 − θ_vis²/2 (cos x ≥ 1 − x²/2): most pulses fail
+                    // that and need no angle
+                    let vis_rad = vis.to_radians();
+                    let theta_deg = if cos_t >= 1.0 - 0.5 * vis_rad * vis_rad {
+                        cos_t.acos().to_degrees()
+                    } else {
+                        f64::INFINITY
+                    };
                     if theta_deg <= vis {
                         // specular return from the sheet, peaked at the normal
                         let x = theta_deg / vis.max(1e-9);
@@ -197,7 +189,9 @@ impl BeamContext<'_> {
                         let rf = 1.0 - (1.0 - ph.face_reflectance_cos(cos_t)).powi(2);
                         let k = 2.0 * dot(dir, normal);
                         let md = [dir[0] - k * normal[0], dir[1] - k * normal[1], dir[2] - k * normal[2]];
-                        if let Some(g) = self.tracer.nearest(hit_p, md, max_t - r, self.all, Some(object)) {
+                        if let Some(g) =
+                            self.tracer.nearest(hit_p, md, max_t - r, self.tracer.all(), Some(object))
+                        {
                             let go = &self.tracer.objects[g.object];
                             if go.material != MaterialKind::Glass {
                                 let gc = (-dot(md, g.normal)).clamp(0.0, 1.0);

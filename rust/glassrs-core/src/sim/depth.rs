@@ -201,7 +201,6 @@ pub fn simulate_depth(
         return Err(Error::input("pose", "a finite rigid transform", format!("{pose}")));
     }
     let tracer = Tracer::new(scene);
-    let all: Vec<u32> = (0..tracer.objects.len() as u32).collect();
     let origin = [pose.translation.x, pose.translation.y, pose.translation.z];
     let (w, h) = (cam.width, cam.height);
     type Row = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u8>);
@@ -225,7 +224,8 @@ pub fn simulate_depth(
                 let mut sheets = 0;
                 let mut background = None;
                 for _ in 0..12 {
-                    let Some(hit) = tracer.nearest(p, d, cam.max_depth_m / zf + 1.0 - t, &all, skip) else {
+                    let Some(hit) = tracer.nearest(p, d, cam.max_depth_m / zf + 1.0 - t, tracer.all(), skip)
+                    else {
                         break;
                     };
                     t += hit.t;

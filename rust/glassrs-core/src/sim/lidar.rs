@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use super::beam::{BeamContext, BeamResult, Echo};
 use super::physics::{GlassPhysics, SensorModel};
-use super::raycast::Tracer;
+use super::raycast::{Candidates, Span, Tracer};
 use super::rng::BeamRng;
 use super::scene::Scene;
 use crate::error::{Error, Result};
@@ -217,43 +217,26 @@ pub struct LidarTruth {
     pub range_second_m: Option<Vec<f32>>,
 }
 
-/// Per-column object candidate lists (CSR), from the xy angular spans seen from the origin.
-pub(crate) fn column_candidates(
-    tracer: &Tracer,
-    origin: [f64; 3],
-    dirs_lo_hi: &[([f64; 3], [f64; 3])],
-    margin: f64,
-) -> (Vec<u32>, Vec<u32>) {
-    let spans = tracer.spans(origin);
-    let mut offsets = Vec::with_capacity(dirs_lo_hi.len() + 1);
-    let mut items = Vec::with_capacity(dirs_lo_hi.len() * 6);
-    offsets.push(0u32);
-    let all_idx: Vec<u32> = (0..tracer.objects.len() as u32).collect();
-    for (d0, d1) in dirs_lo_hi {
-        let n0 = d0[0].hypot(d0[1]);
-        let n1 = d1[0].hypot(d1[1]);
-        if n0 < 0.05 || n1 < 0.05 {
-            items.extend_from_slice(&all_idx);
-        } else {
-            let a = d0[1].atan2(d0[0]);
-            let mut db = d1[1].atan2(d1[0]) - a;
-            db = (db + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-            let (lo, hi) = if db >= 0.0 { (a, a + db) } else { (a + db, a) };
-            for (i, s) in spans.iter().enumerate() {
-                if s.meets(lo - margin, hi + margin) {
-                    items.push(i as u32);
-                }
-            }
-        }
-        offsets.push(items.len() as u32);
+/// The objects whose xy angular span (`spans`, seen from the sensor) meets the sector spanned by
+/// the world directions `dirs` (the lowest and highest beams of a few neighbouring columns,
+/// together less than a half turn wide), widened by `margin` (radians), into `out`. A beam near
+/// the vertical meets every object.
+pub(crate) fn sector_candidates(spans: &[Span], dirs: &[[f64; 3]], margin: f64, out: &mut Vec<u32>) {
+    out.clear();
+    if dirs.is_empty() || dirs.iter().any(|d| d[0].hypot(d[1]) < 0.05) {
+        out.extend(0..spans.len() as u32);
+        return;
     }
-    (offsets, items)
-}
-
-#[inline]
-fn rot(p: &Pose, v: [f64; 3]) -> [f64; 3] {
-    let w = p.rotation * nalgebra::Vector3::new(v[0], v[1], v[2]);
-    [w.x, w.y, w.z]
+    let a = dirs[0][1].atan2(dirs[0][0]);
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    for d in &dirs[1..] {
+        let db = d[1].atan2(d[0]) - a;
+        let db = (db + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        lo = lo.min(db);
+        hi = hi.max(db);
+    }
+    let (lo, hi) = (a + lo - margin, a + hi + margin);
+    out.extend((0..spans.len() as u32).filter(|&i| spans[i as usize].meets(lo, hi)));
 }
 
 /// One reported echo of a beam, as the frame stores it.
@@ -351,22 +334,12 @@ pub fn simulate_frame(
         [ce * ca, ce * sa, se]
     };
     let origin = [pose.translation.x, pose.translation.y, pose.translation.z];
-    let lo_hi: Vec<([f64; 3], [f64; 3])> = az_col
-        .iter()
-        .map(|&a| {
-            (rot(pose, dir_s(a, model.elevation_deg[0])), rot(pose, dir_s(a, model.elevation_deg[rings - 1])))
-        })
-        .collect();
     let margin = (0.5 + 360.0 * model.rotation_hz * fire_span + step).to_radians();
-    let (offs, mut items) = column_candidates(tracer, origin, &lo_hi, margin);
+    let spans = tracer.spans(origin);
     // nearest first, so each ray cast stops at the first object beyond its best hit
     let dmin = tracer.min_distances(origin);
-    for w in offs.windows(2) {
-        items[w[0] as usize..w[1] as usize].sort_by(|&a, &b| dmin[a as usize].total_cmp(&dmin[b as usize]));
-    }
     let az_sc: Vec<(f64, f64)> = az_col.iter().map(|a| a.to_radians().sin_cos()).collect();
-    let all: Vec<u32> = (0..tracer.objects.len() as u32).collect();
-    let ctx = BeamContext { tracer, physics, sensor: &model.sensor, all: &all };
+    let ctx = BeamContext { tracer, physics, sensor: &model.sensor };
     let dual = model.return_mode == ReturnMode::Dual;
     let layers = if dual { 2 } else { 1 };
     let mut frame = Frame::new(rings, cols, layers)?;
@@ -384,9 +357,17 @@ pub fn simulate_frame(
             [se, ce, sd, cd]
         })
         .collect();
+    let rm = pose.rotation.to_rotation_matrix();
+    let rot = |v: [f64; 3]| {
+        let w = rm * nalgebra::Vector3::new(v[0], v[1], v[2]);
+        [w.x, w.y, w.z]
+    };
+    let (el_lo, el_hi) = (model.elevation_deg[0], model.elevation_deg[rings - 1]);
     // trace chunks of columns in parallel (the rings differ in cost, the columns average it out);
-    // each beam is reduced at once to what the frame keeps, column-major
+    // the candidates are found and grouped once for a few neighbouring columns, and each beam is
+    // reduced at once to what the frame keeps, column-major
     const CHUNK_COLS: usize = 32;
+    const BLOCK_COLS: usize = 4;
     let blank = Cell {
         layers: [Slot::default(); 2],
         glass_range: f32::NAN,
@@ -396,18 +377,25 @@ pub fn simulate_frame(
     };
     let mut cells = vec![blank; n];
     cells.par_chunks_mut(rings * CHUNK_COLS).enumerate().for_each(|(chunk, out)| {
-        for (k, col) in out.chunks_mut(rings).enumerate() {
-            let c = chunk * CHUNK_COLS + k;
-            let (sa, ca) = az_sc[c];
-            let cands = &items[offs[c] as usize..offs[c + 1] as usize];
-            for (ring, cell) in col.iter_mut().enumerate() {
-                let [se, ce, sd, cd] = ring_sc[ring];
-                // sin/cos of (column azimuth + laser offset) by the addition formulas
-                let (s, co) = (sa * cd + ca * sd, ca * cd - sa * sd);
-                let ds = [ce * co, ce * s, se];
-                let dw = rot(pose, ds);
-                let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
-                *cell = Cell::of(&ctx.trace_in(origin, dw, cands, Some(&dmin), &mut rng), mode, ds);
+        let mut ids = Vec::with_capacity(spans.len());
+        let mut cands = Candidates::default();
+        for (b, block) in out.chunks_mut(rings * BLOCK_COLS).enumerate() {
+            let c0 = chunk * CHUNK_COLS + b * BLOCK_COLS;
+            let c1 = c0 + block.len() / rings - 1;
+            let corners = [c0, c1].map(|c| [el_lo, el_hi].map(|e| rot(dir_s(az_col[c], e))));
+            sector_candidates(&spans, corners.as_flattened(), margin, &mut ids);
+            tracer.fill_candidates(&mut ids, Some(&dmin), &mut cands);
+            for (k, col) in block.chunks_mut(rings).enumerate() {
+                let c = c0 + k;
+                let (sa, ca) = az_sc[c];
+                for (ring, cell) in col.iter_mut().enumerate() {
+                    let [se, ce, sd, cd] = ring_sc[ring];
+                    // sin/cos of (column azimuth + laser offset) by the addition formulas
+                    let (s, co) = (sa * cd + ca * sd, ca * cd - sa * sd);
+                    let ds = [ce * co, ce * s, se];
+                    let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
+                    *cell = Cell::of(&ctx.trace(origin, rot(ds), &cands, &mut rng), mode, ds);
+                }
             }
         }
     });

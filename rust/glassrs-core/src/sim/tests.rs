@@ -56,7 +56,6 @@ fn dir(az_deg: f64, el_deg: f64) -> [f64; 3] {
 
 struct Rig {
     tracer: Tracer,
-    all: Vec<u32>,
     physics: GlassPhysics,
     sensor: SensorModel,
 }
@@ -64,17 +63,11 @@ struct Rig {
 impl Rig {
     fn new(s: &Scene, physics: GlassPhysics, sensor: SensorModel) -> Rig {
         let tracer = Tracer::new(s);
-        let all = (0..tracer.objects.len() as u32).collect();
-        Rig { tracer, all, physics, sensor }
+        Rig { tracer, physics, sensor }
     }
     fn shoot(&self, d: [f64; 3], beam: u64) -> BeamResult {
-        let ctx = BeamContext {
-            tracer: &self.tracer,
-            physics: &self.physics,
-            sensor: &self.sensor,
-            all: &self.all,
-        };
-        ctx.trace([0.0; 3], d, &self.all, &mut BeamRng::new(99, 0, beam))
+        let ctx = BeamContext { tracer: &self.tracer, physics: &self.physics, sensor: &self.sensor };
+        ctx.trace([0.0; 3], d, self.tracer.all(), &mut BeamRng::new(99, 0, beam))
     }
 }
 
@@ -168,9 +161,8 @@ fn ranges_to_planes_boxes_and_cylinders() {
 fn incidence_angles_from_the_ray_caster() {
     let s = wall_scene(3.0, 0.5, None, 1);
     let t = Tracer::new(&s);
-    let all: Vec<u32> = (0..t.objects.len() as u32).collect();
     for (az, el) in [(0.0f64, 0.0f64), (35.0, 0.0), (20.0, -12.0)] {
-        let h = t.nearest([0.0; 3], dir(az, el), 100.0, &all, None).unwrap();
+        let h = t.nearest([0.0; 3], dir(az, el), 100.0, t.all(), None).unwrap();
         let d = dir(az, el);
         let cos_t = -(d[0] * h.normal[0] + d[1] * h.normal[1] + d[2] * h.normal[2]);
         // the wall's normal is −x: cos θ = cos el cos az
@@ -431,16 +423,15 @@ fn print_candidate_counts() {
     let t = Tracer::new(&s);
     let m = LidarModel::vlp16();
     let cols = m.columns();
-    let lo_hi: Vec<([f64; 3], [f64; 3])> = (0..cols)
-        .map(|c| {
-            let a = -(c as f64) * m.azimuth_step_deg();
-            let d0 = dir(a, -15.0);
-            let d1 = dir(a, 15.0);
-            (d0, d1)
-        })
-        .collect();
-    let (offs, _items) = super::lidar::column_candidates(&t, [0.0, 0.0, 0.9], &lo_hi, 0.01);
-    eprintln!("objects {} mean candidates {}", t.objects.len(), offs[cols] as f64 / cols as f64);
+    let spans = t.spans([0.0, 0.0, 0.9]);
+    let mut ids = Vec::new();
+    let mut total = 0;
+    for c in 0..cols {
+        let a = -(c as f64) * m.azimuth_step_deg();
+        super::lidar::sector_candidates(&spans, &[dir(a, -15.0), dir(a, 15.0)], 0.01, &mut ids);
+        total += ids.len();
+    }
+    eprintln!("objects {} mean candidates {}", t.objects.len(), total as f64 / cols as f64);
 }
 
 /// CPU cost of one VLP-16 frame of the 20-object random room (run with `--release --ignored`
