@@ -82,6 +82,32 @@ def test_scene_file_round_trip_and_errors(tmp_path):
         sim.load_scene(tmp_path / "missing.toml")
 
 
+@pytest.mark.parametrize(
+    ("text", "error", "pattern"),
+    [
+        # a value out of range, found after parsing: the line and column of the value
+        (
+            '{"object": [\n  {"kind": "box", "center": [1, 0, 0],\n   "size": [1, -2, 1]}\n]}',
+            glassrs.InputError,
+            r"line 3 column 16: object\[0\]: size\[1\]",
+        ),
+        (
+            '{"object": [\n {"kind": "pane", "from": [0, 0], "to": [1, 0],\n  "height": 2, "glazing": 3}]}',
+            glassrs.InputError,
+            r"line 3 column 27: .*glazing",
+        ),
+        ('{\n "name": "x",\n "sensor": {"yaw_deg": "north"}\n}', glassrs.InputError, r"line 3 .*sensor\.yaw_deg"),
+        ('{"object": [\n  {"kind": "box", "centre": [0, 0, 0]}]}', glassrs.InputError, r"line 2 .*centre"),
+        ('{"object": [\n  {"kind": "box",, }]}', glassrs.FormatError, r"line 2 column"),
+    ],
+)
+def test_json_scene_errors_name_field_and_line(tmp_path, text, error, pattern):
+    p = tmp_path / "bad.json"
+    p.write_text(text)
+    with pytest.raises(error, match=pattern):
+        sim.load_scene(p)
+
+
 def test_builder_geometry():
     b = sim.SceneBuilder("lab").sensor([0, 0, 1.0]).room([-4, -4], [4, 4], height=3.0)
     b.pane([2, -1], [2, 1], height=2.5, glazing=2, frame=0.05).cylinder([-2, 2], 0.1, 3.0)

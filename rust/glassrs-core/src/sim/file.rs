@@ -1,5 +1,6 @@
 //! Scene files: TOML or JSON holding a [`SceneSpec`]. Errors are [`Error::Format`] for syntax
-//! and [`Error::Input`] for values, both naming the field and the line.
+//! and [`Error::Input`] for values, both naming the field and the line (and for JSON the
+//! column).
 //!
 //! ```toml
 //! name = "my_office"
@@ -81,17 +82,178 @@ fn with_line(text: &str, msg: &str) -> String {
     }
 }
 
-/// Parse a JSON scene (the same fields; objects under `"object"`).
+/// Parse a JSON scene (the same fields; objects under `"object"`). Errors name the line and
+/// column, and the field as a path (`object[1].size[2]`).
 pub fn scene_from_json(text: &str) -> Result<Scene> {
     let spec: SceneSpec = serde_json::from_str(text).map_err(|e| {
-        let msg = format!("scene file, line {} column {}: {e}", e.line(), e.column());
+        let full = e.to_string();
+        // serde_json appends " at line L column C": the position goes in front instead
+        let msg = full.rsplit_once(" at line ").map_or(full.as_str(), |(m, _)| m);
+        let place = format!("scene file, line {} column {}", e.line(), e.column());
+        // a wrong type or number names no field: the innermost value at the position does (for
+        // an object, read whole for its `kind` tag, the position is the object's end)
+        let at = offset_of(text, e.line(), e.column());
+        let path = json_values(text)
+            .into_iter()
+            .rev()
+            .find(|v| v.start <= at && at <= v.end && !v.path.is_empty())
+            .map(|v| v.path)
+            .filter(|_| !(msg.contains("field") || msg.contains("variant")));
+        let full = match path {
+            Some(p) => format!("{place}: {p}: {msg}"),
+            None => format!("{place}: {msg}"),
+        };
         if e.is_data() {
-            Error::Input(msg)
+            Error::Input(full)
         } else {
-            Error::Format(msg)
+            Error::Format(full)
         }
     })?;
-    Scene::from_spec(&spec)
+    Scene::from_spec(&spec).map_err(|e| match e {
+        Error::Input(m) => Error::Input(with_json_position(text, &m)),
+        other => other,
+    })
+}
+
+/// Prefix a value error `object[i]: field[k]: …` (or `sensor.position[k]: …`) with the line and
+/// column of that value in the JSON text (of the deepest part of the path found).
+fn with_json_position(text: &str, msg: &str) -> String {
+    let mut path = String::new();
+    let is_path = |s: &str| {
+        s.starts_with(|c: char| c.is_ascii_alphabetic())
+            && s.chars().all(|c| c.is_ascii_alphanumeric() || "_.[]".contains(c))
+    };
+    for seg in msg.split(": ").take_while(|s| is_path(s)) {
+        if !path.is_empty() {
+            path.push('.');
+        }
+        path.push_str(seg);
+    }
+    let values = json_values(text);
+    let mut want = path.as_str();
+    let found = loop {
+        if want.is_empty() {
+            break None;
+        }
+        if let Some(v) = values.iter().find(|v| v.path == want) {
+            break Some(v.start);
+        }
+        // the field may be absent (a default): fall back to its parent
+        want = &want[..want.rfind(['.', '[']).unwrap_or(0)];
+    };
+    match found {
+        Some(at) => {
+            let (line, col) = line_column(text, at);
+            format!("scene file, line {line} column {col}: {msg}")
+        }
+        None => format!("scene file: {msg}"),
+    }
+}
+
+/// One value of a JSON document: its path (`object[2].size[1]`; empty for the root) and its
+/// byte span.
+struct JsonValue {
+    path: String,
+    start: usize,
+    end: usize,
+}
+
+/// Every value of a JSON document, in document order (a parent before its children). Stops
+/// quietly at a syntax error: serde_json reports those.
+fn json_values(text: &str) -> Vec<JsonValue> {
+    let mut out = Vec::new();
+    walk(text, 0, &mut String::new(), &mut out);
+    out
+}
+
+fn skip_ws(b: &[u8], mut i: usize) -> usize {
+    while b.get(i).is_some_and(|c| c.is_ascii_whitespace()) {
+        i += 1;
+    }
+    i
+}
+
+/// The string starting at `i` (its raw text between the quotes) and the index after it.
+fn json_string(text: &str, i: usize) -> Option<(&str, usize)> {
+    let b = text.as_bytes();
+    if b.get(i) != Some(&b'"') {
+        return None;
+    }
+    let mut j = i + 1;
+    loop {
+        match *b.get(j)? {
+            b'\\' => j += 2,
+            b'"' => return Some((&text[i + 1..j], j + 1)),
+            _ => j += 1,
+        }
+    }
+}
+
+/// Record the value at `i` (after white space) and everything in it; the index after it.
+fn walk(text: &str, i: usize, path: &mut String, out: &mut Vec<JsonValue>) -> Option<usize> {
+    let b = text.as_bytes();
+    let start = skip_ws(b, i);
+    let slot = out.len();
+    out.push(JsonValue { path: path.clone(), start, end: start });
+    let parent = path.len();
+    let end = match *b.get(start)? {
+        open @ (b'{' | b'[') => {
+            let close = if open == b'{' { b'}' } else { b']' };
+            let mut i = skip_ws(b, start + 1);
+            let mut index = 0;
+            if b.get(i) == Some(&close) {
+                i + 1
+            } else {
+                loop {
+                    if open == b'{' {
+                        let (key, j) = json_string(text, i)?;
+                        i = skip_ws(b, j);
+                        if b.get(i) != Some(&b':') {
+                            return None;
+                        }
+                        i += 1;
+                        if !path.is_empty() {
+                            path.push('.');
+                        }
+                        path.push_str(key);
+                    } else {
+                        path.push_str(&format!("[{index}]"));
+                    }
+                    i = skip_ws(b, walk(text, i, path, out)?);
+                    path.truncate(parent);
+                    index += 1;
+                    match *b.get(i)? {
+                        b',' => i = skip_ws(b, i + 1),
+                        c if c == close => break i + 1,
+                        _ => return None,
+                    }
+                }
+            }
+        }
+        b'"' => json_string(text, start)?.1,
+        _ => {
+            let mut j = start;
+            while b.get(j).is_some_and(|c| !b",]} \t\r\n".contains(c)) {
+                j += 1;
+            }
+            j
+        }
+    };
+    out[slot].end = end;
+    Some(end)
+}
+
+/// Byte offset of (1-based) `line` and `column` (serde_json's position).
+fn offset_of(text: &str, line: usize, column: usize) -> usize {
+    let start: usize = text.split_inclusive('\n').take(line.saturating_sub(1)).map(str::len).sum();
+    (start + column.saturating_sub(1)).min(text.len())
+}
+
+/// 1-based line and column (in characters) of a byte offset.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text[..at.min(text.len())];
+    let line_start = before.rfind('\n').map_or(0, |k| k + 1);
+    (1 + before.matches('\n').count(), 1 + before[line_start..].chars().count())
 }
 
 /// Read a scene file: `.json` as JSON, anything else as TOML.

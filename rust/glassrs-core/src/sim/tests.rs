@@ -3,7 +3,7 @@
 //! again here, not called), statistics over many beams.
 
 use super::beam::{BeamContext, BeamResult};
-use super::file::scene_from_toml;
+use super::file::{scene_from_json, scene_from_toml};
 use super::lidar::simulate_frame;
 use super::raycast::Tracer;
 use super::rng::BeamRng;
@@ -413,6 +413,54 @@ fn scene_files_report_field_and_line() {
         let msg = e.to_string();
         assert!(matches!(e, Error::Input(_) | Error::Format(_)));
         assert!(msg.contains(line) && msg.contains(word), "{text:?} → {msg}");
+    }
+}
+
+/// Malformed JSON scenes: the message names the line, the column and the field.
+#[test]
+fn json_scene_errors_name_field_line_and_column() {
+    let ok = r#"{"object": [{"kind": "box", "center": [1, 0, 0], "size": [1, 1, 1]}]}"#;
+    assert_eq!(scene_from_json(ok).unwrap().objects.len(), 1);
+    let cases = [
+        // a value out of range, found after parsing
+        (
+            "{\n  \"object\": [\n    {\"kind\": \"box\", \"center\": [1, 0, 0],\n     \"size\": [1, -2, 1]}\n  ]\n}\n",
+            "line 4 column 18",
+            "size[1]",
+        ),
+        // the second object, a field on its own line
+        (
+            "{\"object\": [\n {\"kind\": \"box\", \"center\": [0, 0, 0], \"size\": [1, 1, 1]},\n {\"kind\": \"pane\",\n  \"from\": [0, 0], \"to\": [1, 0], \"height\": 2,\n  \"glazing\": 3}\n]}",
+            "line 5 column 14",
+            "glazing",
+        ),
+        // a wall of zero length: the position of `to`
+        (
+            "{\"object\": [\n  {\"kind\": \"wall\", \"from\": [0, 0], \"to\": [0, 0], \"height\": 2}\n]}",
+            "line 2 column 42",
+            "to",
+        ),
+        ("{\n \"sensor\": {\"position\": [0, 0, 1e999]}\n}", "line 2", "sensor.position[2]"),
+        // a wrong type: the value is found from the position (an object is read whole for its
+        // `kind` tag: the position is its end)
+        (
+            "{\"object\": [\n  {\"kind\": \"box\", \"center\": [1, 0, 0],\n   \"size\": [1, \"two\", 1]}]}",
+            "line 3 column 26: object[0]",
+            "\"two\"",
+        ),
+        ("{\"name\": 5}", "line 1 column 10: name", "integer `5`"),
+        ("{\"object\": [{\"kind\": \"teapot\"}]}", "line 1", "teapot"),
+        ("{\"object\": [\n{\"kind\": \"box\", \"centre\": [1, 0, 0]}]}", "line 2", "centre"),
+        ("{\"object\": [{\"kind\": \"box\",\n \"center\": [1, 0, 0]}]}", "line 2", "size"),
+        // syntax
+        ("{\"object\": [\n  {\"kind\": \"box\",,}]}", "line 2 column", ""),
+    ];
+    for (text, line, word) in cases {
+        let e = scene_from_json(text).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, Error::Input(_) | Error::Format(_)));
+        assert!(msg.contains(line) && msg.contains(word), "{text:?} → {msg}");
+        assert!(!msg.contains(" at line "), "position given twice: {msg}");
     }
 }
 
