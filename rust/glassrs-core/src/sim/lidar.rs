@@ -399,38 +399,59 @@ pub fn simulate_frame(
             }
         }
     });
+    // the frame's rows (layer, ring) from the column-major cells, in parallel
+    let rows = (
+        frame.range.par_chunks_mut(cols),
+        frame.intensity.par_chunks_mut(cols),
+        frame.x.par_chunks_mut(cols),
+        frame.y.par_chunks_mut(cols),
+        frame.z.par_chunks_mut(cols),
+        frame.time_offset.par_chunks_mut(cols),
+        frame.return_type.par_chunks_mut(cols),
+    );
+    rows.into_par_iter().enumerate().for_each(|(row, (range, intensity, x, y, z, time, rt))| {
+        let (layer, ring) = (row / rings, row % rings);
+        let toff = model.fire_slot[ring] as f64 * model.laser_dt_s;
+        for c in 0..cols {
+            let cell = &cells[c * rings + ring];
+            let e = &cell.layers[layer];
+            time[c] = (c as f64 * model.firing_period_s + toff) as f32;
+            if e.label != Label::None as u8 {
+                range[c] = e.range;
+                intensity[c] = e.intensity;
+                x[c] = e.range * cell.dir[0];
+                y[c] = e.range * cell.dir[1];
+                z[c] = e.range * cell.dir[2];
+                rt[c] = e.return_type;
+            }
+        }
+    });
     let mut labels = vec![0u8; n];
     let mut glass_range = vec![f32::NAN; n];
     let mut true_range = vec![f32::NAN; n];
     let mut pane = vec![-1i16; n];
-    let mut labels2 = if dual { Some(vec![0u8; n]) } else { None };
-    for ring in 0..rings {
-        let toff = model.fire_slot[ring] as f64 * model.laser_dt_s;
+    let mut labels2 = vec![0u8; if dual { n } else { 0 }];
+    let truth = (
+        labels.par_chunks_mut(cols),
+        glass_range.par_chunks_mut(cols),
+        true_range.par_chunks_mut(cols),
+        pane.par_chunks_mut(cols),
+    );
+    truth.into_par_iter().enumerate().for_each(|(ring, (labels, glass, truer, pane))| {
         for c in 0..cols {
             let cell = &cells[c * rings + ring];
-            let i = ring * cols + c;
-            glass_range[i] = cell.glass_range;
-            true_range[i] = cell.true_range;
-            pane[i] = cell.pane_id;
-            labels[i] = cell.layers[0].label;
-            if let Some(l2) = labels2.as_mut() {
-                l2[i] = cell.layers[1].label;
-            }
-            let t = (c as f64 * model.firing_period_s + toff) as f32;
-            for (layer, e) in cell.layers.iter().enumerate().take(layers) {
-                let k = layer * n + i;
-                frame.time_offset[k] = t;
-                if e.label != Label::None as u8 {
-                    frame.range[k] = e.range;
-                    frame.intensity[k] = e.intensity;
-                    frame.x[k] = e.range * cell.dir[0];
-                    frame.y[k] = e.range * cell.dir[1];
-                    frame.z[k] = e.range * cell.dir[2];
-                    frame.return_type[k] = e.return_type;
-                }
-            }
+            labels[c] = cell.layers[0].label;
+            glass[c] = cell.glass_range;
+            truer[c] = cell.true_range;
+            pane[c] = cell.pane_id;
         }
-    }
+    });
+    labels2.par_chunks_mut(cols).enumerate().for_each(|(ring, l2)| {
+        for (c, l) in l2.iter_mut().enumerate() {
+            *l = cells[c * rings + ring].layers[1].label;
+        }
+    });
+    let labels2 = if dual { Some(labels2) } else { None };
     Ok(FrameOutput {
         frame,
         labels,

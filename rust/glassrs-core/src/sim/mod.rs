@@ -4,7 +4,7 @@
 //!   single/double glazed, framed/frameless, flat/curved) and [`file`] its TOML/JSON form;
 //!   [`scenes`] the built-in scenes of the seed papers and a random generator.
 //! - [`physics`]: how glass, metal and Lambertian surfaces answer a pulse ([`GlassPhysics`],
-//!   [`SensorModel`]); [`beam`] follows one pulse through the scene (parry3d ray casts,
+//!   [`SensorModel`]); [`beam`] follows one pulse through the scene (grouped slab-test ray casts,
 //!   [`raycast`]).
 //! - [`lidar`]: VLP-16 / RS-16 frames with per-point truth; [`trajectory`] poses over time (TUM).
 //!

@@ -7,8 +7,7 @@
 //! specular lobe) or `glass`. Scenes are built in code ([`Scene::add`]) or read from TOML / JSON
 //! ([`crate::sim::file`]); the same [`ObjectSpec`] serves both.
 //!
-//! Geometry is compiled once into parry3d shapes (f32, glam-based math); the conversion from the
-//! core's nalgebra poses happens only in [`crate::sim::raycast`].
+//! Geometry is compiled once for ray casting ([`crate::sim::raycast`], f32).
 
 use serde::{Deserialize, Serialize};
 
