@@ -96,7 +96,11 @@ def test_scene_file_round_trip_and_errors(tmp_path):
             glassrs.InputError,
             r"line 3 column 27: .*glazing",
         ),
-        ('{\n "name": "x",\n "sensor": {"yaw_deg": "north"}\n}', glassrs.InputError, r"line 3 .*sensor\.yaw_deg"),
+        (
+            '{\n "name": "x",\n "sensor": {"yaw_deg": "north"}\n}',
+            glassrs.InputError,
+            r"line 3 .*sensor\.yaw_deg",
+        ),
         ('{"object": [\n  {"kind": "box", "centre": [0, 0, 0]}]}', glassrs.InputError, r"line 2 .*centre"),
         ('{"object": [\n  {"kind": "box",, }]}', glassrs.FormatError, r"line 2 column"),
     ],
