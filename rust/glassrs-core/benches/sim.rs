@@ -15,7 +15,9 @@ use glassrs_core::Pose;
 
 fn scene(name: &str) -> Scene {
     match name {
-        "random20" => random_scene(1, &RandomSceneParams { objects: 20, ..Default::default() }).expect("scene"),
+        "random20" => {
+            random_scene(1, &RandomSceneParams { objects: 20, ..Default::default() }).expect("scene")
+        }
         other => builtin(other).expect("scene"),
     }
 }
