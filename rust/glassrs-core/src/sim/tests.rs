@@ -3,7 +3,7 @@
 //! again here, not called), statistics over many beams.
 
 use super::beam::{BeamContext, BeamResult};
-use super::file::scene_from_toml;
+use super::file::{scene_from_json, scene_from_toml};
 use super::lidar::simulate_frame;
 use super::raycast::Tracer;
 use super::rng::BeamRng;
@@ -56,7 +56,6 @@ fn dir(az_deg: f64, el_deg: f64) -> [f64; 3] {
 
 struct Rig {
     tracer: Tracer,
-    all: Vec<u32>,
     physics: GlassPhysics,
     sensor: SensorModel,
 }
@@ -64,17 +63,11 @@ struct Rig {
 impl Rig {
     fn new(s: &Scene, physics: GlassPhysics, sensor: SensorModel) -> Rig {
         let tracer = Tracer::new(s);
-        let all = (0..tracer.objects.len() as u32).collect();
-        Rig { tracer, all, physics, sensor }
+        Rig { tracer, physics, sensor }
     }
     fn shoot(&self, d: [f64; 3], beam: u64) -> BeamResult {
-        let ctx = BeamContext {
-            tracer: &self.tracer,
-            physics: &self.physics,
-            sensor: &self.sensor,
-            all: &self.all,
-        };
-        ctx.trace([0.0; 3], d, &self.all, &mut BeamRng::new(99, 0, beam))
+        let ctx = BeamContext { tracer: &self.tracer, physics: &self.physics, sensor: &self.sensor };
+        ctx.trace([0.0; 3], d, self.tracer.all(), &mut BeamRng::new(99, 0, beam))
     }
 }
 
@@ -168,9 +161,8 @@ fn ranges_to_planes_boxes_and_cylinders() {
 fn incidence_angles_from_the_ray_caster() {
     let s = wall_scene(3.0, 0.5, None, 1);
     let t = Tracer::new(&s);
-    let all: Vec<u32> = (0..t.objects.len() as u32).collect();
     for (az, el) in [(0.0f64, 0.0f64), (35.0, 0.0), (20.0, -12.0)] {
-        let h = t.nearest([0.0; 3], dir(az, el), 100.0, &all, None).unwrap();
+        let h = t.nearest([0.0; 3], dir(az, el), 100.0, t.all(), None).unwrap();
         let d = dir(az, el);
         let cos_t = -(d[0] * h.normal[0] + d[1] * h.normal[1] + d[2] * h.normal[2]);
         // the wall's normal is −x: cos θ = cos el cos az
@@ -424,6 +416,54 @@ fn scene_files_report_field_and_line() {
     }
 }
 
+/// Malformed JSON scenes: the message names the line, the column and the field.
+#[test]
+fn json_scene_errors_name_field_line_and_column() {
+    let ok = r#"{"object": [{"kind": "box", "center": [1, 0, 0], "size": [1, 1, 1]}]}"#;
+    assert_eq!(scene_from_json(ok).unwrap().objects.len(), 1);
+    let cases = [
+        // a value out of range, found after parsing
+        (
+            "{\n  \"object\": [\n    {\"kind\": \"box\", \"center\": [1, 0, 0],\n     \"size\": [1, -2, 1]}\n  ]\n}\n",
+            "line 4 column 18",
+            "size[1]",
+        ),
+        // the second object, a field on its own line
+        (
+            "{\"object\": [\n {\"kind\": \"box\", \"center\": [0, 0, 0], \"size\": [1, 1, 1]},\n {\"kind\": \"pane\",\n  \"from\": [0, 0], \"to\": [1, 0], \"height\": 2,\n  \"glazing\": 3}\n]}",
+            "line 5 column 14",
+            "glazing",
+        ),
+        // a wall of zero length: the position of `to`
+        (
+            "{\"object\": [\n  {\"kind\": \"wall\", \"from\": [0, 0], \"to\": [0, 0], \"height\": 2}\n]}",
+            "line 2 column 42",
+            "to",
+        ),
+        ("{\n \"sensor\": {\"position\": [0, 0, 1e999]}\n}", "line 2", "sensor.position[2]"),
+        // a wrong type: the value is found from the position (an object is read whole for its
+        // `kind` tag: the position is its end)
+        (
+            "{\"object\": [\n  {\"kind\": \"box\", \"center\": [1, 0, 0],\n   \"size\": [1, \"two\", 1]}]}",
+            "line 3 column 26: object[0]",
+            "\"two\"",
+        ),
+        ("{\"name\": 5}", "line 1 column 10: name", "integer `5`"),
+        ("{\"object\": [{\"kind\": \"teapot\"}]}", "line 1", "teapot"),
+        ("{\"object\": [\n{\"kind\": \"box\", \"centre\": [1, 0, 0]}]}", "line 2", "centre"),
+        ("{\"object\": [{\"kind\": \"box\",\n \"center\": [1, 0, 0]}]}", "line 2", "size"),
+        // syntax
+        ("{\"object\": [\n  {\"kind\": \"box\",,}]}", "line 2 column", ""),
+    ];
+    for (text, line, word) in cases {
+        let e = scene_from_json(text).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, Error::Input(_) | Error::Format(_)));
+        assert!(msg.contains(line) && msg.contains(word), "{text:?} → {msg}");
+        assert!(!msg.contains(" at line "), "position given twice: {msg}");
+    }
+}
+
 #[test]
 #[ignore]
 fn print_candidate_counts() {
@@ -431,16 +471,15 @@ fn print_candidate_counts() {
     let t = Tracer::new(&s);
     let m = LidarModel::vlp16();
     let cols = m.columns();
-    let lo_hi: Vec<([f64; 3], [f64; 3])> = (0..cols)
-        .map(|c| {
-            let a = -(c as f64) * m.azimuth_step_deg();
-            let d0 = dir(a, -15.0);
-            let d1 = dir(a, 15.0);
-            (d0, d1)
-        })
-        .collect();
-    let (offs, _items) = super::lidar::column_candidates(&t, [0.0, 0.0, 0.9], &lo_hi, 0.01);
-    eprintln!("objects {} mean candidates {}", t.objects.len(), offs[cols] as f64 / cols as f64);
+    let spans = t.spans([0.0, 0.0, 0.9]);
+    let mut ids = Vec::new();
+    let mut total = 0;
+    for c in 0..cols {
+        let a = -(c as f64) * m.azimuth_step_deg();
+        super::lidar::sector_candidates(&spans, &[dir(a, -15.0), dir(a, 15.0)], 0.01, &mut ids);
+        total += ids.len();
+    }
+    eprintln!("objects {} mean candidates {}", t.objects.len(), total as f64 / cols as f64);
 }
 
 /// CPU cost of one VLP-16 frame of the 20-object random room (run with `--release --ignored`
