@@ -11,19 +11,20 @@
 //!   a window longer than the row covers the whole row). [`Edge::Wrap`]: the row is a closed ring
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
-//! - **Accuracy.** float64 sums over data shifted by a local anchor (the first finite value of
-//!   each block of columns). Windows of up to 64 samples (the usual case) are summed directly per
-//!   block of 128 columns, by doubling (sums of 1, 2, 4, … samples), so no rounding accumulates;
-//!   longer windows use running sums restarted every 64 columns. Windows whose spread is below
-//!   1e-3 of their distance from the anchor (where one-pass sums would cancel) are recomputed
-//!   exactly with two passes. The result matches a two-pass float64 reference to about 1e-12
-//!   relative, also on data offset by +1000 (where float32 running sums lose the third digit).
-//! - **Cost.** Windows up to 64: O(log w) vector passes per sample, input read in place, results
-//!   written in place; longer windows: O(n) per row independent of the window length (running sums
-//!   vectorised over 8 blocks of a row at once). AVX-512 / AVX2 chosen at run time. Inputs of a
-//!   frame's size (under 65,536 values) run on the calling thread; larger ones split rows over rayon.
+//! - **Accuracy.** float64 running sums of deviations from an anchor (a finite sample of the
+//!   window), restarted from a direct sum with a fresh anchor every 32 outputs, so rounding does
+//!   not accumulate along a row; windows whose spread is below 2⁻⁹ of their distance from the
+//!   anchor (where one-pass sums could cancel) are recomputed exactly with two passes. The result
+//!   matches a two-pass float64 reference to about 1e-12 relative on ordinary data, also on data
+//!   offset by +1000 (where float32 running sums lose the third digit).
+//! - **Cost.** O(n) per row, independent of the window length for windows up to 32 samples and
+//!   O(n · (1 + w / 32)) beyond. Rows are cut into segments and 16 segments run at once, one per
+//!   SIMD lane (lane layout by 16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable
+//!   path elsewhere). Inputs of a frame's size (under 65,536 values) run on the calling thread;
+//!   larger ones split groups of segments over rayon.
 
-#![allow(clippy::needless_range_loop)]
+mod lanes;
+mod simd;
 
 use rayon::prelude::*;
 
@@ -103,16 +104,24 @@ impl Window {
 }
 
 /// An input sample type (read as float64).
-pub trait Sample: Copy + Send + Sync {
+pub trait Sample: simd::Transpose + Send + Sync {
+    /// Filler of unused lane positions.
+    const ZERO: Self;
+    /// A missing sample.
+    const NAN: Self;
     fn to_f64(self) -> f64;
 }
 impl Sample for f32 {
+    const ZERO: Self = 0.0;
+    const NAN: Self = f32::NAN;
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
     }
 }
 impl Sample for f64 {
+    const ZERO: Self = 0.0;
+    const NAN: Self = f64::NAN;
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self
@@ -120,20 +129,13 @@ impl Sample for f64 {
 }
 
 /// An output type: float64, or float32 (rounded once from the float64 statistics).
-pub trait Output: Copy + Send + Sync + Default {
+pub trait Output: simd::Transpose + Send + Sync + Default {
     const NAN: Self;
     fn from_f64(v: f64) -> Self;
-    /// `sqrt(num / den)`, float32 outputs divide and take the root in float32.
+    /// `sqrt(num / den)`.
     fn std_of(num: f64, den: f64) -> Self;
-    /// `sqrt(var)`; float32 outputs take the root in float32.
-    fn std_from_var(var: f64) -> Self;
-    /// `out[i] = sqrt(var[i])` (NaN stays NaN).
-    #[inline(always)]
-    fn std_block(var: &[f64], out: &mut [Self]) {
-        for (o, &v) in out.iter_mut().zip(var) {
-            *o = Self::std_from_var(v);
-        }
-    }
+    /// `sqrt(var)` of 16 lanes (NaN stays NaN).
+    fn std16(var: &[f64; 16], out: &mut [Self; 16]);
 }
 impl Output for f64 {
     const NAN: Self = f64::NAN;
@@ -145,26 +147,18 @@ impl Output for f64 {
     fn std_of(num: f64, den: f64) -> Self {
         (num / den).sqrt()
     }
-    #[inline(always)]
-    fn std_from_var(var: f64) -> Self {
-        var.sqrt()
-    }
     /// A float32 reciprocal root refined by one float64 Newton step (relative error ≈ 1e-14,
-    /// far below the float64 sums' own) where every value of the block lies in [1e-30, 1e30];
-    /// the exact root otherwise.
+    /// far below the float64 sums' own) where all 16 values lie in [1e-30, 1e30]; the exact root
+    /// otherwise.
     #[inline(always)]
-    fn std_block(var: &[f64], out: &mut [Self]) {
+    fn std16(var: &[f64; 16], out: &mut [f64; 16]) {
         if var.iter().fold(true, |ok, &v| ok & (1e-30..=1e30).contains(&v)) {
-            for (o, &v) in out.iter_mut().zip(var) {
-                let y = 1.0 / (v as f32).sqrt();
-                let y = y as f64;
-                let y = y * (1.5 - 0.5 * v * y * y);
-                *o = v * y;
-            }
+            *out = var.map(|v| {
+                let y = (1.0 / (v as f32).sqrt()) as f64;
+                v * (y * (1.5 - 0.5 * v * y * y))
+            });
         } else {
-            for (o, &v) in out.iter_mut().zip(var) {
-                *o = v.sqrt();
-            }
+            *out = var.map(f64::sqrt);
         }
     }
 }
@@ -176,41 +170,12 @@ impl Output for f32 {
     }
     #[inline(always)]
     fn std_of(num: f64, den: f64) -> Self {
-        (num as f32 / den as f32).sqrt()
+        ((num / den) as f32).sqrt()
     }
+    /// The float32 root of the variance rounded to float32 (correctly rounded root).
     #[inline(always)]
-    fn std_from_var(var: f64) -> Self {
-        (var as f32).sqrt()
-    }
-}
-
-const LANES: usize = 8;
-const MAX_BLOCK: usize = 64;
-
-/// Scratch buffers of one worker (reused across rows).
-struct Scratch<O> {
-    x: Vec<f64>,
-    v: Vec<f64>,
-    s1: Vec<f64>,
-    s2: Vec<f64>,
-    cn: Vec<f64>,
-    anchors: Vec<f64>,
-    out: Vec<O>,
-    mean: Vec<O>,
-}
-
-impl<O> Default for Scratch<O> {
-    fn default() -> Self {
-        Scratch {
-            x: vec![],
-            v: vec![],
-            s1: vec![],
-            s2: vec![],
-            cn: vec![],
-            anchors: vec![],
-            out: vec![],
-            mean: vec![],
-        }
+    fn std16(var: &[f64; 16], out: &mut [f32; 16]) {
+        *out = var.map(|v| (v as f32).sqrt());
     }
 }
 
@@ -224,6 +189,18 @@ pub fn rolling<T: Sample, O: Output>(
     win: &Window,
     mean: Option<&mut [O]>,
     std: Option<&mut [O]>,
+) -> Result<()> {
+    rolling_with(data, rows, cols, win, mean, std, Isa::detect())
+}
+
+fn rolling_with<T: Sample, O: Output>(
+    data: &[T],
+    rows: usize,
+    cols: usize,
+    win: &Window,
+    mut mean: Option<&mut [O]>,
+    mut std: Option<&mut [O]>,
+    isa: Isa,
 ) -> Result<()> {
     let n = rows.checked_mul(cols).ok_or_else(|| Error::input("shape", "rows*cols to fit", "overflow"))?;
     if data.len() != n {
@@ -240,42 +217,124 @@ pub fn rolling<T: Sample, O: Output>(
         return Ok(());
     }
     win.validate(cols)?;
-    // Rows per task: about 16k values, so one VLP-16 frame splits over two workers.
-    let rows_per_task = (16_384 / cols).max(1);
-    let data_chunks = data.chunks(rows_per_task * cols);
-    let mean_chunks: Vec<Option<&mut [O]>> = match mean {
-        Some(m) => m.chunks_mut(rows_per_task * cols).map(Some).collect(),
-        None => (0..data_chunks.len()).map(|_| None).collect(),
+    let p = lanes::Params::new(win, cols);
+    let segs = lanes::segments(rows, cols, p.w);
+    // groups of 16 consecutive segments; each covers a contiguous range of the flat outputs
+    let mut tasks = vec![];
+    for g in segs.chunks(lanes::LANES) {
+        let (first, last) = (g[0], g[g.len() - 1]);
+        let (lo, hi) = (first.row * cols + first.c0, last.row * cols + last.c0 + last.len);
+        let m = take(&mut mean, hi - lo);
+        let s = take(&mut std, hi - lo);
+        tasks.push((g, lo, m, s));
+    }
+    let run = |sc: &mut lanes::Scratch<T, O>, (g, lo, m, s): Task<'_, O>| {
+        group(data, cols, &p, g, lo, m, s, sc, isa)
     };
-    let std_chunks: Vec<Option<&mut [O]>> = match std {
-        Some(m) => m.chunks_mut(rows_per_task * cols).map(Some).collect(),
-        None => (0..data_chunks.len()).map(|_| None).collect(),
-    };
-    let tasks: Vec<_> = data_chunks.zip(mean_chunks).zip(std_chunks).map(|((d, m), s)| (d, m, s)).collect();
-    let fast = win.len() <= FAST_MAX_W;
-    let run = |scratch: &mut (Scratch<O>, FastScratch),
-               (d, mut m, mut s): (&[T], Option<&mut [O]>, Option<&mut [O]>)| {
-        for (r, row) in d.chunks(cols).enumerate() {
-            let mr = m.as_deref_mut().map(|m| &mut m[r * cols..(r + 1) * cols]);
-            let sr = s.as_deref_mut().map(|s| &mut s[r * cols..(r + 1) * cols]);
-            if fast {
-                row_fast(row, win, mr, sr, &mut scratch.1);
-            } else {
-                row_stats(row, win, mr, sr, &mut scratch.0);
-            }
-        }
-    };
-    // Small inputs (one frame) run on the calling thread: handing ~30k samples to the pool costs
-    // more than it saves.
+    // A frame runs on the calling thread: handing ~30k samples to the pool costs more than it saves.
     if tasks.len() == 1 || n < 1 << 16 || rayon::current_num_threads() == 1 {
-        let mut scratch = (Scratch::<O>::default(), FastScratch::default());
+        let mut sc = lanes::Scratch::default();
         for t in tasks {
-            run(&mut scratch, t);
+            run(&mut sc, t);
         }
     } else {
-        tasks.into_par_iter().for_each_init(Default::default, run);
+        tasks.into_par_iter().for_each_init(lanes::Scratch::default, run);
     }
     Ok(())
+}
+
+/// A group of segments, the flat index of its first output, its parts of the outputs.
+type Task<'a, O> = (&'a [lanes::Seg], usize, Option<&'a mut [O]>, Option<&'a mut [O]>);
+
+/// The first `k` values of an optional output; the rest stays in `o`.
+fn take<'a, O>(o: &mut Option<&'a mut [O]>, k: usize) -> Option<&'a mut [O]> {
+    o.take().map(|s| {
+        let (head, rest) = s.split_at_mut(k);
+        *o = Some(rest);
+        head
+    })
+}
+
+/// One group of segments, with the widest instruction set of the CPU (picked at run time).
+#[allow(clippy::too_many_arguments)]
+fn group<T: Sample, O: Output>(
+    data: &[T],
+    cols: usize,
+    p: &lanes::Params,
+    segs: &[lanes::Seg],
+    base: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut lanes::Scratch<T, O>,
+    isa: Isa,
+) {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Isa::detect` found the features the function is compiled for.
+        Isa::Avx512 => unsafe { group_avx512(data, cols, p, segs, base, mean, std, sc) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Isa::Avx2 => unsafe { group_avx2(data, cols, p, segs, base, mean, std, sc) },
+        _ => lanes::group::<T, O, false>(data, cols, p, segs, base, mean, std, sc),
+    }
+}
+
+/// The instruction set a call runs with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    Avx512,
+    Avx2,
+    Portable,
+}
+
+impl Isa {
+    /// The widest the CPU supports.
+    fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+            {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Portable
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn group_avx512<T: Sample, O: Output>(
+    data: &[T],
+    cols: usize,
+    p: &lanes::Params,
+    segs: &[lanes::Seg],
+    base: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut lanes::Scratch<T, O>,
+) {
+    lanes::group::<T, O, true>(data, cols, p, segs, base, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn group_avx2<T: Sample, O: Output>(
+    data: &[T],
+    cols: usize,
+    p: &lanes::Params,
+    segs: &[lanes::Seg],
+    base: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut lanes::Scratch<T, O>,
+) {
+    lanes::group::<T, O, true>(data, cols, p, segs, base, mean, std, sc)
 }
 
 /// Rolling standard deviation, float64 out.
@@ -290,491 +349,6 @@ pub fn rolling_mean<T: Sample>(data: &[T], rows: usize, cols: usize, win: &Windo
     let mut out = vec![0.0; data.len()];
     rolling(data, rows, cols, win, Some(&mut out), None)?;
     Ok(out)
-}
-
-/// One row: blocks of at most 64 columns, 8 blocks at a time in the SIMD lanes; the widest
-/// instruction set of the CPU is picked at run time.
-fn row_stats<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut Scratch<O>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports the features the function is compiled for.
-            unsafe { row_stats_avx512(row, win, mean, std, sc) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: as above.
-            unsafe { row_stats_avx2(row, win, mean, std, sc) };
-            return;
-        }
-    }
-    row_stats_body(row, win, mean, std, sc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn row_stats_avx512<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut Scratch<O>,
-) {
-    row_stats_body(row, win, mean, std, sc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn row_stats_avx2<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut Scratch<O>,
-) {
-    row_stats_body(row, win, mean, std, sc)
-}
-
-#[inline(always)]
-fn row_stats_body<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut Scratch<O>,
-) {
-    let n = row.len();
-    let w = win.len();
-    // The row is cut into `lanes` blocks of `blk` columns (at most 64: the working set stays in
-    // L1); lane l holds the window inputs of block l, lane-interleaved (slot i of lane l at
-    // `i*lanes + l`, column `l*blk + i − before`), so every step below is a contiguous vector loop.
-    let lanes = LANES * n.div_ceil(LANES * MAX_BLOCK).max(1);
-    let blk = n.div_ceil(lanes).max(1);
-    let span = blk + w;
-    prepare(row, win, lanes, blk, span, sc);
-    let minc = win.min_count.max(win.ddof + 1) as f64;
-    let minm = win.min_count as f64;
-    let ddof = win.ddof as f64;
-    let (want_mean, want_std) = (mean.is_some(), std.is_some());
-    let m = blk * lanes;
-    sc.out.clear();
-    sc.out.resize(if want_std { m } else { 0 }, O::NAN);
-    sc.mean.clear();
-    sc.mean.resize(if want_mean { m } else { 0 }, O::NAN);
-    for b in [&mut sc.s1, &mut sc.s2, &mut sc.cn] {
-        b.clear();
-        b.resize(lanes, 0.0);
-    }
-    let (s1, s2, cn) = (&mut sc.s1[..lanes], &mut sc.s2[..lanes], &mut sc.cn[..lanes]);
-    let (x, v, anchors) = (&sc.x[..], &sc.v[..], &sc.anchors[..lanes]);
-    for i in 0..w {
-        let (xa, va) = (&x[i * lanes..(i + 1) * lanes], &v[i * lanes..(i + 1) * lanes]);
-        for l in 0..lanes {
-            s1[l] += xa[l];
-            s2[l] += xa[l] * xa[l];
-            cn[l] += va[l];
-        }
-    }
-    let mut flagged = 0usize;
-    for i in 0..blk {
-        let (xo, vo) = (&x[i * lanes..(i + 1) * lanes], &v[i * lanes..(i + 1) * lanes]);
-        let (xi, vi) = (&x[(i + w) * lanes..(i + w + 1) * lanes], &v[(i + w) * lanes..(i + w + 1) * lanes]);
-        if want_std {
-            let out = &mut sc.out[i * lanes..(i + 1) * lanes];
-            for l in 0..lanes {
-                let c = cn[l];
-                let nu = (c * s2[l] - s1[l] * s1[l]).max(0.0);
-                let ok = c >= minc;
-                let val = O::std_of(nu, c * (c - ddof));
-                out[l] = if ok { val } else { O::NAN };
-                // (a single sample has exactly zero spread: never flagged)
-                flagged += usize::from(ok & (c > 1.5) & (nu * 1e6 < s1[l] * s1[l]));
-            }
-        }
-        if want_mean {
-            let out = &mut sc.mean[i * lanes..(i + 1) * lanes];
-            for l in 0..lanes {
-                let c = cn[l];
-                let val = O::from_f64(anchors[l] + s1[l] / c);
-                out[l] = if c >= minm { val } else { O::NAN };
-            }
-        }
-        for l in 0..lanes {
-            let d = xi[l] - xo[l];
-            s1[l] += d;
-            s2[l] += d * (xi[l] + xo[l]);
-            cn[l] += vi[l] - vo[l];
-        }
-    }
-    if flagged > 0 {
-        // Where the window's spread is tiny against its distance from the anchor, the one-pass
-        // sums cancel: recompute those windows exactly (two passes).
-        for i in 0..blk {
-            for l in (0..lanes).take_while(|&l| l * blk + i < n) {
-                let slots = (i..i + w).map(|k| k * lanes + l).filter(|&k| v[k] != 0.0);
-                let c = slots.clone().count() as f64;
-                if c < minc {
-                    continue;
-                }
-                let sum = slots.clone().map(|k| x[k]).sum::<f64>();
-                let mu = sum / c;
-                let ss: f64 = slots.map(|k| (x[k] - mu) * (x[k] - mu)).sum();
-                if ss * c * 1e6 < sum * sum * c || ss == 0.0 {
-                    sc.out[i * lanes + l] = O::std_of(ss, c - ddof);
-                }
-            }
-        }
-    }
-    if let Some(so) = std {
-        scatter(&sc.out, lanes, blk, so);
-    }
-    if let Some(mo) = mean {
-        scatter(&sc.mean, lanes, blk, mo);
-    }
-}
-
-/// Lane-interleaved, anchored inputs: `x[i*lanes + l]` = value − anchor of lane l (0 if missing
-/// or outside a truncated row), `v` = 1 where present.
-#[inline(always)]
-fn prepare<T: Sample, O>(
-    row: &[T],
-    win: &Window,
-    lanes: usize,
-    blk: usize,
-    span: usize,
-    sc: &mut Scratch<O>,
-) {
-    let n = row.len();
-    sc.x.clear();
-    sc.x.resize(span * lanes, 0.0);
-    sc.v.clear();
-    sc.v.resize(span * lanes, 0.0);
-    sc.anchors.clear();
-    sc.anchors.resize(lanes, 0.0);
-    let (xs, vs) = (&mut sc.x[..], &mut sc.v[..]);
-    for l in 0..lanes {
-        let start = l * blk;
-        if start >= n {
-            break;
-        }
-        let first = start as isize - win.before as isize;
-        let lo = (-first).max(0) as usize;
-        let hi = ((n as isize - first).max(0) as usize).min(span);
-        let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
-        let anchor = inside.iter().map(|v| v.to_f64()).find(|v| v.is_finite()).unwrap_or(0.0);
-        sc.anchors[l] = anchor;
-        assert!((lo + inside.len()) * lanes <= xs.len() && xs.len() == vs.len());
-        let (xp, vp) = (xs.as_mut_ptr(), vs.as_mut_ptr());
-        for (k, a) in inside.iter().enumerate() {
-            let a = a.to_f64();
-            let ok = a.is_finite();
-            let i = (lo + k) * lanes + l;
-            // SAFETY: i < (lo + inside.len()) * lanes <= len, asserted above.
-            unsafe {
-                *xp.add(i) = if ok { a - anchor } else { 0.0 };
-                *vp.add(i) = if ok { 1.0 } else { 0.0 };
-            }
-        }
-        if win.edge == Edge::Wrap {
-            for i in (0..lo).chain(hi..span) {
-                let a = row[(first + i as isize).rem_euclid(n as isize) as usize].to_f64();
-                let ok = a.is_finite();
-                xs[i * lanes + l] = if ok { a - anchor } else { 0.0 };
-                vs[i * lanes + l] = if ok { 1.0 } else { 0.0 };
-            }
-        }
-    }
-}
-
-/// Lane-interleaved block results → the row.
-#[inline(always)]
-fn scatter<O: Output>(src: &[O], lanes: usize, blk: usize, dst: &mut [O]) {
-    for (l, d) in dst.chunks_mut(blk).enumerate() {
-        assert!(d.len() <= blk && blk * lanes <= src.len() && l < lanes);
-        let sp = src.as_ptr();
-        for (i, o) in d.iter_mut().enumerate() {
-            // SAFETY: i * lanes + l < blk * lanes <= src.len(), asserted above.
-            *o = unsafe { *sp.add(i * lanes + l) };
-        }
-    }
-}
-
-/// Windows up to this length take the blocked direct-sum kernel ([`row_fast`]); longer ones the
-/// lane-interleaved running-sum kernel.
-const FAST_MAX_W: usize = 64;
-/// Output columns per block of the direct-sum kernel (one anchor per block).
-const FAST_BLK: usize = 128;
-
-/// Span of a block of the direct-sum kernel: [`FAST_BLK`] outputs plus a window, padded so that
-/// the doubling passes read in bounds.
-const FAST_CAP: usize = 2 * (FAST_BLK + FAST_MAX_W);
-
-/// Scratch of the direct-sum kernel: per block, the anchored inputs `y`, their squares `q`, the
-/// presence flags `f`, and the doubling buffers.
-struct FastScratch {
-    y: [f64; FAST_CAP],
-    q: [f64; FAST_CAP],
-    f: [f64; FAST_CAP],
-    t: [[f64; FAST_CAP]; 3],
-    u: [[f64; FAST_CAP]; 3],
-    acc: [[f64; FAST_BLK]; 3],
-    var: [f64; FAST_BLK],
-}
-
-impl Default for FastScratch {
-    fn default() -> Self {
-        FastScratch {
-            y: [0.0; FAST_CAP],
-            q: [0.0; FAST_CAP],
-            f: [0.0; FAST_CAP],
-            t: [[0.0; FAST_CAP]; 3],
-            u: [[0.0; FAST_CAP]; 3],
-            acc: [[0.0; FAST_BLK]; 3],
-            var: [0.0; FAST_BLK],
-        }
-    }
-}
-
-/// `acc_j[i] = Σ_{k<w} a_j[i+k]` for `i < m` and the first `NQ` quantities (`a_j` holds
-/// `m + w − 1` values, `w ≤ FAST_MAX_W`, `m ≤ FAST_BLK`) by doubling: partial sums of 1, 2, 4, …
-/// samples, added where `w` has a bit set: O(log w) vector passes, no running sum (no latency
-/// chain, no accumulated rounding).
-#[inline(always)]
-fn window_sums<const NQ: usize>(
-    a: [&[f64; FAST_CAP]; NQ],
-    w: usize,
-    m: usize,
-    t: &mut [[f64; FAST_CAP]; 3],
-    u: &mut [[f64; FAST_CAP]; 3],
-    acc: &mut [[f64; FAST_BLK]; 3],
-) {
-    // lengths rounded up to whole vectors (no scalar tails): the extra slots hold finite stale
-    // values that reach no result (result i reads slots i .. i + w − 1 only)
-    let len = (m + w - 1).next_multiple_of(8);
-    let m = m.next_multiple_of(8);
-    for j in 0..NQ {
-        t[j][..len].copy_from_slice(&a[j][..len]);
-    }
-    let (mut p, mut off, mut valid) = (1usize, 0usize, len);
-    let mut first = true;
-    let (mut t, mut u) = (t, u);
-    loop {
-        if w & p != 0 {
-            for j in 0..NQ {
-                let (o, src) = (&mut acc[j][..m], &t[j][off..off + m]);
-                if first {
-                    o.copy_from_slice(src);
-                } else {
-                    for i in 0..m {
-                        o[i] += src[i];
-                    }
-                }
-            }
-            first = false;
-            off += p;
-        }
-        if 2 * p > w {
-            break;
-        }
-        // t ← sums of 2p samples
-        let nv = valid - p;
-        for j in 0..NQ {
-            let (lo, hi, o) = (&t[j][..nv], &t[j][p..p + nv], &mut u[j][..nv]);
-            for i in 0..nv {
-                o[i] = lo[i] + hi[i];
-            }
-        }
-        std::mem::swap(&mut t, &mut u);
-        valid = nv;
-        p *= 2;
-    }
-}
-
-fn row_fast<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut FastScratch,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports the features the function is compiled for.
-            unsafe { row_fast_avx512(row, win, mean, std, sc) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: as above.
-            unsafe { row_fast_avx2(row, win, mean, std, sc) };
-            return;
-        }
-    }
-    row_fast_body(row, win, mean, std, sc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn row_fast_avx512<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut FastScratch,
-) {
-    row_fast_body(row, win, mean, std, sc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn row_fast_avx2<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut FastScratch,
-) {
-    row_fast_body(row, win, mean, std, sc)
-}
-
-/// One row, blocks of [`FAST_BLK`] output columns: anchored float64 inputs of the block's span
-/// (read in place from the row), window sums by doubling, results written straight to the row.
-#[inline(always)]
-fn row_fast_body<T: Sample, O: Output>(
-    row: &[T],
-    win: &Window,
-    mut mean: Option<&mut [O]>,
-    mut std: Option<&mut [O]>,
-    sc: &mut FastScratch,
-) {
-    let n = row.len();
-    let w = win.len();
-    let minc = win.min_count.max(win.ddof + 1) as f64;
-    let minm = win.min_count as f64;
-    let ddof = win.ddof as f64;
-    let wf = w as f64;
-    let (inv_full, inv_den_full) = (1.0 / wf, 1.0 / (wf * (wf - ddof)));
-    let mut b0 = 0;
-    while b0 < n {
-        let bl = FAST_BLK.min(n - b0);
-        let span = bl + w - 1;
-        let first = b0 as isize - win.before as isize;
-        // span slots [lo, hi) lie inside the row
-        let lo = (-first).max(0) as usize;
-        let hi = ((n as isize - first).max(0) as usize).min(span).max(lo);
-        let inside = &row[(first + lo as isize) as usize..(first + hi as isize) as usize];
-        let wrap = win.edge == Edge::Wrap;
-        let at = |i: usize| -> f64 {
-            if (lo..hi).contains(&i) {
-                inside[i - lo].to_f64()
-            } else if wrap {
-                row[(first + i as isize).rem_euclid(n as isize) as usize].to_f64()
-            } else {
-                f64::NAN
-            }
-        };
-        let anchor = inside
-            .iter()
-            .map(|v| v.to_f64())
-            .find(|v| v.is_finite())
-            .unwrap_or_else(|| (0..span).map(at).find(|v| v.is_finite()).unwrap_or(0.0));
-        let (y, q, f) = (&mut sc.y, &mut sc.q, &mut sc.f);
-        let mut dense = lo == 0 && hi == span;
-        for i in (0..lo).chain(hi..span) {
-            let a = at(i);
-            let ok = a.is_finite();
-            y[i] = if ok { a - anchor } else { 0.0 };
-            f[i] = if ok { 1.0 } else { 0.0 };
-        }
-        let mut all_ok = true;
-        for ((yo, fo), a) in y[lo..hi].iter_mut().zip(&mut f[lo..hi]).zip(inside) {
-            let a = a.to_f64();
-            let ok = a.is_finite();
-            all_ok &= ok;
-            *yo = if ok { a - anchor } else { 0.0 };
-            *fo = if ok { 1.0 } else { 0.0 };
-        }
-        dense &= all_ok;
-        for i in 0..span {
-            q[i] = y[i] * y[i];
-        }
-        if dense {
-            window_sums([&*y, &*q], w, bl, &mut sc.t, &mut sc.u, &mut sc.acc);
-            sc.acc[2][..bl].fill(wf);
-        } else {
-            window_sums([&*y, &*q, &*f], w, bl, &mut sc.t, &mut sc.u, &mut sc.acc);
-        }
-        let (y, f) = (&sc.y, &sc.f);
-        let [a0, a1, a2] = &sc.acc;
-        let (s1, s2, cn) = (&a0[..bl], &a1[..bl], &a2[..bl]);
-        let full = dense || cn.iter().all(|&c| c == wf);
-        let mut flagged = false;
-        if let Some(so) = std.as_deref_mut() {
-            let so = &mut so[b0..b0 + bl];
-            if full {
-                let var = &mut sc.var[..bl];
-                for i in 0..bl {
-                    let nu = (wf * s2[i] - s1[i] * s1[i]).max(0.0);
-                    var[i] = nu * inv_den_full;
-                    flagged |= nu * 1e6 < s1[i] * s1[i];
-                }
-                O::std_block(var, so);
-                flagged &= wf > 1.5 && wf >= minc;
-                if wf < minc {
-                    so.fill(O::NAN);
-                }
-            } else {
-                let var = &mut sc.var[..bl];
-                for i in 0..bl {
-                    let c = cn[i];
-                    let nu = (c * s2[i] - s1[i] * s1[i]).max(0.0);
-                    let ok = c >= minc;
-                    let val = nu / (c * (c - ddof));
-                    var[i] = if ok { val } else { f64::NAN };
-                    flagged |= ok & (c > 1.5) & (nu * 1e6 < s1[i] * s1[i]);
-                }
-                O::std_block(var, so);
-            }
-            if flagged {
-                // Where the window's spread is tiny against its distance from the anchor, the
-                // one-pass sums cancel: recompute those windows exactly (two passes).
-                for i in 0..bl {
-                    let slots = (i..i + w).filter(|&k| f[k] != 0.0);
-                    let c = slots.clone().count() as f64;
-                    if c < minc {
-                        continue;
-                    }
-                    let sum = slots.clone().map(|k| y[k]).sum::<f64>();
-                    let mu = sum / c;
-                    let ss: f64 = slots.map(|k| (y[k] - mu) * (y[k] - mu)).sum();
-                    if ss * c * 1e6 < sum * sum * c || ss == 0.0 {
-                        so[i] = O::std_of(ss, c - ddof);
-                    }
-                }
-            }
-        }
-        if let Some(mo) = mean.as_deref_mut() {
-            let mo = &mut mo[b0..b0 + bl];
-            if full && wf >= minm {
-                for i in 0..bl {
-                    mo[i] = O::from_f64(anchor + s1[i] * inv_full);
-                }
-            } else {
-                for i in 0..bl {
-                    let c = cn[i];
-                    let val = O::from_f64(anchor + s1[i] / c);
-                    mo[i] = if c >= minm { val } else { O::NAN };
-                }
-            }
-        }
-        b0 += bl;
-    }
 }
 
 /// Signed step of each sample from the previous finite sample of its row (`x[c] − x[p]`), NaN
@@ -866,18 +440,57 @@ mod tests {
                 })
                 .collect();
             let win = Window { before, after, min_count: 2, ddof: 0, edge };
-            let mut m = vec![0.0f64; data.len()];
-            let mut s = vec![0.0f64; data.len()];
-            rolling(&data, rows, cols, &win, Some(&mut m), Some(&mut s)).unwrap();
-            for r in 0..rows {
-                let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
-                for c in 0..cols {
-                    let (a, b) = (s[r * cols + c], rs[c]);
-                    assert!(a.is_nan() == b.is_nan(), "nan mismatch at {r},{c}: {a} {b}");
-                    if b.is_finite() {
-                        assert!((a - b).abs() <= 1e-9 * b.abs() + 1e-9, "std {cols} {r},{c}: {a} vs {b}");
-                        let (a, b) = (m[r * cols + c], rm[c]);
-                        assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+            for isa in [Isa::detect(), Isa::Portable] {
+                let mut m = vec![0.0f64; data.len()];
+                let mut s = vec![0.0f64; data.len()];
+                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa).unwrap();
+                for r in 0..rows {
+                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                    for c in 0..cols {
+                        let (a, b) = (s[r * cols + c], rs[c]);
+                        assert!(a.is_nan() == b.is_nan(), "nan mismatch at {r},{c}: {a} {b}");
+                        if b.is_finite() {
+                            let tol = 1e-9 * b.abs() + 1e-12 * (offset + 10.0);
+                            assert!((a - b).abs() <= tol, "std {isa:?} {cols} {r},{c}: {a} vs {b}");
+                            let (a, b) = (m[r * cols + c], rm[c]);
+                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Tiny spreads far from the anchor (a step of 500 then noise of 1e-6; a ramp with a 1e-7
+    /// wobble): the one-pass sums would cancel, the two-pass recomputation keeps 1e-9 relative.
+    #[test]
+    fn tiny_spreads_after_jumps_stay_exact() {
+        let mut seed = 3;
+        let cols = 700;
+        let data: Vec<f64> = (0..2 * cols)
+            .map(|i| {
+                let c = i % cols;
+                let base = if i < cols {
+                    if (c / 50) % 2 == 0 {
+                        1.0
+                    } else {
+                        500.0
+                    }
+                } else {
+                    0.25 * c as f64
+                };
+                base + 1e-6 * lcg(&mut seed)
+            })
+            .collect();
+        for isa in [Isa::detect(), Isa::Portable] {
+            for win in [Window::default(), Window { before: 40, after: 3, ..Window::default() }] {
+                let mut s = vec![0.0f64; data.len()];
+                rolling_with(&data, 2, cols, &win, None, Some(&mut s), isa).unwrap();
+                for r in 0..2 {
+                    let (_, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                    for c in 0..cols {
+                        let (a, b) = (s[r * cols + c], rs[c]);
+                        assert!((a - b).abs() <= 1e-9 * b, "{isa:?} {r},{c}: {a} vs {b}");
                     }
                 }
             }
