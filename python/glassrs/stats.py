@@ -14,12 +14,13 @@ The window of sample ``c`` holds samples ``c - before ... c + after`` (the paper
 - **Edges**: ``edge="truncate"`` cuts windows at the row's ends (a window longer than the row covers the
   whole row); ``edge="wrap"`` treats each row as a closed ring (a full 360° rotation), which needs
   ``before + 1 + after <= row length`` (else :class:`glassrs.InputError`).
-- **Accuracy**: float64 sums on locally re-anchored data (direct per-window sums for windows up to 64
-  samples, running sums restarted every 64 samples beyond), exact two-pass recomputation where the
-  spread is tiny against the offset: the error stays below 1e-9 of the data's spread, also on data
-  offset by +1000.
-- The kernel releases the GIL; inputs of 65,536 values or more run rows in parallel (rayon;
-  ``RAYON_NUM_THREADS`` caps threads), smaller ones on the calling thread.
+- **Accuracy**: float64 running sums of deviations from an anchor inside the window, restarted from a
+  direct sum with a fresh anchor every 32 samples; windows whose spread is tiny against their distance
+  from the anchor are recomputed exactly with two passes: the error stays below 1e-9 of the window's
+  own standard deviation, also on data offset by +1000 or after large jumps.
+- The kernel releases the GIL; rows are cut into segments processed 16 at a time (one per SIMD lane).
+  Inputs of 65,536 values or more run groups of segments in parallel (rayon; ``RAYON_NUM_THREADS`` caps
+  threads), smaller ones on the calling thread.
 """
 
 from __future__ import annotations

@@ -153,12 +153,14 @@ impl Output for f64 {
     #[inline(always)]
     fn std16(var: &[f64; 16], out: &mut [f64; 16]) {
         if var.iter().fold(true, |ok, &v| ok & (1e-30..=1e30).contains(&v)) {
-            *out = var.map(|v| {
+            for (o, &v) in out.iter_mut().zip(var) {
                 let y = (1.0 / (v as f32).sqrt()) as f64;
-                v * (y * (1.5 - 0.5 * v * y * y))
-            });
+                *o = v * (y * (1.5 - 0.5 * v * y * y));
+            }
         } else {
-            *out = var.map(f64::sqrt);
+            for (o, &v) in out.iter_mut().zip(var) {
+                *o = v.sqrt();
+            }
         }
     }
 }
@@ -175,7 +177,9 @@ impl Output for f32 {
     /// The float32 root of the variance rounded to float32 (correctly rounded root).
     #[inline(always)]
     fn std16(var: &[f64; 16], out: &mut [f32; 16]) {
-        *out = var.map(|v| (v as f32).sqrt());
+        for (o, &v) in out.iter_mut().zip(var) {
+            *o = (v as f32).sqrt();
+        }
     }
 }
 
