@@ -63,6 +63,18 @@ fn bench(c: &mut Criterion) {
         }
         eprintln!("new: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
     }
+    if std::env::var("GLASSRS_BENCH_MIN").is_ok() {
+        // minimum and median of single decodes: the minimum is the steadiest figure on a busy machine
+        let mut t: Vec<f64> = (0..3000)
+            .map(|_| {
+                let s = std::time::Instant::now();
+                black_box(decode_scan(Sensor::Vlp16, None, &slices, &stamps).unwrap());
+                s.elapsed().as_secs_f64() * 1e6
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        eprintln!("decode_scan: min {:.1} µs, median {:.1} µs", t[0], t[t.len() / 2]);
+    }
     c.bench_function("vlp16_decode_scan_75_packets", |b| {
         b.iter(|| black_box(decode_scan(Sensor::Vlp16, None, black_box(&slices), &stamps).unwrap()))
     });

@@ -1,6 +1,7 @@
 //! Frame assembly: columns (one per firing) written straight into ring-major buffers, frames cut
 //! where the azimuth wraps, timestamps combined with the capture time.
 
+use std::mem::MaybeUninit;
 use std::sync::OnceLock;
 
 use super::{robosense, velodyne, Calibration, DecodeStats, ReturnMode, Sensor};
@@ -106,18 +107,27 @@ impl LaserTables {
     }
 }
 
+/// A frame buffer slot: written once by a decoder before the frame is handed over.
+pub(crate) type Slot<T> = MaybeUninit<T>;
+
 /// Ring-major frame buffers with a column capacity (row stride) that grows on demand.
+///
+/// The buffers start uninitialised (no zero fill: a decoder writes every slot exactly once).
+/// `filled` counts the leading columns whose slots are all written; [`Builder::take`] fills any
+/// column past it with no-return points before the buffers become a frame, so a frame never
+/// holds an unwritten value.
 pub(crate) struct Builder {
     pub returns: usize,
     cap: usize,
     pub cols: usize,
-    range: Vec<f32>,
-    intensity: Vec<f32>,
-    x: Vec<f32>,
-    y: Vec<f32>,
-    z: Vec<f32>,
-    time: Vec<f32>,
-    rtype: Vec<u8>,
+    filled: usize,
+    range: Box<[Slot<f32>]>,
+    intensity: Box<[Slot<f32>]>,
+    x: Box<[Slot<f32>]>,
+    y: Box<[Slot<f32>]>,
+    z: Box<[Slot<f32>]>,
+    time: Box<[Slot<f32>]>,
+    rtype: Box<[Slot<u8>]>,
     azimuth: Vec<f32>,
     /// Absolute time of the first column.
     pub t0: f64,
@@ -144,13 +154,13 @@ impl Pt {
 
 /// Mutable views of the builder's arrays, all of the same length (so one bounds check covers all).
 pub(crate) struct Cells<'a> {
-    pub range: &'a mut [f32],
-    pub intensity: &'a mut [f32],
-    pub x: &'a mut [f32],
-    pub y: &'a mut [f32],
-    pub z: &'a mut [f32],
-    pub time: &'a mut [f32],
-    pub rtype: &'a mut [u8],
+    pub range: &'a mut [Slot<f32>],
+    pub intensity: &'a mut [Slot<f32>],
+    pub x: &'a mut [Slot<f32>],
+    pub y: &'a mut [Slot<f32>],
+    pub z: &'a mut [Slot<f32>],
+    pub time: &'a mut [Slot<f32>],
+    pub rtype: &'a mut [Slot<u8>],
 }
 
 impl Cells<'_> {
@@ -167,86 +177,64 @@ impl Cells<'_> {
             && i < self.time.len()
             && i < self.rtype.len()
         {
-            self.range[i] = p.range;
-            self.intensity[i] = p.intensity;
-            self.x[i] = p.x;
-            self.y[i] = p.y;
-            self.z[i] = p.z;
-            self.time[i] = p.time;
-            self.rtype[i] = p.rtype;
+            self.range[i] = Slot::new(p.range);
+            self.intensity[i] = Slot::new(p.intensity);
+            self.x[i] = Slot::new(p.x);
+            self.y[i] = Slot::new(p.y);
+            self.z[i] = Slot::new(p.z);
+            self.time[i] = Slot::new(p.time);
+            self.rtype[i] = Slot::new(p.rtype);
         }
     }
 }
 
-/// Up to one packet's columns (24) of a single-return frame, column-major by laser id (one
-/// 16-wide vector per firing and array), copied into the builder's rows when flushed.
-pub(crate) struct Tile {
-    pub range: [[f32; RINGS]; 24],
-    pub intensity: [[f32; RINGS]; 24],
-    pub x: [[f32; RINGS]; 24],
-    pub y: [[f32; RINGS]; 24],
-    pub z: [[f32; RINGS]; 24],
-    pub time: [[f32; RINGS]; 24],
-    pub rtype: [[u8; RINGS]; 24],
-    /// columns held, first column index in the builder
-    pub n: usize,
-    pub col0: usize,
+/// Mutable views of one row (layer 0, one ring) of the builder over a run of columns.
+pub(crate) struct Row<'a> {
+    pub range: &'a mut [Slot<f32>],
+    pub intensity: &'a mut [Slot<f32>],
+    pub x: &'a mut [Slot<f32>],
+    pub y: &'a mut [Slot<f32>],
+    pub z: &'a mut [Slot<f32>],
+    pub time: &'a mut [Slot<f32>],
+    pub rtype: &'a mut [Slot<u8>],
 }
 
-impl Tile {
-    pub fn new() -> Tile {
-        Tile {
-            range: [[0.0; RINGS]; 24],
-            intensity: [[0.0; RINGS]; 24],
-            x: [[0.0; RINGS]; 24],
-            y: [[0.0; RINGS]; 24],
-            z: [[0.0; RINGS]; 24],
-            time: [[0.0; RINGS]; 24],
-            rtype: [[0; RINGS]; 24],
-            n: 0,
-            col0: 0,
-        }
-    }
+/// `n` unwritten slots.
+fn uninit_slice<T>(n: usize) -> Box<[Slot<T>]> {
+    let mut v: Vec<Slot<T>> = Vec::with_capacity(n);
+    // SAFETY: `MaybeUninit` slots need no initialisation, and the capacity is at least `n`.
+    unsafe { v.set_len(n) };
+    v.into_boxed_slice()
+}
+
+/// The first `len` values of `b` as a vector that keeps `b`'s allocation.
+///
+/// # Safety
+/// The slots `0..len` of `b` must be initialised.
+unsafe fn into_vec<T>(b: Box<[Slot<T>]>, len: usize) -> Vec<T> {
+    let cap = b.len();
+    let ptr = Box::into_raw(b) as *mut T;
+    // SAFETY: `ptr` comes from a boxed slice of `cap` `MaybeUninit<T>`, which has the layout of
+    // a `Vec<T>` with capacity `cap` (same size and alignment as `T`); the first `len.min(cap)`
+    // values are initialised (caller).
+    unsafe { Vec::from_raw_parts(ptr, len.min(cap), cap) }
 }
 
 impl Builder {
-    /// Copy the tile's columns (ring-ordered lanes) into rows 0..16 (layer 0) at its first
-    /// column; empties the tile.
-    pub fn flush(&mut self, t: &mut Tile) {
-        let (n, c0, cap) = (t.n.min(24), t.col0, self.cap);
-        t.n = 0;
-        if n == 0 || c0 + n > cap || self.range.len() < RINGS * cap {
-            return;
-        }
-        transpose(&mut self.range, &t.range, n, c0, cap);
-        transpose(&mut self.intensity, &t.intensity, n, c0, cap);
-        transpose(&mut self.x, &t.x, n, c0, cap);
-        transpose(&mut self.y, &t.y, n, c0, cap);
-        transpose(&mut self.z, &t.z, n, c0, cap);
-        transpose(&mut self.time, &t.time, n, c0, cap);
-        for r in 0..RINGS {
-            let o = r * cap + c0;
-            if let Some(row) = self.rtype.get_mut(o..o + n) {
-                for (j, d) in row.iter_mut().enumerate() {
-                    *d = t.rtype[j][r];
-                }
-            }
-        }
-    }
-
     pub fn new(returns: usize, cap: usize) -> Builder {
         let n = returns * RINGS * cap;
         Builder {
             returns,
             cap,
             cols: 0,
-            range: vec![0.0; n],
-            intensity: vec![0.0; n],
-            x: vec![0.0; n],
-            y: vec![0.0; n],
-            z: vec![0.0; n],
-            time: vec![0.0; n],
-            rtype: vec![0; n],
+            filled: 0,
+            range: uninit_slice(n),
+            intensity: uninit_slice(n),
+            x: uninit_slice(n),
+            y: uninit_slice(n),
+            z: uninit_slice(n),
+            time: uninit_slice(n),
+            rtype: uninit_slice(n),
             azimuth: Vec::with_capacity(cap),
             t0: 0.0,
         }
@@ -268,8 +256,8 @@ impl Builder {
     fn grow(&mut self) {
         let new_cap = (self.cap * 2).max(64);
         let rows = self.returns * RINGS;
-        fn relayout<T: Copy + Default>(v: &mut Vec<T>, rows: usize, old: usize, new: usize, cols: usize) {
-            let mut out = vec![T::default(); rows * new];
+        fn relayout<T: Copy>(v: &mut Box<[Slot<T>]>, rows: usize, old: usize, new: usize, cols: usize) {
+            let mut out = uninit_slice(rows * new);
             for r in 0..rows {
                 out[r * new..r * new + cols].copy_from_slice(&v[r * old..r * old + cols]);
             }
@@ -286,9 +274,10 @@ impl Builder {
         self.cap = new_cap;
     }
 
-    /// Start a new column at `azimuth_deg`; returns its index.
+    /// Start a new column at `azimuth_deg` whose slots the caller writes (see
+    /// [`Builder::set_filled`]); returns its index.
     #[inline]
-    pub fn push_column(&mut self, azimuth_deg: f32, t_abs: f64) -> usize {
+    pub fn push_column_unfilled(&mut self, azimuth_deg: f32, t_abs: f64) -> usize {
         if self.cols == self.cap {
             self.grow();
         }
@@ -298,6 +287,39 @@ impl Builder {
         self.azimuth.push(azimuth_deg);
         self.cols += 1;
         self.cols - 1
+    }
+
+    /// Start a new column at `azimuth_deg`, every point of it no-return until written through
+    /// [`Builder::cells`]; returns its index.
+    #[inline]
+    pub fn push_column(&mut self, azimuth_deg: f32, t_abs: f64) -> usize {
+        let col = self.push_column_unfilled(azimuth_deg, t_abs);
+        self.fill_none(col);
+        if self.filled == col {
+            self.filled = col + 1;
+        }
+        col
+    }
+
+    /// Write a no-return point into every row of column `col`.
+    fn fill_none(&mut self, col: usize) {
+        let cap = self.cap;
+        let rows = self.returns * RINGS;
+        let mut cells = self.cells();
+        for r in 0..rows {
+            cells.put(r * cap + col, Pt::none(0.0));
+        }
+    }
+
+    /// Record that every row of columns `from..to` has been written.
+    ///
+    /// # Safety
+    /// Every slot of those columns (all rows of all layers) must have been written.
+    #[inline]
+    pub unsafe fn set_filled(&mut self, from: usize, to: usize) {
+        if from <= self.filled {
+            self.filled = self.filled.max(to.min(self.cols));
+        }
     }
 
     /// The arrays, for writing the points of the current column.
@@ -314,22 +336,45 @@ impl Builder {
         }
     }
 
+    /// Ring `ring` of layer 0 over columns `col0..col0 + n` (None when out of range).
+    #[inline]
+    pub fn row(&mut self, ring: usize, col0: usize, n: usize) -> Option<Row<'_>> {
+        if ring >= RINGS || col0 + n > self.cap {
+            return None;
+        }
+        let o = ring * self.cap + col0;
+        Some(Row {
+            range: self.range.get_mut(o..o + n)?,
+            intensity: self.intensity.get_mut(o..o + n)?,
+            x: self.x.get_mut(o..o + n)?,
+            y: self.y.get_mut(o..o + n)?,
+            z: self.z.get_mut(o..o + n)?,
+            time: self.time.get_mut(o..o + n)?,
+            rtype: self.rtype.get_mut(o..o + n)?,
+        })
+    }
+
     /// Hand the columns written so far over as a frame, without copying: the rows are compacted in
     /// place and the buffers move into the frame; the builder is left empty (capacity 0).
     pub fn take(&mut self, elevation_deg: &[f32], partial: bool) -> Option<Frame> {
         if self.cols == 0 {
             return None;
         }
+        for c in self.filled..self.cols {
+            self.fill_none(c);
+        }
         let rows = self.returns * RINGS;
         let (cols, cap) = (self.cols, self.cap);
-        fn compact<T: Copy>(v: &mut Vec<T>, rows: usize, cap: usize, cols: usize) -> Vec<T> {
+        fn compact<T: Copy>(v: &mut Box<[Slot<T>]>, rows: usize, cap: usize, cols: usize) -> Vec<T> {
             if cols < cap {
                 for r in 1..rows {
                     v.copy_within(r * cap..r * cap + cols, r * cols);
                 }
             }
-            v.truncate(rows * cols);
-            std::mem::take(v)
+            // SAFETY: every slot of rows 0..rows, columns 0..cols was written (columns below
+            // `filled` by the decoders, the rest by `fill_none` above); compacted, they are the
+            // first rows * cols slots.
+            unsafe { into_vec(std::mem::take(v), rows * cols) }
         }
         let frame = Frame {
             rings: RINGS,
@@ -350,59 +395,8 @@ impl Builder {
         };
         self.cols = 0;
         self.cap = 0;
+        self.filled = 0;
         Some(frame)
-    }
-}
-
-#[allow(clippy::needless_range_loop)]
-/// `dst[r * cap + c0 + j] = src[j][r]` for rings r < 16 and columns j < n (callers check
-/// `c0 + n <= cap` and `dst.len() >= 16 * cap`; otherwise nothing is written).
-fn transpose(dst: &mut [f32], src: &[[f32; RINGS]; 24], n: usize, c0: usize, cap: usize) {
-    let n = n.min(24);
-    if c0 + n > cap || dst.len() < RINGS * cap {
-        return;
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let done = 0;
-    #[cfg(target_arch = "x86_64")]
-    let done = {
-        use std::arch::x86_64::*;
-        let full = n / 4 * 4;
-        for jb in (0..full).step_by(4) {
-            for rb in (0..RINGS).step_by(4) {
-                // SAFETY: SSE is part of x86_64; loads read src[jb..jb + 4][rb..rb + 4] (in
-                // bounds: jb + 4 <= 24, rb + 4 <= 16); stores write dst[(rb + i) * cap + c0 + jb
-                // .. + 4] for i < 4, all below 16 * cap <= dst.len() since c0 + jb + 4 <= c0 + n <= cap.
-                unsafe {
-                    let a = _mm_loadu_ps(src[jb].as_ptr().add(rb));
-                    let b = _mm_loadu_ps(src[jb + 1].as_ptr().add(rb));
-                    let c = _mm_loadu_ps(src[jb + 2].as_ptr().add(rb));
-                    let d = _mm_loadu_ps(src[jb + 3].as_ptr().add(rb));
-                    let t0 = _mm_unpacklo_ps(a, b);
-                    let t1 = _mm_unpacklo_ps(c, d);
-                    let t2 = _mm_unpackhi_ps(a, b);
-                    let t3 = _mm_unpackhi_ps(c, d);
-                    let r0 = _mm_movelh_ps(t0, t1);
-                    let r1 = _mm_movehl_ps(t1, t0);
-                    let r2 = _mm_movelh_ps(t2, t3);
-                    let r3 = _mm_movehl_ps(t3, t2);
-                    let base = dst.as_mut_ptr().add(rb * cap + c0 + jb);
-                    _mm_storeu_ps(base, r0);
-                    _mm_storeu_ps(base.add(cap), r1);
-                    _mm_storeu_ps(base.add(2 * cap), r2);
-                    _mm_storeu_ps(base.add(3 * cap), r3);
-                }
-            }
-        }
-        full
-    };
-    for r in 0..RINGS {
-        let o = r * cap + c0;
-        if let Some(row) = dst.get_mut(o + done..o + n) {
-            for (j, d) in row.iter_mut().enumerate() {
-                *d = src[done + j][r];
-            }
-        }
     }
 }
 
@@ -487,8 +481,8 @@ pub struct PacketDecoder {
     first: bool,
     col_hint: usize,
     stats: DecodeStats,
-    /// The single-return packet tile, kept between packets (not zeroed per packet).
-    tile: Option<Box<Tile>>,
+    /// Ring order and firing times of the VLP-16 single-return path.
+    vlp16: Box<velodyne::RingTiming>,
 }
 
 impl PacketDecoder {
@@ -497,6 +491,7 @@ impl PacketDecoder {
         let calibration = calibration.unwrap_or_else(|| sensor.default_calibration());
         calibration.validate()?;
         let tables = LaserTables::new(&calibration);
+        let vlp16 = Box::new(velodyne::RingTiming::new(&tables.laser_of_ring));
         Ok(PacketDecoder {
             sensor,
             calibration,
@@ -509,7 +504,7 @@ impl PacketDecoder {
             split: true,
             first: true,
             col_hint: 2048,
-            tile: None,
+            vlp16,
             stats: DecodeStats::default(),
         })
     }
@@ -609,20 +604,14 @@ impl PacketDecoder {
 
     // ---- hooks used by the packet decoders ----
 
-    /// The kept packet tile (a new one the first time); give it back with [`Self::put_tile`].
-    #[inline]
-    pub(crate) fn take_tile(&mut self) -> Box<Tile> {
-        self.tile.take().unwrap_or_else(|| Box::new(Tile::new()))
-    }
-
-    #[inline]
-    pub(crate) fn put_tile(&mut self, t: Box<Tile>) {
-        self.tile = Some(t);
-    }
-
     #[inline(always)]
     pub(crate) fn parts(&mut self) -> (&LaserTables, &mut Builder) {
         (&self.tables, &mut self.builder)
+    }
+
+    #[inline(always)]
+    pub(crate) fn vlp16_parts(&mut self) -> (&LaserTables, &mut Builder, &velodyne::RingTiming) {
+        (&self.tables, &mut self.builder, &self.vlp16)
     }
 
     /// Azimuth step to use when a packet cannot measure one (its last block).
@@ -756,5 +745,8 @@ fn merge_frames(frames: Vec<Frame>) -> Result<Frame> {
 
 /// Total azimuth swept by columns in acquisition order (ROS azimuths decrease as the sensor turns).
 fn sweep_deg(az: &[f32]) -> f32 {
-    az.windows(2).map(|w| (w[0] - w[1]).rem_euclid(360.0)).filter(|d| *d < 10.0).sum()
+    az.windows(2)
+        .map(|w| if w[0] >= w[1] { w[0] - w[1] } else { w[0] - w[1] + 360.0 })
+        .filter(|d| *d < 10.0)
+        .sum()
 }

@@ -8,7 +8,7 @@
 //! α = α_block + Δ·(k·2.304 + f·55.296)/110.592. Dual mode: blocks 2p (last echo) and 2p+1
 //! (strongest, or second strongest when the strongest is the last) share one azimuth.
 
-use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
+use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt, Row, Slot};
 use super::{check_blocks, le16, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
@@ -112,42 +112,63 @@ const fn timing() -> Timing {
 
 static TIMING: Timing = timing();
 
-/// Per packet: laser id of each ring lane and the timing tables in ring order.
-struct Lanes {
+/// Per ring (ring 0 lowest), the laser of the ring and its timing for the 24 columns of a packet
+/// (column j is firing j % 2 of block j / 2): fraction of the block step and seconds after the
+/// block start. Built once per decoder.
+pub(crate) struct RingTiming {
     laser: [usize; 16],
-    frac: [[f32; 16]; 2],
-    secs: [[f32; 16]; 2],
+    frac: [[f32; 24]; 16],
+    secs: [[f32; 24]; 16],
+}
+
+impl RingTiming {
+    pub(crate) fn new(laser_of_ring: &[usize; 16]) -> RingTiming {
+        let mut t = RingTiming { laser: [0; 16], frac: [[0.0; 24]; 16], secs: [[0.0; 24]; 16] };
+        for (r, &k) in laser_of_ring.iter().enumerate() {
+            let k = k % 16;
+            t.laser[r] = k;
+            for j in 0..24 {
+                t.frac[r][j] = TIMING.frac[j % 2][k];
+                t.secs[r][j] = TIMING.secs[j % 2][k];
+            }
+        }
+        t
+    }
+}
+
+/// Per column of a packet: the block's azimuth cos/sin and step (radians) and the time of the
+/// block start from the frame start. Columns `lo..hi` go into the frame from builder column `col0`.
+struct Run {
+    lo: usize,
+    hi: usize,
+    col0: usize,
+    ca: [f32; 24],
+    sa: [f32; 24],
+    drad: [f32; 24],
+    t_rel: [f32; 24],
 }
 
 /// Decode a checked packet whose first firing happened at `t_packet` (absolute seconds).
 pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
-    if head.mode != ReturnMode::Dual && p.len() == PACKET_LEN {
-        decode_single(p, head, t_packet, dec, out);
-    } else {
-        decode_any(p, head, t_packet, dec, out);
+    match <&[u8; PACKET_LEN]>::try_from(p) {
+        Ok(p) if head.mode != ReturnMode::Dual => decode_single(p, head, t_packet, dec, out),
+        _ => decode_any(p, head, t_packet, dec, out),
     }
 }
 
-/// Single return, the hot path: per firing the 16 lasers are computed branch-free into a
-/// packet-wide tile, which is copied into the frame row by row.
-fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
+/// Single return, the hot path: the blocks' columns are pushed first, then each ring's row of the
+/// packet is computed as one vector over its columns and written straight into the frame.
+fn decode_single(
+    p: &[u8; PACKET_LEN],
+    head: &Header,
+    t_packet: f64,
+    dec: &mut PacketDecoder,
+    out: &mut Vec<Frame>,
+) {
     let trig = trig_table();
     let rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
-    let mut tile = dec.take_tile();
-    tile.n = 0;
-    // ring-ordered lane tables, once per packet (not per firing)
-    let mut lanes = Lanes { laser: [0; 16], frac: [[0.0; 16]; 2], secs: [[0.0; 16]; 2] };
-    {
-        let (tables, _) = dec.parts();
-        for (r, &k) in tables.laser_of_ring.iter().enumerate() {
-            let k = k % 16;
-            lanes.laser[r] = k;
-            for f in 0..2 {
-                lanes.frac[f][r] = TIMING.frac[f][k];
-                lanes.secs[f][r] = TIMING.secs[f][k];
-            }
-        }
-    }
+    let mut run =
+        Run { lo: 0, hi: 0, col0: 0, ca: [0.0; 24], sa: [0.0; 24], drad: [0.0; 24], t_rel: [0.0; 24] };
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
         let measured = if b + 1 < BLOCKS {
@@ -163,79 +184,223 @@ fn decode_single(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder
             dec.last_delta()
         };
         if dec.would_cut(az as u16, 1) {
-            let (_, builder) = dec.parts();
-            builder.flush(&mut tile);
+            write_run(p, &run, rtype, dec);
+            run.lo = 2 * b;
         }
         dec.begin_block(az as u16, 1, out);
         let (ca, sa) = trig[az as usize % 36000];
         let drad = delta * (std::f32::consts::PI / 18000.0);
         let t_block = t_packet + b as f64 * BLOCK_US * 1e-6;
-        let (tables, builder) = dec.parts();
+        let (_, builder) = dec.parts();
         for f in 0..2 {
             let az_col = ros_azimuth_deg(az as f32 + delta * TIMING.frac[f][0]);
-            let col = builder.push_column(az_col, t_block + f as f64 * FIRING_US * 1e-6);
-            if tile.n == 0 {
-                tile.col0 = col;
+            let col = builder.push_column_unfilled(az_col, t_block + f as f64 * FIRING_US * 1e-6);
+            let j = (2 * b + f).min(23);
+            if j == run.lo {
+                run.col0 = col;
             }
-            let j = tile.n;
-            tile.n += 1;
-            let t_rel = (t_block - builder.t0) as f32;
-            let base = b * BLOCK_LEN + 4 + f * 48;
-            let Some(raw) = p.get(base..base + 48) else { continue };
-            // lanes in ring order: ring r is laser laser_of_ring[r]
-            let mut dist = [0u16; 16];
-            let mut refl = [0u8; 16];
-            let (frac, secs) = (&lanes.frac[f], &lanes.secs[f]);
-            for (r, &k) in lanes.laser.iter().enumerate() {
-                dist[r] = u16::from_le_bytes([raw[3 * k], raw[3 * k + 1]]);
-                refl[r] = raw[3 * k + 2];
-            }
-            let j = j.min(23);
-            let (range, inten, xs, ys, zs, time, rts) = (
-                &mut tile.range[j],
-                &mut tile.intensity[j],
-                &mut tile.x[j],
-                &mut tile.y[j],
-                &mut tile.z[j],
-                &mut tile.time[j],
-                &mut tile.rtype[j],
-            );
-            // simple loops over the 16 lasers, each one vectorised: no branches, no scatter
-            let mut c = [0f32; 16];
-            let mut sn = [0f32; 16];
-            for k in 0..16 {
-                let d = drad * frac[k];
-                let d2 = d * d;
-                let cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
-                let sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
-                let c1 = ca * cd - sa * sd;
-                let s1 = sa * cd + ca * sd;
-                c[k] = c1 * tables.off_cos_r[k] + s1 * tables.off_sin_r[k];
-                sn[k] = s1 * tables.off_cos_r[k] - c1 * tables.off_sin_r[k];
-            }
-            let mut r = [0f32; 16];
-            for k in 0..16 {
-                r[k] = dist[k] as f32 * DISTANCE_UNIT_M;
-            }
-            for k in 0..16 {
-                range[k] = if dist[k] != 0 { r[k] } else { f32::NAN };
-            }
-            for k in 0..16 {
-                let xy = range[k] * tables.cos_el_r[k];
-                xs[k] = xy * c[k];
-                ys[k] = -xy * sn[k];
-                zs[k] = range[k] * tables.sin_el_r[k];
-            }
-            for k in 0..16 {
-                inten[k] = if dist[k] != 0 { refl[k] as f32 } else { 0.0 };
-                rts[k] = if dist[k] != 0 { rtype } else { 0 };
-                time[k] = t_rel + secs[k];
-            }
+            run.hi = j + 1;
+            run.ca[j] = ca;
+            run.sa[j] = sa;
+            run.drad[j] = drad;
+            run.t_rel[j] = (t_block - builder.t0) as f32;
         }
     }
-    let (_, builder) = dec.parts();
-    builder.flush(&mut tile);
-    dec.put_tile(tile);
+    write_run(p, &run, rtype, dec);
+}
+
+/// Write the points of the run's columns into the frame, ring by ring.
+fn write_run(p: &[u8; PACKET_LEN], run: &Run, rtype: u8, dec: &mut PacketDecoder) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { write_run_avx2(p, run, rtype, dec) };
+    }
+    write_run_any(p, run, rtype, dec)
+}
+
+/// [`write_run_any`] compiled for AVX2 (8 lanes): the same operations, so the same values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn write_run_avx2(p: &[u8; PACKET_LEN], run: &Run, rtype: u8, dec: &mut PacketDecoder) {
+    write_run_any(p, run, rtype, dec)
+}
+
+#[inline(always)]
+fn write_run_any(p: &[u8; PACKET_LEN], run: &Run, rtype: u8, dec: &mut PacketDecoder) {
+    let (lo, hi) = (run.lo.min(24), run.hi.min(24));
+    if lo >= hi {
+        return;
+    }
+    let n = hi - lo;
+    let (tables, builder, timing) = dec.vlp16_parts();
+    if builder.returns != 1 {
+        return;
+    }
+    let mut scratch = Lanes::new();
+    for r in 0..16 {
+        let Some(row) = builder.row(r, run.col0, n) else { return };
+        let k = timing.laser[r] % 16;
+        let mut dist = [0u16; 24];
+        let mut refl = [0u8; 24];
+        for (b, block) in p.chunks_exact(BLOCK_LEN).take(BLOCKS).enumerate() {
+            for f in 0..2 {
+                let o = 4 + 48 * f + 3 * k;
+                dist[2 * b + f] = u16::from_le_bytes([block[o], block[o + 1]]);
+                refl[2 * b + f] = block[o + 2];
+            }
+        }
+        let ring = RingConsts {
+            frac: &timing.frac[r],
+            secs: &timing.secs[r],
+            off: (tables.off_cos_r[r], tables.off_sin_r[r]),
+            el: (tables.cos_el_r[r], tables.sin_el_r[r]),
+            rtype,
+        };
+        // the common case (a whole packet in one frame) writes straight into the frame
+        let (partial, mut out) = match LanesMut::of(row) {
+            Ok(out) => (None, out),
+            Err(row) => (Some(row), scratch.as_mut()),
+        };
+        if tables.has_offsets {
+            ring_kernel::<true>(run, &ring, &dist, &refl, &mut out);
+        } else {
+            ring_kernel::<false>(run, &ring, &dist, &refl, &mut out);
+        }
+        if let Some(row) = partial {
+            scratch.copy_to(row, lo, hi);
+        }
+    }
+    // SAFETY: every ring's row of columns col0..col0 + n was written above (single return:
+    // layer 0 is the only layer).
+    unsafe { builder.set_filled(run.col0, run.col0 + n) };
+}
+
+/// The constants of one ring: laser timing over the packet's columns, azimuth offset and
+/// elevation (cos, sin), return type.
+struct RingConsts<'a> {
+    frac: &'a [f32; 24],
+    secs: &'a [f32; 24],
+    off: (f32, f32),
+    el: (f32, f32),
+    rtype: u8,
+}
+
+/// One ring of a packet's 24 columns, for each per-point array (values to be written once).
+struct Lanes {
+    range: [Slot<f32>; 24],
+    intensity: [Slot<f32>; 24],
+    x: [Slot<f32>; 24],
+    y: [Slot<f32>; 24],
+    z: [Slot<f32>; 24],
+    time: [Slot<f32>; 24],
+    rtype: [Slot<u8>; 24],
+}
+
+struct LanesMut<'a> {
+    range: &'a mut [Slot<f32>; 24],
+    intensity: &'a mut [Slot<f32>; 24],
+    x: &'a mut [Slot<f32>; 24],
+    y: &'a mut [Slot<f32>; 24],
+    z: &'a mut [Slot<f32>; 24],
+    time: &'a mut [Slot<f32>; 24],
+    rtype: &'a mut [Slot<u8>; 24],
+}
+
+impl Lanes {
+    fn new() -> Lanes {
+        let (f, u) = ([Slot::uninit(); 24], [Slot::uninit(); 24]);
+        Lanes { range: f, intensity: f, x: f, y: f, z: f, time: f, rtype: u }
+    }
+
+    fn as_mut(&mut self) -> LanesMut<'_> {
+        LanesMut {
+            range: &mut self.range,
+            intensity: &mut self.intensity,
+            x: &mut self.x,
+            y: &mut self.y,
+            z: &mut self.z,
+            time: &mut self.time,
+            rtype: &mut self.rtype,
+        }
+    }
+
+    /// Copy columns `lo..hi` into a row of `hi - lo` columns.
+    fn copy_to(&self, row: Row<'_>, lo: usize, hi: usize) {
+        row.range.copy_from_slice(&self.range[lo..hi]);
+        row.intensity.copy_from_slice(&self.intensity[lo..hi]);
+        row.x.copy_from_slice(&self.x[lo..hi]);
+        row.y.copy_from_slice(&self.y[lo..hi]);
+        row.z.copy_from_slice(&self.z[lo..hi]);
+        row.time.copy_from_slice(&self.time[lo..hi]);
+        row.rtype.copy_from_slice(&self.rtype[lo..hi]);
+    }
+}
+
+impl<'a> LanesMut<'a> {
+    /// The row as 24-column arrays, or the row back when it is shorter.
+    fn of(row: Row<'a>) -> std::result::Result<LanesMut<'a>, Row<'a>> {
+        if row.range.len() != 24 {
+            return Err(row);
+        }
+        let Row { range, intensity, x, y, z, time, rtype } = row;
+        match (
+            range.try_into(),
+            intensity.try_into(),
+            x.try_into(),
+            y.try_into(),
+            z.try_into(),
+            time.try_into(),
+            rtype.try_into(),
+        ) {
+            (Ok(range), Ok(intensity), Ok(x), Ok(y), Ok(z), Ok(time), Ok(rtype)) => {
+                Ok(LanesMut { range, intensity, x, y, z, time, rtype })
+            }
+            _ => unreachable!("the builder's row slices have one length"),
+        }
+    }
+}
+
+/// The points of one ring over the packet's 24 columns (columns outside the run are computed
+/// from stale values and not copied). Simple fixed-length loops: each one vectorises.
+/// `OFFSETS`: the calibration has azimuth offsets (else the rotation by 0 is skipped).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // indexed loops over fixed-size arrays vectorise best
+fn ring_kernel<const OFFSETS: bool>(
+    run: &Run,
+    ring: &RingConsts<'_>,
+    dist: &[u16; 24],
+    refl: &[u8; 24],
+    out: &mut LanesMut<'_>,
+) {
+    let (oc, os) = ring.off;
+    let (ce, se) = ring.el;
+    let mut c = [0f32; 24];
+    let mut s = [0f32; 24];
+    let mut range = [0f32; 24];
+    for j in 0..24 {
+        let (cd, sd) = small_cos_sin(run.drad[j] * ring.frac[j]);
+        let c1 = run.ca[j] * cd - run.sa[j] * sd;
+        let s1 = run.sa[j] * cd + run.ca[j] * sd;
+        (c[j], s[j]) = if OFFSETS { (c1 * oc + s1 * os, s1 * oc - c1 * os) } else { (c1, s1) };
+    }
+    for j in 0..24 {
+        range[j] = if dist[j] != 0 { dist[j] as f32 * DISTANCE_UNIT_M } else { f32::NAN };
+    }
+    for j in 0..24 {
+        let xy = range[j] * ce;
+        out.range[j] = Slot::new(range[j]);
+        out.x[j] = Slot::new(xy * c[j]);
+        out.y[j] = Slot::new(-xy * s[j]);
+        out.z[j] = Slot::new(range[j] * se);
+    }
+    for j in 0..24 {
+        out.intensity[j] = Slot::new(if dist[j] != 0 { refl[j] as f32 } else { 0.0 });
+        out.time[j] = Slot::new(run.t_rel[j] + ring.secs[j]);
+    }
+    for j in 0..24 {
+        out.rtype[j] = Slot::new(if dist[j] != 0 { ring.rtype } else { 0 });
+    }
 }
 
 /// Any mode (dual return above all), point by point.
