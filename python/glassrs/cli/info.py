@@ -24,6 +24,7 @@ examples:
   glassrs info capture.pcap
   glassrs info run_2024-05-01/ --topic /velodyne_packets
   glassrs info udp://0.0.0.0:2368 --frames 50
+  glassrs info capture.pcap --calibration VLP16db.yaml
 """
 
 PERCENTILES = (1, 5, 50, 95, 99)
@@ -44,6 +45,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--sensor", default="auto", help="VLP-16, RS-16 or auto (default: auto, from the data)")
     p.add_argument("--topic", default=None, help="bag topic to read (needed only when a bag has several)")
     p.add_argument("--port", type=int, default=None, help="UDP port of the data packets inside a pcap")
+    p.add_argument(
+        "--calibration",
+        default=None,
+        metavar="FILE",
+        help="VLP-16 calibration: ROS velodyne_pointcloud YAML or VeloView XML (default: factory table)",
+    )
     p.add_argument("--frames", type=int, default=None, metavar="N", help="stop after N frames")
     p.add_argument(
         "--idle", type=float, default=None, metavar="S", help="live UDP: stop after S seconds without data"
@@ -122,6 +129,10 @@ def run(args: argparse.Namespace) -> int:
     if str(args.source).startswith("udp://"):
         kw["idle_timeout"] = args.idle
         kw["max_frames"] = args.frames
+    if args.calibration is not None:
+        from ..sensors import load_calibration
+
+        kw["calibration"] = load_calibration(args.calibration)
     it = open_source(args.source, sensor=args.sensor, topic=args.topic, port=args.port, **kw)
     show = sys.stderr.isatty() if args.progress is None else args.progress
     prog = _Progress(sys.stderr, _expected_frames(args) if show else None) if show else None
