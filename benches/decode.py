@@ -1,7 +1,8 @@
 """VLP-16 decoding: one 10 Hz rotation (75 data packets → 28,800 points), glassrs vs velodyne-decoder.
 
 Run: ``python benches/decode.py`` (after ``maturin develop --release``). Prints a Markdown table of
-median times and the ratio, both measured in the same run on the same packets.
+median and minimum times and the ratios, all measured in the same run on the same packets (on a
+busy machine the minimum is the steadier figure).
 """
 
 from __future__ import annotations
@@ -38,8 +39,10 @@ def data_packets(path: Path, n: int) -> tuple[list[bytes], list[float]]:
     return out, stamps
 
 
-def median_us(fn, number: int, repeat: int) -> float:
-    return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6)
+def times_us(fn, number: int, repeat: int) -> tuple[float, float]:
+    """Median and minimum of ``repeat`` timings of ``number`` calls, µs per call."""
+    t = np.array(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+    return float(np.median(t)), float(t.min())
 
 
 def machine() -> str:
@@ -90,29 +93,29 @@ def main() -> int:
         np.full(shape, 1, np.uint8)
 
     rows = [
-        ("velodyne-decoder `ScanDecoder.decode`", median_us(peer, args.number, args.repeat)),
-        ("glassrs `decode_scan`", median_us(glassrs_scan, args.number, args.repeat)),
+        ("velodyne-decoder `ScanDecoder.decode`", times_us(peer, args.number, args.repeat)),
+        ("glassrs `decode_scan`", times_us(glassrs_scan, args.number, args.repeat)),
         (
             "glassrs `PacketDecoder.push` per packet",
-            median_us(glassrs_stream, args.number, args.repeat),
+            times_us(glassrs_stream, args.number, args.repeat),
         ),
     ]
     rows.append(
         (
             "memory floor: allocate + fill the 7 frame arrays (numpy)",
-            median_us(floor, args.number, args.repeat),
+            times_us(floor, args.number, args.repeat),
         )
     )
-    base = rows[0][1]
+    base, base_min = rows[0][1]
     print(
         f"machine: {machine()}; {len(packets)} packets, glassrs {frame.valid_points} points "
         f"({frame.rings}×{frame.columns}), velodyne-decoder {len(cloud)} points"
     )
     print()
-    print("| decoder | median (µs) | speed-up vs velodyne-decoder |")
-    print("|---|---:|---:|")
-    for name, t in rows:
-        print(f"| {name} | {t:.1f} | {base / t:.1f}× |")
+    print("| decoder | median (µs) | min (µs) | speed-up vs velodyne-decoder (median / min) |")
+    print("|---|---:|---:|---:|")
+    for name, (t, t_min) in rows:
+        print(f"| {name} | {t:.1f} | {t_min:.1f} | {base / t:.1f}× / {base_min / t_min:.1f}× |")
     return 0
 
 

@@ -35,6 +35,19 @@ fn f32_vec(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f32>> {
     Ok(to_vec(&a.as_array()))
 }
 
+/// A 1-D float64 sequence: a list of floats is read directly (no numpy conversion), anything
+/// else through numpy.
+fn f64_vec(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    if obj.is_instance_of::<PyList>() {
+        if let Ok(v) = obj.extract::<Vec<f64>>() {
+            return Ok(v);
+        }
+    }
+    let a = array_of::<f64>(obj, name, "float64")?;
+    expect_ndim(&a, name, &[1])?;
+    Ok(to_vec(&a.as_array()))
+}
+
 /// `None`, 16 elevations (degrees, by laser id), or a dict with `elevation_deg` and optionally
 /// `azimuth_offset_deg`.
 fn calibration_of(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Calibration>> {
@@ -233,11 +246,7 @@ fn decode_scan(
     let s = sensor_of(sensor)?;
     let cal = calibration_of(calibration)?;
     let stamps: Vec<f64> = match stamps {
-        Some(o) if !o.is_none() => {
-            let a = array_of::<f64>(o, "stamps", "float64")?;
-            expect_ndim(&a, "stamps", &[1])?;
-            to_vec(&a.as_array())
-        }
+        Some(o) if !o.is_none() => f64_vec(o, "stamps")?,
         _ => Vec::new(),
     };
     let mut held = Vec::new();

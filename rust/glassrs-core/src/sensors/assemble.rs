@@ -276,7 +276,7 @@ impl Builder {
 
     /// Start a new column at `azimuth_deg` whose slots the caller writes (see
     /// [`Builder::set_filled`]); returns its index.
-    #[inline]
+    #[inline(always)]
     pub fn push_column_unfilled(&mut self, azimuth_deg: f32, t_abs: f64) -> usize {
         if self.cols == self.cap {
             self.grow();
