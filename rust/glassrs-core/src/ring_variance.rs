@@ -674,7 +674,15 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
     // foot returns a range in between): a rise or fall over two steps counts when neither step
     // alone does; the return in between then belongs to the span.
+    // ranges along the sequence, contiguous
+    let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
+    let jump_abs = cfg.jump_abs_m;
     let event = |k: usize| -> Event {
+        // every jump exceeds `jump_abs_m`: most returns are settled without the full tests
+        let (r0, r1) = (rs[k], rs[k - 1]);
+        if (r0 - r1).abs() <= jump_abs && (k < 2 || (r0 - rs[k - 2]).abs() <= jump_abs) {
+            return Event::None;
+        }
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
             Event::Rise(k)
