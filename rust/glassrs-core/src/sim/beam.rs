@@ -1,6 +1,7 @@
 //! One laser pulse through a scene: the surfaces it meets, the echoes they send back, and what
 //! the receiver makes of them (DESIGN.md §4). Shared by the spinning LiDAR and the 2-D scanner.
 
+use super::fastmath::{exp, round};
 use super::physics::{GlassPhysics, SensorModel};
 use super::raycast::{Candidates, Hit, Tracer};
 use super::rng::BeamRng;
@@ -50,7 +51,8 @@ struct Raw {
     amp: f64,
     /// range-compensated strength (ρ·cosθ·T² for a Lambertian surface) for the intensity
     strength: f64,
-    sigma: f64,
+    /// range noise σ of a specular glass return; None: the receiver's σ of the amplitude
+    sigma: Option<f64>,
     label: Label,
     pane_id: i16,
 }
@@ -59,28 +61,21 @@ struct Raw {
 /// (radians) along two directions perpendicular to it, each capped at 4σ so the beam stays in its
 /// column's candidate sector.
 fn deviate(d: [f64; 3], sigma: f64, rng: &mut BeamRng) -> [f64; 3] {
-    // an orthonormal pair perpendicular to d
-    let a = if d[2].abs() < 0.9 { [0.0, 0.0, 1.0] } else { [1.0, 0.0, 0.0] };
-    let mut u = [d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]];
-    let nu = dot(u, u).sqrt();
-    u = [u[0] / nu, u[1] / nu, u[2] / nu];
+    // an orthonormal pair (u, v) perpendicular to d: u = d × a / |d × a| (a = z, or x near the
+    // vertical), v = d × u
+    let u = if d[2].abs() < 0.9 { [d[1], -d[0], 0.0] } else { [0.0, d[2], -d[1]] };
+    let k = 1.0 / dot(u, u).sqrt();
+    let u = [u[0] * k, u[1] * k, u[2] * k];
     let v = [d[1] * u[2] - d[2] * u[1], d[2] * u[0] - d[0] * u[2], d[0] * u[1] - d[1] * u[0]];
     let e1 = (sigma * rng.normal()).clamp(-4.0 * sigma, 4.0 * sigma);
     let e2 = (sigma * rng.normal()).clamp(-4.0 * sigma, 4.0 * sigma);
-    let w = [d[0] + e1 * u[0] + e2 * v[0], d[1] + e1 * u[1] + e2 * v[1], d[2] + e1 * u[2] + e2 * v[2]];
-    let n = dot(w, w).sqrt();
-    [w[0] / n, w[1] / n, w[2] / n]
-}
-
-/// `x.round()` (half away from zero) without the libm call baseline x86-64 makes for it.
-#[inline]
-fn round(x: f64) -> f64 {
-    if x.abs() < 4.0e15 {
-        // exact: |x| + 0.5 < 2^52 keeps the integer part; NaN takes the other branch
-        ((x.abs() + 0.5) as i64 as f64).copysign(x)
-    } else {
-        x.round()
-    }
+    // d, u, v orthonormal: |d + e1·u + e2·v|² = 1 + e1² + e2²
+    let k = 1.0 / (1.0 + e1 * e1 + e2 * e2).sqrt();
+    [
+        (d[0] + e1 * u[0] + e2 * v[0]) * k,
+        (d[1] + e1 * u[1] + e2 * v[1]) * k,
+        (d[2] + e1 * u[2] + e2 * v[2]) * k,
+    ]
 }
 
 #[inline]
@@ -88,14 +83,41 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Everything needed to trace pulses in one scene.
+/// Everything needed to trace pulses in one scene, with the per-scene constants of the receiver.
 pub struct BeamContext<'a> {
     pub tracer: &'a Tracer,
     pub physics: &'a GlassPhysics,
     pub sensor: &'a SensorModel,
+    /// 1 / range quantum (0: no quantisation)
+    inv_resolution: f64,
+    /// σ₀², and the jitter σ_j² of a unit amplitude
+    noise2: f64,
+    jitter2: f64,
 }
 
-impl BeamContext<'_> {
+impl<'a> BeamContext<'a> {
+    pub fn new(tracer: &'a Tracer, physics: &'a GlassPhysics, sensor: &'a SensorModel) -> Self {
+        let res = sensor.range_resolution_m;
+        BeamContext {
+            tracer,
+            physics,
+            sensor,
+            inv_resolution: if res > 0.0 { 1.0 / res } else { 0.0 },
+            noise2: sensor.range_noise_m * sensor.range_noise_m,
+            jitter2: sensor.jitter_m * sensor.jitter_m,
+        }
+    }
+
+    /// [`SensorModel::range_sigma`], the square-root law's constants precomputed.
+    #[inline]
+    fn range_sigma(&self, a: f64) -> f64 {
+        if self.sensor.jitter_exponent == 0.5 {
+            (self.noise2 + self.jitter2 / a.max(1e-12)).sqrt()
+        } else {
+            self.sensor.range_sigma(a)
+        }
+    }
+
     /// Follow one pulse from `origin` along unit `dir` (world frame) and return its echoes.
     /// `candidates` holds the objects that can lie along the beam (distance bounds measured from
     /// `origin`, see [`Tracer::fill_candidates`]).
@@ -110,7 +132,7 @@ impl BeamContext<'_> {
         let sm = self.sensor;
         let max_t = sm.max_range_m * 1.05 + 1.0;
         let mut raws =
-            [Raw { range: 0.0, amp: 0.0, strength: 0.0, sigma: 0.0, label: Label::None, pane_id: -1 };
+            [Raw { range: 0.0, amp: 0.0, strength: 0.0, sigma: None, label: Label::None, pane_id: -1 };
                 MAX_ECHOES];
         let mut nraw = 0usize;
         let mut push = |raws: &mut [Raw; MAX_ECHOES], r: Raw| {
@@ -163,7 +185,7 @@ impl BeamContext<'_> {
                                 range: rr,
                                 amp: strength * q * q,
                                 strength,
-                                sigma: ph.glass_sigma(r, theta_deg),
+                                sigma: Some(ph.glass_sigma(r, theta_deg)),
                                 label: Label::Glass,
                                 pane_id: ob.pane_id,
                             },
@@ -177,7 +199,7 @@ impl BeamContext<'_> {
                                 range: rr,
                                 amp: a,
                                 strength: s,
-                                sigma: sm.range_sigma(a),
+                                sigma: None,
                                 label: Label::Glass,
                                 pane_id: ob.pane_id,
                             },
@@ -204,7 +226,7 @@ impl BeamContext<'_> {
                                         range: gr + bias,
                                         amp: a,
                                         strength: s,
-                                        sigma: sm.range_sigma(a),
+                                        sigma: None,
                                         label: Label::Reflection,
                                         pane_id: -1,
                                     },
@@ -212,9 +234,9 @@ impl BeamContext<'_> {
                             }
                         }
                     }
-                    let tr = ph.sheet_transmittance_cos(cos_t);
+                    let (tr, b) = ph.sheet_crossing_cos(cos_t, ob.thickness);
                     t2 *= tr * tr;
-                    bias += ph.sheet_range_bias_cos(cos_t, ob.thickness);
+                    bias += b;
                     t = r;
                     p = hit_p;
                     skip = Some(object);
@@ -227,7 +249,7 @@ impl BeamContext<'_> {
                     let mut s = ob.reflectivity * cos_t * t2;
                     if ob.material == MaterialKind::Metal && ph.metal_peak_gain > 0.0 {
                         let z = cos_t.acos().to_degrees() / ph.metal_lobe_deg;
-                        s += ph.metal_peak_gain * (-0.5 * z * z).exp() * t2;
+                        s += ph.metal_peak_gain * exp(-0.5 * z * z) * t2;
                     }
                     let q = sm.ref_range_m / r.max(1e-3);
                     let a = s * q * q;
@@ -237,7 +259,7 @@ impl BeamContext<'_> {
                             range: r + bias,
                             amp: a,
                             strength: s,
-                            sigma: sm.range_sigma(a),
+                            sigma: None,
                             label: if first_pane.is_some() { Label::BehindGlass } else { Label::Opaque },
                             pane_id: -1,
                         },
@@ -266,14 +288,17 @@ impl BeamContext<'_> {
                 j -= 1;
             }
         }
+        let speckle_mean = -0.5 * sm.speckle_sigma * sm.speckle_sigma;
         for raw in &raws[..nraw] {
-            let sp = (sm.speckle_sigma * rng.normal() - 0.5 * sm.speckle_sigma * sm.speckle_sigma).exp();
+            // log-normal, unit mean
+            let sp = exp(sm.speckle_sigma * rng.normal() + speckle_mean);
             let noise = rng.normal();
             let a = raw.amp * sp;
             if a < sm.detect_threshold {
                 continue;
             }
-            let range = raw.range + raw.sigma * noise;
+            let sigma = raw.sigma.unwrap_or_else(|| self.range_sigma(raw.amp));
+            let range = raw.range + sigma * noise;
             let inten = sm.intensity(raw.strength * sp, raw.range);
             let e = Echo { range, intensity: inten, amplitude: a, label: raw.label, pane_id: raw.pane_id };
             if ne > 0 && (range - echoes[ne - 1].range).abs() < sm.echo_merge_m {
@@ -298,8 +323,8 @@ impl BeamContext<'_> {
         for j in 0..ne {
             let mut e = echoes[j];
             if e.range >= sm.min_range_m && e.range <= sm.max_range_m {
-                if sm.range_resolution_m > 0.0 {
-                    e.range = round(e.range / sm.range_resolution_m) * sm.range_resolution_m;
+                if self.inv_resolution > 0.0 {
+                    e.range = round(e.range * self.inv_resolution) * sm.range_resolution_m;
                 }
                 e.intensity = round(e.intensity);
                 echoes[nk] = e;

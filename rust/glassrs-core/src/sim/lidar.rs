@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use super::beam::{BeamContext, BeamResult, Echo};
 use super::physics::{GlassPhysics, SensorModel};
 use super::raycast::{Candidates, Span, Tracer};
-use super::rng::BeamRng;
+use super::rng::FrameStreams;
 use super::scene::Scene;
 use crate::error::{Error, Result};
 use crate::frame::{return_type, Frame, Pose};
@@ -339,7 +339,7 @@ pub fn simulate_frame(
     // nearest first, so each ray cast stops at the first object beyond its best hit
     let dmin = tracer.min_distances(origin);
     let az_sc: Vec<(f64, f64)> = az_col.iter().map(|a| a.to_radians().sin_cos()).collect();
-    let ctx = BeamContext { tracer, physics, sensor: &model.sensor };
+    let ctx = BeamContext::new(tracer, physics, &model.sensor);
     let dual = model.return_mode == ReturnMode::Dual;
     let layers = if dual { 2 } else { 1 };
     let mut frame = Frame::new(rings, cols, layers)?;
@@ -376,6 +376,7 @@ pub fn simulate_frame(
         dir: [0.0; 3],
     };
     let mut cells = vec![blank; n];
+    let streams = FrameStreams::new(seed, frame_index);
     cells.par_chunks_mut(rings * CHUNK_COLS).enumerate().for_each(|(chunk, out)| {
         let mut ids = Vec::with_capacity(spans.len());
         let mut cands = Candidates::default();
@@ -393,7 +394,7 @@ pub fn simulate_frame(
                     // sin/cos of (column azimuth + laser offset) by the addition formulas
                     let (s, co) = (sa * cd + ca * sd, ca * cd - sa * sd);
                     let ds = [ce * co, ce * s, se];
-                    let mut rng = BeamRng::new(seed, frame_index, (ring * cols + c) as u64);
+                    let mut rng = streams.beam((ring * cols + c) as u64);
                     *cell = Cell::of(&ctx.trace(origin, rot(ds), &cands, &mut rng), mode, ds);
                 }
             }

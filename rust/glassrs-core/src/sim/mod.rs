@@ -13,6 +13,7 @@
 
 pub mod beam;
 pub mod depth;
+mod fastmath;
 pub mod file;
 pub mod lidar;
 pub mod physics;

@@ -130,21 +130,35 @@ impl GlassPhysics {
     /// [`GlassPhysics::sheet_transmittance`] from the cosine of the incidence angle.
     #[inline]
     pub fn sheet_transmittance_cos(&self, cos_theta: f64) -> f64 {
-        let r = self.face_reflectance_cos(cos_theta);
-        (1.0 - r) * (1.0 - r) * self.internal_transmittance
+        self.sheet_crossing_cos(cos_theta, 0.0).0
     }
 
-    /// [`GlassPhysics::sheet_range_bias`] from the cosine of the incidence angle, without
-    /// trigonometric calls: cos(θi − θt) = cos θi·cos θt + sin θi·sin θt.
+    /// [`GlassPhysics::sheet_range_bias`] from the cosine of the incidence angle.
     #[inline]
     pub fn sheet_range_bias_cos(&self, cos_theta: f64, thickness: f64) -> f64 {
+        self.sheet_crossing_cos(cos_theta, thickness).1
+    }
+
+    /// One crossing of a sheet of `thickness` at incidence cos θ: its transmittance
+    /// ([`GlassPhysics::sheet_transmittance`]) and range bias ([`GlassPhysics::sheet_range_bias`]),
+    /// sharing the refraction angle and without trigonometric calls (cos(θi − θt) =
+    /// cos θi·cos θt + sin θi·sin θt; the two Fresnel fractions over one common denominator).
+    #[inline]
+    pub fn sheet_crossing_cos(&self, cos_theta: f64, thickness: f64) -> (f64, f64) {
         let n = self.refractive_index;
         let ci = cos_theta.clamp(0.0, 1.0);
         let si = (1.0 - ci * ci).sqrt();
         let st = si / n;
         let ct = (1.0 - st * st).max(0.0).sqrt();
+        // r_s = (a/b)², r_p = (c/d)²
+        let (a, b) = (ci - n * ct, ci + n * ct);
+        let (c, d) = (ct - n * ci, ct + n * ci);
+        let (ab, cd) = (a * d, c * b);
+        let bd = b * d;
+        let r = 0.5 * (ab * ab + cd * cd) / (bd * bd);
+        let t = (1.0 - r) * (1.0 - r) * self.internal_transmittance;
         let l = thickness / ct;
-        n * l - l * (ci * ct + si * st)
+        (t, n * l - l * (ci * ct + si * st))
     }
 
     /// One-way power transmittance of one sheet at incidence `theta` (two faces, internal loss).
@@ -368,6 +382,9 @@ mod tests {
             assert!((p.face_reflectance_cos(c) - p.face_reflectance(th)).abs() < 1e-12);
             assert!((p.sheet_transmittance_cos(c) - p.sheet_transmittance(th)).abs() < 1e-12);
             assert!((p.sheet_range_bias_cos(c, 0.006) - p.sheet_range_bias(th, 0.006)).abs() < 1e-12);
+            let (t, b) = p.sheet_crossing_cos(c, 0.006);
+            assert!((t - p.sheet_transmittance(th)).abs() < 1e-12);
+            assert!((b - p.sheet_range_bias(th, 0.006)).abs() < 1e-12);
         }
     }
 

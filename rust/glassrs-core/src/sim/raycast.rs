@@ -358,13 +358,18 @@ impl Tracer {
                 break;
             }
             let (boxes, cylinders) = g.slab(o, d, inv_z, skip);
-            for (l, &t) in boxes.iter().enumerate() {
-                if t <= best {
-                    best = t;
-                    hit = Some((g.id[l] as usize, None));
+            // the nearest box of the group by a tree of vector minima, then its lane (the last
+            // of equal ones): one branch per group instead of one per lane
+            let m = min_lane(boxes);
+            if m <= best {
+                best = m;
+                let mut l = LANES - 1;
+                while boxes[l] != m {
+                    l -= 1;
                 }
+                hit = Some((g.id[l] as usize, None));
             }
-            if !g.any_cylinder {
+            if !g.any_cylinder || min_lane(cylinders) > best {
                 continue;
             }
             for (l, &t) in cylinders.iter().enumerate() {
@@ -389,12 +394,24 @@ impl Tracer {
             Some(n) => n,
             None => self.objects[i].face_normal(o, d, best),
         };
-        let mut nn = [n[0] as f64, n[1] as f64, n[2] as f64];
-        if nn[0] * dir[0] + nn[1] * dir[1] + nn[2] * dir[2] > 0.0 {
-            nn = [-nn[0], -nn[1], -nn[2]];
-        }
-        Some(Hit { object: i, t: best as f64, normal: nn })
+        let nn = [n[0] as f64, n[1] as f64, n[2] as f64];
+        let s = if nn[0] * dir[0] + nn[1] * dir[1] + nn[2] * dir[2] > 0.0 { -1.0 } else { 1.0 };
+        Some(Hit { object: i, t: best as f64, normal: [s * nn[0], s * nn[1], s * nn[2]] })
     }
+}
+
+/// The smallest of `v` (no NaN among them), pairwise so that it runs on vector lanes.
+#[inline(always)]
+fn min_lane(v: [f32; LANES]) -> f32 {
+    let mut w = v;
+    let mut n = LANES / 2;
+    while n > 0 {
+        for l in 0..n {
+            w[l] = if w[l + n] < w[l] { w[l + n] } else { w[l] };
+        }
+        n /= 2;
+    }
+    w[0]
 }
 
 impl RtObject {
@@ -405,14 +422,12 @@ impl RtObject {
         let (co, sn) = (self.cs[0], self.cs[1]);
         let p = [o[0] + t * d[0] - self.center[0], o[1] + t * d[1] - self.center[1]];
         let lp = [co * p[0] + sn * p[1], -sn * p[0] + co * p[1], o[2] + t * d[2] - self.center[2]];
-        let mut k = 0;
-        for j in 1..3 {
-            if lp[j].abs() - self.half[j] > lp[k].abs() - self.half[k] {
-                k = j;
-            }
-        }
-        let mut n = [0.0f32; 3];
-        n[k] = lp[k].signum();
+        let e = [0, 1, 2].map(|k| lp[k].abs() - self.half[k]);
+        // the axis of the largest e, the first on a tie; selected without branches (`&`)
+        let x = (e[1] <= e[0]) & (e[2] <= e[0]);
+        let y = !x & (e[2] <= e[1]);
+        let z = !x & !y;
+        let n = [(x, lp[0]), (y, lp[1]), (z, lp[2])].map(|(a, v)| if a { v.signum() } else { 0.0 });
         // local → world: rotate by +yaw
         [co * n[0] - sn * n[1], sn * n[0] + co * n[1], n[2]]
     }

@@ -17,13 +17,31 @@ pub struct BeamRng {
     zig: &'static Ziggurat,
 }
 
+/// The streams of one frame: the key of (seed, frame) hashed once for all its beams.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameStreams {
+    key: u64,
+    zig: &'static Ziggurat,
+}
+
+impl FrameStreams {
+    pub fn new(seed: u64, frame: u64) -> FrameStreams {
+        let k = mix64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        let k = mix64(k ^ frame.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        FrameStreams { key: k, zig: ziggurat() }
+    }
+
+    /// The stream of beam `beam`: the same as [`BeamRng::new`] with this seed and frame.
+    #[inline]
+    pub fn beam(&self, beam: u64) -> BeamRng {
+        BeamRng { state: mix64(self.key ^ beam.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7)), zig: self.zig }
+    }
+}
+
 impl BeamRng {
     /// The stream of beam `beam` of frame `frame` of a simulation seeded with `seed`.
     pub fn new(seed: u64, frame: u64, beam: u64) -> BeamRng {
-        let k = mix64(seed ^ 0x9E37_79B9_7F4A_7C15);
-        let k = mix64(k ^ frame.wrapping_mul(0xD1B5_4A32_D192_ED03));
-        let k = mix64(k ^ beam.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7));
-        BeamRng { state: k, zig: ziggurat() }
+        FrameStreams::new(seed, frame).beam(beam)
     }
 
     /// Next 64 random bits.
@@ -150,6 +168,7 @@ mod tests {
         let c = BeamRng::new(8, 0, 0).next_u64();
         assert!(a != b && b != c && a != c);
         assert_eq!(BeamRng::new(7, 3, 5).next_u64(), BeamRng::new(7, 3, 5).next_u64());
+        assert_eq!(FrameStreams::new(7, 3).beam(5).next_u64(), BeamRng::new(7, 3, 5).next_u64());
     }
 
     /// The strips computed from R and V close the ziggurat: the top strip has area V too.

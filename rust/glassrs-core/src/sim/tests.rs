@@ -66,7 +66,7 @@ impl Rig {
         Rig { tracer, physics, sensor }
     }
     fn shoot(&self, d: [f64; 3], beam: u64) -> BeamResult {
-        let ctx = BeamContext { tracer: &self.tracer, physics: &self.physics, sensor: &self.sensor };
+        let ctx = BeamContext::new(&self.tracer, &self.physics, &self.sensor);
         ctx.trace([0.0; 3], d, self.tracer.all(), &mut BeamRng::new(99, 0, beam))
     }
 }
