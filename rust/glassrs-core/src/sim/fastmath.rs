@@ -12,7 +12,7 @@ const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 /// 2^k written into the exponent bits.
 #[inline]
 pub fn exp(x: f64) -> f64 {
-    if !(x.abs() < 700.0) {
+    if x.is_nan() || x.abs() >= 700.0 {
         return x.exp();
     }
     let k = (x * std::f64::consts::LOG2_E + ROUND_MAGIC) - ROUND_MAGIC;
