@@ -63,6 +63,14 @@ fn bench(c: &mut Criterion) {
         }
         eprintln!("new: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
     }
+    if let Some(n) = std::env::var("GLASSRS_BENCH_CALLS").ok().and_then(|v| v.parse::<usize>().ok()) {
+        // a fixed number of decodes and nothing else, for instruction counts (callgrind): the
+        // difference of two counts is the steady cost per rotation
+        for _ in 0..n {
+            black_box(decode_scan(Sensor::Vlp16, None, &slices, &stamps).unwrap());
+        }
+        return;
+    }
     if std::env::var("GLASSRS_BENCH_MIN").is_ok() {
         // minimum and median of single decodes: the minimum is the steadiest figure on a busy machine
         let mut t: Vec<f64> = (0..3000)

@@ -531,22 +531,7 @@ impl PacketDecoder {
     pub fn push_into(&mut self, payload: &[u8], capture_time: f64, out: &mut Vec<Frame>) -> Result<()> {
         match self.sensor {
             Sensor::Vlp16 => {
-                if payload.len() != velodyne::PACKET_LEN {
-                    self.stats.wrong_size += 1;
-                    return Err(Error::format(format!(
-                        "VLP-16 data packet: expected {} bytes, got {}",
-                        velodyne::PACKET_LEN,
-                        payload.len()
-                    )));
-                }
-                let head = match velodyne::check(payload) {
-                    Ok(h) => h,
-                    Err(e) => {
-                        self.stats.bad_packets += 1;
-                        return Err(e);
-                    }
-                };
-                let t = self.clock.velodyne(head.toh_us, capture_time);
+                let (head, t) = self.vlp16_head(payload, capture_time)?;
                 velodyne::decode(payload, &head, t, self, out);
             }
             Sensor::Rs16 => {
@@ -583,6 +568,27 @@ impl PacketDecoder {
         }
         self.stats.packets += 1;
         Ok(())
+    }
+
+    /// Check a VLP-16 payload (counting a bad one) and place its time: the header and the
+    /// absolute time of its first firing.
+    fn vlp16_head(&mut self, payload: &[u8], capture_time: f64) -> Result<(velodyne::Header, f64)> {
+        if payload.len() != velodyne::PACKET_LEN {
+            self.stats.wrong_size += 1;
+            return Err(Error::format(format!(
+                "VLP-16 data packet: expected {} bytes, got {}",
+                velodyne::PACKET_LEN,
+                payload.len()
+            )));
+        }
+        let head = match velodyne::check(payload) {
+            Ok(h) => h,
+            Err(e) => {
+                self.stats.bad_packets += 1;
+                return Err(e);
+            }
+        };
+        Ok((head, self.clock.velodyne(head.toh_us, capture_time)))
     }
 
     /// [`PacketDecoder::push_into`] returning the completed frames.
@@ -689,9 +695,26 @@ pub fn decode_scan(
     dec.col_hint = (packets.len() * 24).max(16);
     dec.split = false;
     let mut frames = Vec::new();
-    for (i, p) in packets.iter().enumerate() {
-        let t = stamps.get(i).copied().unwrap_or(f64::NAN);
-        dec.push_into(p, t, &mut frames).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+    let single: Option<Vec<&[u8; velodyne::PACKET_LEN]>> = match sensor {
+        Sensor::Vlp16 => packets.iter().map(|p| velodyne::single_return(p)).collect(),
+        Sensor::Rs16 => None,
+    };
+    if let Some(single) = single {
+        // every packet single return: the columns of all packets are pushed first, then each
+        // ring's row is written in one sweep (no frame cut: one return layer, no split)
+        let mut runs = Vec::with_capacity(single.len());
+        for (i, p) in single.iter().enumerate() {
+            let t = stamps.get(i).copied().unwrap_or(f64::NAN);
+            let (head, t) = dec.vlp16_head(*p, t).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+            runs.push(velodyne::plan_single(p, &head, t, &mut dec, &mut frames));
+            dec.stats.packets += 1;
+        }
+        velodyne::write_scan(&single, &runs, &mut dec);
+    } else {
+        for (i, p) in packets.iter().enumerate() {
+            let t = stamps.get(i).copied().unwrap_or(f64::NAN);
+            dec.push_into(p, t, &mut frames).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+        }
     }
     if let Some(f) = dec.builder.take(&dec.tables.ring_elevation_deg, false) {
         frames.push(f);

@@ -78,9 +78,25 @@ pub fn check(p: &[u8]) -> Result<Header> {
     Ok(Header { mode, toh_us, product: p[1205] })
 }
 
+/// The payload as a packet array when it has the data-packet size and a single-return mode byte
+/// (the rest is checked by [`check`]).
+pub(crate) fn single_return(p: &[u8]) -> Option<&[u8; PACKET_LEN]> {
+    let p = <&[u8; PACKET_LEN]>::try_from(p).ok()?;
+    matches!(p[1204], MODE_STRONGEST | MODE_LAST).then_some(p)
+}
+
 #[inline(always)]
 fn azimuth(p: &[u8], block: usize) -> i32 {
     le16(p, block * BLOCK_LEN + 2) as i32
+}
+
+/// The 4 bytes of `p` at `o` as a little-endian u32 (0 past the end, which callers never reach).
+#[inline(always)]
+fn le32(p: &[u8; PACKET_LEN], o: usize) -> u32 {
+    match p.get(o..).and_then(<[u8]>::first_chunk::<4>) {
+        Some(w) => u32::from_le_bytes(*w),
+        None => 0,
+    }
 }
 
 #[inline(always)]
@@ -138,10 +154,11 @@ impl RingTiming {
 
 /// Per column of a packet: the block's azimuth cos/sin and step (radians) and the time of the
 /// block start from the frame start. Columns `lo..hi` go into the frame from builder column `col0`.
-struct Run {
+pub(crate) struct Run {
     lo: usize,
     hi: usize,
     col0: usize,
+    rtype: u8,
     ca: [f32; 24],
     sa: [f32; 24],
     drad: [f32; 24],
@@ -151,24 +168,37 @@ struct Run {
 /// Decode a checked packet whose first firing happened at `t_packet` (absolute seconds).
 pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
     match <&[u8; PACKET_LEN]>::try_from(p) {
-        Ok(p) if head.mode != ReturnMode::Dual => decode_single(p, head, t_packet, dec, out),
+        Ok(p) if head.mode != ReturnMode::Dual => {
+            let run = plan_single(p, head, t_packet, dec, out);
+            write_run(p, &run, dec);
+        }
         _ => decode_any(p, head, t_packet, dec, out),
     }
 }
 
-/// Single return, the hot path: the blocks' columns are pushed first, then each ring's row of the
-/// packet is computed as one vector over its columns and written straight into the frame.
-fn decode_single(
+/// Single return, the hot path, first half: the blocks' columns are pushed and the run of the
+/// packet's columns is returned; [`write_run`] then computes each ring's row of the packet as one
+/// vector over its columns, written straight into the frame. Columns before a frame cut are
+/// written here.
+pub(crate) fn plan_single(
     p: &[u8; PACKET_LEN],
     head: &Header,
     t_packet: f64,
     dec: &mut PacketDecoder,
     out: &mut Vec<Frame>,
-) {
+) -> Run {
     let trig = trig_table();
     let rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
-    let mut run =
-        Run { lo: 0, hi: 0, col0: 0, ca: [0.0; 24], sa: [0.0; 24], drad: [0.0; 24], t_rel: [0.0; 24] };
+    let mut run = Run {
+        lo: 0,
+        hi: 0,
+        col0: 0,
+        rtype,
+        ca: [0.0; 24],
+        sa: [0.0; 24],
+        drad: [0.0; 24],
+        t_rel: [0.0; 24],
+    };
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
         let measured = if b + 1 < BLOCKS {
@@ -184,7 +214,7 @@ fn decode_single(
             dec.last_delta()
         };
         if dec.would_cut(az as u16, 1) {
-            write_run(p, &run, rtype, dec);
+            write_run(p, &run, dec);
             run.lo = 2 * b;
         }
         dec.begin_block(az as u16, 1, out);
@@ -206,74 +236,107 @@ fn decode_single(
             run.t_rel[j] = (t_block - builder.t0) as f32;
         }
     }
-    write_run(p, &run, rtype, dec);
+    run
 }
 
 /// Write the points of the run's columns into the frame, ring by ring.
-fn write_run(p: &[u8; PACKET_LEN], run: &Run, rtype: u8, dec: &mut PacketDecoder) {
+fn write_run(p: &[u8; PACKET_LEN], run: &Run, dec: &mut PacketDecoder) {
+    write_scan(&[p], std::slice::from_ref(run), dec)
+}
+
+/// Write the points of runs planned one after the other (`runs[i]` of `packets[i]`, nothing
+/// pushed in between) into the frame. When the runs fill consecutive whole packets (a scan), each
+/// ring's row is written in one sweep over all packets: one output stream per array at a time.
+pub(crate) fn write_scan(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { write_run_avx2(p, run, rtype, dec) };
+        return unsafe { write_scan_avx2(packets, runs, dec) };
     }
-    write_run_any(p, run, rtype, dec)
+    write_scan_any(packets, runs, dec)
 }
 
-/// [`write_run_any`] compiled for AVX2 (8 lanes): the same operations, so the same values.
+/// [`write_scan_any`] compiled for AVX2 (8 lanes): the same operations, so the same values.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn write_run_avx2(p: &[u8; PACKET_LEN], run: &Run, rtype: u8, dec: &mut PacketDecoder) {
-    write_run_any(p, run, rtype, dec)
+fn write_scan_avx2(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
+    write_scan_any(packets, runs, dec)
+}
+
+/// Distance and reflectivity words of laser `k` over the packet's 24 columns (column j is firing
+/// j % 2 of block j / 2): one 4-byte load per point (distance in bytes 0-1, reflectivity in byte
+/// 2, the top byte belongs to the next return and is ignored). The last word read ends at byte
+/// 1200 of the 1206.
+#[inline(always)]
+fn laser_words(p: &[u8; PACKET_LEN], k: usize) -> [u32; 24] {
+    let mut words = [0u32; 24];
+    for b in 0..BLOCKS {
+        let o = b * BLOCK_LEN + 4 + 3 * k;
+        words[2 * b] = le32(p, o);
+        words[2 * b + 1] = le32(p, o + 48);
+    }
+    words
+}
+
+/// One ring (laser `k`) of one packet.
+#[inline(always)]
+fn ring_packet(
+    run: &Run,
+    ring: &RingConsts<'_>,
+    p: &[u8; PACKET_LEN],
+    k: usize,
+    offsets: bool,
+    out: &mut LanesMut<'_>,
+) {
+    let words = laser_words(p, k);
+    if offsets {
+        ring_kernel::<true>(run, ring, &words, out);
+    } else {
+        ring_kernel::<false>(run, ring, &words, out);
+    }
 }
 
 #[inline(always)]
-fn write_run_any(p: &[u8; PACKET_LEN], run: &Run, rtype: u8, dec: &mut PacketDecoder) {
-    let (lo, hi) = (run.lo.min(24), run.hi.min(24));
-    if lo >= hi {
-        return;
-    }
-    let n = hi - lo;
+fn write_scan_any(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
     let (tables, builder, timing) = dec.vlp16_parts();
-    if builder.returns != 1 {
+    if builder.returns != 1 || runs.is_empty() || packets.len() != runs.len() {
         return;
     }
+    let col0 = runs[0].col0;
+    let whole = runs.iter().enumerate().all(|(i, r)| r.lo == 0 && r.hi == 24 && r.col0 == col0 + 24 * i);
     let mut scratch = Lanes::new();
     for r in 0..16 {
-        let Some(row) = builder.row(r, run.col0, n) else { return };
         let k = timing.laser[r] % 16;
-        let mut dist = [0u16; 24];
-        let mut refl = [0u8; 24];
-        for (b, block) in p.chunks_exact(BLOCK_LEN).take(BLOCKS).enumerate() {
-            for f in 0..2 {
-                let o = 4 + 48 * f + 3 * k;
-                dist[2 * b + f] = u16::from_le_bytes([block[o], block[o + 1]]);
-                refl[2 * b + f] = block[o + 2];
-            }
-        }
         let ring = RingConsts {
             frac: &timing.frac[r],
             secs: &timing.secs[r],
             off: (tables.off_cos_r[r], tables.off_sin_r[r]),
             el: (tables.cos_el_r[r], tables.sin_el_r[r]),
-            rtype,
         };
-        // the common case (a whole packet in one frame) writes straight into the frame
-        let (partial, mut out) = match LanesMut::of(row) {
-            Ok(out) => (None, out),
-            Err(row) => (Some(row), scratch.as_mut()),
-        };
-        if tables.has_offsets {
-            ring_kernel::<true>(run, &ring, &dist, &refl, &mut out);
+        if whole {
+            // the common case: whole packets, written straight into the frame's row
+            let Some(row) = builder.row(r, col0, 24 * runs.len()) else { return };
+            for ((run, p), mut out) in runs.iter().zip(packets).zip(LanesMut::chunks(row)) {
+                ring_packet(run, &ring, p, k, tables.has_offsets, &mut out);
+            }
         } else {
-            ring_kernel::<false>(run, &ring, &dist, &refl, &mut out);
-        }
-        if let Some(row) = partial {
-            scratch.copy_to(row, lo, hi);
+            for (run, p) in runs.iter().zip(packets) {
+                let (lo, hi) = (run.lo.min(24), run.hi.min(24));
+                if lo >= hi {
+                    continue;
+                }
+                let Some(row) = builder.row(r, run.col0, hi - lo) else { return };
+                ring_packet(run, &ring, p, k, tables.has_offsets, &mut scratch.as_mut());
+                scratch.copy_to(row, lo, hi);
+            }
         }
     }
-    // SAFETY: every ring's row of columns col0..col0 + n was written above (single return:
-    // layer 0 is the only layer).
-    unsafe { builder.set_filled(run.col0, run.col0 + n) };
+    for run in runs {
+        let n = run.hi.min(24).saturating_sub(run.lo.min(24));
+        // SAFETY: every ring's row of columns col0..col0 + n of each run was written above
+        // (single return: layer 0 is the only layer).
+        unsafe { builder.set_filled(run.col0, run.col0 + n) };
+    }
 }
 
 /// The constants of one ring: laser timing over the packet's columns, azimuth offset and
@@ -283,7 +346,6 @@ struct RingConsts<'a> {
     secs: &'a [f32; 24],
     off: (f32, f32),
     el: (f32, f32),
-    rtype: u8,
 }
 
 /// One ring of a packet's 24 columns, for each per-point array (values to be written once).
@@ -338,26 +400,28 @@ impl Lanes {
 }
 
 impl<'a> LanesMut<'a> {
-    /// The row as 24-column arrays, or the row back when it is shorter.
-    fn of(row: Row<'a>) -> std::result::Result<LanesMut<'a>, Row<'a>> {
-        if row.range.len() != 24 {
-            return Err(row);
-        }
+    /// The row as consecutive 24-column arrays (a shorter tail is left out).
+    fn chunks(row: Row<'a>) -> impl Iterator<Item = LanesMut<'a>> {
         let Row { range, intensity, x, y, z, time, rtype } = row;
-        match (
-            range.try_into(),
-            intensity.try_into(),
-            x.try_into(),
-            y.try_into(),
-            z.try_into(),
-            time.try_into(),
-            rtype.try_into(),
-        ) {
-            (Ok(range), Ok(intensity), Ok(x), Ok(y), Ok(z), Ok(time), Ok(rtype)) => {
-                Ok(LanesMut { range, intensity, x, y, z, time, rtype })
-            }
-            _ => unreachable!("the builder's row slices have one length"),
-        }
+        range
+            .chunks_exact_mut(24)
+            .zip(intensity.chunks_exact_mut(24))
+            .zip(x.chunks_exact_mut(24))
+            .zip(y.chunks_exact_mut(24))
+            .zip(z.chunks_exact_mut(24))
+            .zip(time.chunks_exact_mut(24))
+            .zip(rtype.chunks_exact_mut(24))
+            .filter_map(|((((((range, intensity), x), y), z), time), rtype)| {
+                Some(LanesMut {
+                    range: range.try_into().ok()?,
+                    intensity: intensity.try_into().ok()?,
+                    x: x.try_into().ok()?,
+                    y: y.try_into().ok()?,
+                    z: z.try_into().ok()?,
+                    time: time.try_into().ok()?,
+                    rtype: rtype.try_into().ok()?,
+                })
+            })
     }
 }
 
@@ -369,14 +433,14 @@ impl<'a> LanesMut<'a> {
 fn ring_kernel<const OFFSETS: bool>(
     run: &Run,
     ring: &RingConsts<'_>,
-    dist: &[u16; 24],
-    refl: &[u8; 24],
+    words: &[u32; 24],
     out: &mut LanesMut<'_>,
 ) {
     let (oc, os) = ring.off;
     let (ce, se) = ring.el;
     let mut c = [0f32; 24];
     let mut s = [0f32; 24];
+    let mut dist = [0u32; 24];
     let mut range = [0f32; 24];
     for j in 0..24 {
         let (cd, sd) = small_cos_sin(run.drad[j] * ring.frac[j]);
@@ -385,7 +449,8 @@ fn ring_kernel<const OFFSETS: bool>(
         (c[j], s[j]) = if OFFSETS { (c1 * oc + s1 * os, s1 * oc - c1 * os) } else { (c1, s1) };
     }
     for j in 0..24 {
-        range[j] = if dist[j] != 0 { dist[j] as f32 * DISTANCE_UNIT_M } else { f32::NAN };
+        dist[j] = words[j] & 0xFFFF;
+        range[j] = if dist[j] != 0 { dist[j] as i32 as f32 * DISTANCE_UNIT_M } else { f32::NAN };
     }
     for j in 0..24 {
         let xy = range[j] * ce;
@@ -395,11 +460,12 @@ fn ring_kernel<const OFFSETS: bool>(
         out.z[j] = Slot::new(range[j] * se);
     }
     for j in 0..24 {
-        out.intensity[j] = Slot::new(if dist[j] != 0 { refl[j] as f32 } else { 0.0 });
+        let refl = ((words[j] >> 16) & 0xFF) as i32 as f32;
+        out.intensity[j] = Slot::new(if dist[j] != 0 { refl } else { 0.0 });
         out.time[j] = Slot::new(run.t_rel[j] + ring.secs[j]);
     }
     for j in 0..24 {
-        out.rtype[j] = Slot::new(if dist[j] != 0 { ring.rtype } else { 0 });
+        out.rtype[j] = Slot::new(if dist[j] != 0 { run.rtype } else { 0 });
     }
 }
 
