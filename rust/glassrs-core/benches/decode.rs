@@ -62,6 +62,23 @@ fn bench(c: &mut Criterion) {
             black_box(PacketDecoder::new(Sensor::Vlp16, None).unwrap());
         }
         eprintln!("new: {:.1} µs", t.elapsed().as_secs_f64() / 200.0 * 1e6);
+        // the memory floor: a frame of the same shape allocated and filled
+        let mut m = (0..2000)
+            .map(|_| {
+                let s = std::time::Instant::now();
+                black_box(Frame::new(16, 1800, 1).unwrap());
+                s.elapsed().as_secs_f64() * 1e6
+            })
+            .fold(f64::INFINITY, f64::min);
+        eprintln!("Frame::new(16, 1800, 1): min {m:.1} µs");
+        m = (0..2000)
+            .map(|_| {
+                let s = std::time::Instant::now();
+                black_box(decode_scan(Sensor::Vlp16, None, &slices[..1], &stamps[..1]).unwrap());
+                s.elapsed().as_secs_f64() * 1e6
+            })
+            .fold(f64::INFINITY, f64::min);
+        eprintln!("decode_scan of 1 packet: min {m:.1} µs");
     }
     if let Some(n) = std::env::var("GLASSRS_BENCH_CALLS").ok().and_then(|v| v.parse::<usize>().ok()) {
         // a fixed number of decodes and nothing else, for instruction counts (callgrind): the

@@ -90,15 +90,6 @@ fn azimuth(p: &[u8], block: usize) -> i32 {
     le16(p, block * BLOCK_LEN + 2) as i32
 }
 
-/// The 4 bytes of `p` at `o` as a little-endian u32 (0 past the end, which callers never reach).
-#[inline(always)]
-fn le32(p: &[u8; PACKET_LEN], o: usize) -> u32 {
-    match p.get(o..).and_then(<[u8]>::first_chunk::<4>) {
-        Some(w) => u32::from_le_bytes(*w),
-        None => 0,
-    }
-}
-
 #[inline(always)]
 fn step(a: i32, b: i32) -> i32 {
     (b - a).rem_euclid(36000)
@@ -189,16 +180,8 @@ pub(crate) fn plan_single(
 ) -> Run {
     let trig = trig_table();
     let rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
-    let mut run = Run {
-        lo: 0,
-        hi: 0,
-        col0: 0,
-        rtype,
-        ca: [0.0; 24],
-        sa: [0.0; 24],
-        drad: [0.0; 24],
-        t_rel: [0.0; 24],
-    };
+    let mut run =
+        Run { lo: 0, hi: 0, col0: 0, rtype, ca: [0.0; 24], sa: [0.0; 24], drad: [0.0; 24], t_rel: [0.0; 24] };
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
         let measured = if b + 1 < BLOCKS {
@@ -253,34 +236,84 @@ pub(crate) fn write_scan(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut 
         // SAFETY: the CPU has AVX2 (checked just above).
         return unsafe { write_scan_avx2(packets, runs, dec) };
     }
-    write_scan_any(packets, runs, dec)
+    write_scan_any::<false>(packets, runs, dec)
 }
 
-/// [`write_scan_any`] compiled for AVX2 (8 lanes): the same operations, so the same values.
+/// [`write_scan_any`] compiled for AVX2 (8 lanes) and reading the lasers' words with its gathers:
+/// the same operations, so the same values.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn write_scan_avx2(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
-    write_scan_any(packets, runs, dec)
+    write_scan_any::<true>(packets, runs, dec)
 }
 
-/// Distance and reflectivity words of laser `k` over the packet's 24 columns (column j is firing
-/// j % 2 of block j / 2): one 4-byte load per point (distance in bytes 0-1, reflectivity in byte
-/// 2, the top byte belongs to the next return and is ignored). The last word read ends at byte
-/// 1200 of the 1206.
+/// Bytes from laser 0's first distance byte of block 0 to the end of laser 0's last 4-byte word
+/// of block 11, firing 1 (the span [`laser_words`] reads, shifted by 3 bytes per laser).
+const LASER_SPAN: usize = (BLOCKS - 1) * BLOCK_LEN + 4 + 48 + 4;
+
+/// Distance and reflectivity words of laser `k` (< 16) over the packet's 24 columns (column j
+/// is firing j % 2 of block j / 2): one 4-byte load per point (distance in bytes 0-1,
+/// reflectivity in byte 2; the top byte belongs to the next laser and is ignored). Laser 15's
+/// span ends at byte 1201 of the 1206, so it is always inside the packet.
 #[inline(always)]
 fn laser_words(p: &[u8; PACKET_LEN], k: usize) -> [u32; 24] {
     let mut words = [0u32; 24];
+    let Some(q) = laser_span(p, k) else { return words };
     for b in 0..BLOCKS {
-        let o = b * BLOCK_LEN + 4 + 3 * k;
-        words[2 * b] = le32(p, o);
-        words[2 * b + 1] = le32(p, o + 48);
+        for f in 0..2 {
+            let o = b * BLOCK_LEN + 48 * f;
+            words[2 * b + f] = u32::from_le_bytes([q[o + 4], q[o + 5], q[o + 6], q[o + 7]]);
+        }
     }
     words
 }
 
-/// One ring (laser `k`) of one packet.
+/// The bytes [`laser_words`] reads for laser `k` (None for k ≥ 16, which callers never pass).
 #[inline(always)]
-fn ring_packet(
+fn laser_span(p: &[u8; PACKET_LEN], k: usize) -> Option<&[u8; LASER_SPAN]> {
+    p.get(3 * k..).and_then(<[u8]>::first_chunk::<LASER_SPAN>)
+}
+
+/// [`laser_words`] with three 8-lane AVX2 gathers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn laser_words_avx2(p: &[u8; PACKET_LEN], k: usize) -> [u32; 24] {
+    use std::arch::x86_64::{__m256i, _mm256_i32gather_epi32, _mm256_setr_epi32};
+    let mut words = [0u32; 24];
+    let Some(q) = laser_span(p, k) else { return words };
+    let base = q.as_ptr() as *const i32;
+    let lanes = |j0: i32| -> __m256i {
+        // byte offsets of columns j0..j0 + 8 (block j / 2, firing j % 2) from the span start
+        let o = |j: i32| (j / 2) * BLOCK_LEN as i32 + 48 * (j % 2) + 4;
+        let idx = _mm256_setr_epi32(
+            o(j0),
+            o(j0 + 1),
+            o(j0 + 2),
+            o(j0 + 3),
+            o(j0 + 4),
+            o(j0 + 5),
+            o(j0 + 6),
+            o(j0 + 7),
+        );
+        // SAFETY: every offset is at most 11 * 100 + 48 + 4 and reads 4 bytes, so each read
+        // ends within the LASER_SPAN bytes of `q` (unaligned reads are allowed by the gather).
+        unsafe { _mm256_i32gather_epi32::<1>(base, idx) }
+    };
+    let g: [[u32; 8]; 3] = [lanes(0), lanes(8), lanes(16)].map(|v| {
+        // SAFETY: __m256i and [u32; 8] have the same size, and every bit pattern is valid in both.
+        unsafe { std::mem::transmute::<__m256i, [u32; 8]>(v) }
+    });
+    for (w, v) in words.iter_mut().zip(g.iter().flatten()) {
+        *w = *v;
+    }
+    words
+}
+
+/// One ring (laser `k`) of one packet. `GATHER`: read the words with AVX2 gathers (only from
+/// [`write_scan_avx2`], which runs when the CPU has AVX2).
+#[inline(always)]
+fn ring_packet<const GATHER: bool>(
     run: &Run,
     ring: &RingConsts<'_>,
     p: &[u8; PACKET_LEN],
@@ -288,6 +321,10 @@ fn ring_packet(
     offsets: bool,
     out: &mut LanesMut<'_>,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: GATHER is true only in write_scan_avx2, called when the CPU has AVX2.
+    let words = if GATHER { unsafe { laser_words_avx2(p, k) } } else { laser_words(p, k) };
+    #[cfg(not(target_arch = "x86_64"))]
     let words = laser_words(p, k);
     if offsets {
         ring_kernel::<true>(run, ring, &words, out);
@@ -296,8 +333,11 @@ fn ring_packet(
     }
 }
 
+/// Packets per group in [`write_scan_any`] (their bytes and runs take about 13 KB).
+const GROUP: usize = 8;
+
 #[inline(always)]
-fn write_scan_any(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
+fn write_scan_any<const GATHER: bool>(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
     let (tables, builder, timing) = dec.vlp16_parts();
     if builder.returns != 1 || runs.is_empty() || packets.len() != runs.len() {
         return;
@@ -305,29 +345,32 @@ fn write_scan_any(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketD
     let col0 = runs[0].col0;
     let whole = runs.iter().enumerate().all(|(i, r)| r.lo == 0 && r.hi == 24 && r.col0 == col0 + 24 * i);
     let mut scratch = Lanes::new();
-    for r in 0..16 {
-        let k = timing.laser[r] % 16;
-        let ring = RingConsts {
-            frac: &timing.frac[r],
-            secs: &timing.secs[r],
-            off: (tables.off_cos_r[r], tables.off_sin_r[r]),
-            el: (tables.cos_el_r[r], tables.sin_el_r[r]),
-        };
-        if whole {
-            // the common case: whole packets, written straight into the frame's row
-            let Some(row) = builder.row(r, col0, 24 * runs.len()) else { return };
-            for ((run, p), mut out) in runs.iter().zip(packets).zip(LanesMut::chunks(row)) {
-                ring_packet(run, &ring, p, k, tables.has_offsets, &mut out);
-            }
-        } else {
-            for (run, p) in runs.iter().zip(packets) {
-                let (lo, hi) = (run.lo.min(24), run.hi.min(24));
-                if lo >= hi {
-                    continue;
+    // packets in groups that stay in the L1 cache while their 16 rows are written
+    for (g, (runs_g, packets_g)) in runs.chunks(GROUP).zip(packets.chunks(GROUP)).enumerate() {
+        for r in 0..16 {
+            let k = timing.laser[r] % 16;
+            let ring = RingConsts {
+                frac: &timing.frac[r],
+                secs: &timing.secs[r],
+                off: (tables.off_cos_r[r], tables.off_sin_r[r]),
+                el: (tables.cos_el_r[r], tables.sin_el_r[r]),
+            };
+            if whole {
+                // the common case: whole packets, written straight into the frame's row
+                let Some(row) = builder.row(r, col0 + 24 * GROUP * g, 24 * runs_g.len()) else { return };
+                for ((run, p), mut out) in runs_g.iter().zip(packets_g).zip(LanesMut::chunks(row)) {
+                    ring_packet::<GATHER>(run, &ring, p, k, tables.has_offsets, &mut out);
                 }
-                let Some(row) = builder.row(r, run.col0, hi - lo) else { return };
-                ring_packet(run, &ring, p, k, tables.has_offsets, &mut scratch.as_mut());
-                scratch.copy_to(row, lo, hi);
+            } else {
+                for (run, p) in runs_g.iter().zip(packets_g) {
+                    let (lo, hi) = (run.lo.min(24), run.hi.min(24));
+                    if lo >= hi {
+                        continue;
+                    }
+                    let Some(row) = builder.row(r, run.col0, hi - lo) else { return };
+                    ring_packet::<GATHER>(run, &ring, p, k, tables.has_offsets, &mut scratch.as_mut());
+                    scratch.copy_to(row, lo, hi);
+                }
             }
         }
     }
@@ -464,8 +507,12 @@ fn ring_kernel<const OFFSETS: bool>(
         out.intensity[j] = Slot::new(if dist[j] != 0 { refl } else { 0.0 });
         out.time[j] = Slot::new(run.t_rel[j] + ring.secs[j]);
     }
+    let rtype = u32::from(run.rtype);
     for j in 0..24 {
-        out.rtype[j] = Slot::new(if dist[j] != 0 { run.rtype } else { 0 });
+        // 1 where there is a return, by arithmetic (dist ≤ 0xFFFF), so that the narrow store stays
+        // a vector operation
+        let has = (dist[j] + 0xFFFF) >> 16;
+        out.rtype[j] = Slot::new((has * rtype) as u8);
     }
 }
 
