@@ -512,7 +512,7 @@ fn ring_kernel<const OFFSETS: bool>(
         // 1 where there is a return, by arithmetic (dist ≤ 0xFFFF), so that the narrow store stays
         // a vector operation
         let has = (dist[j] + 0xFFFF) >> 16;
-        out.rtype[j] = Slot::new((has * rtype) as u8);
+        out.rtype[j] = Slot::new((has.wrapping_neg() & rtype) as u8);
     }
 }
 
