@@ -654,8 +654,20 @@ impl PacketDecoder {
 
     /// Called before the columns of a block (or dual pair) at sensor azimuth `az` (0.01°) are
     /// written: cuts the frame at a wrap, switches layers when the return count changes.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn begin_block(&mut self, az: u16, returns: usize, out: &mut Vec<Frame>) {
+        if self.would_cut(az, returns) || returns != self.builder.returns {
+            self.cut_or_switch(az, returns, out);
+        } else {
+            self.builder.reserve_empty(self.col_hint);
+            self.last_azimuth = Some(az);
+        }
+    }
+
+    /// [`PacketDecoder::begin_block`] when the frame ends or the layer count changes.
+    #[cold]
+    #[inline(never)]
+    fn cut_or_switch(&mut self, az: u16, returns: usize, out: &mut Vec<Frame>) {
         let wrapped = self.split && matches!(self.last_azimuth, Some(prev) if az < prev);
         if wrapped || (returns != self.builder.returns && self.builder.cols > 0) {
             let partial = self.first || !wrapped;
@@ -702,11 +714,11 @@ pub fn decode_scan(
     if let Some(single) = single {
         // every packet single return: the columns of all packets are pushed first, then each
         // ring's row is written in one sweep (no frame cut: one return layer, no split)
-        let mut runs = Vec::with_capacity(single.len());
-        for (i, p) in single.iter().enumerate() {
+        let mut runs: Vec<velodyne::Run> = (0..single.len()).map(|_| velodyne::Run::new()).collect();
+        for (i, (p, run)) in single.iter().zip(&mut runs).enumerate() {
             let t = stamps.get(i).copied().unwrap_or(f64::NAN);
             let (head, t) = dec.vlp16_head(*p, t).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
-            runs.push(velodyne::plan_single(p, &head, t, &mut dec, &mut frames));
+            velodyne::plan_single(p, &head, t, &mut dec, &mut frames, run);
             dec.stats.packets += 1;
         }
         velodyne::write_scan(&single, &runs, &mut dec);

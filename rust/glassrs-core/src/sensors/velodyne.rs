@@ -156,11 +156,27 @@ pub(crate) struct Run {
     t_rel: [f32; 24],
 }
 
+impl Run {
+    pub(crate) fn new() -> Run {
+        Run {
+            lo: 0,
+            hi: 0,
+            col0: 0,
+            rtype: 0,
+            ca: [0.0; 24],
+            sa: [0.0; 24],
+            drad: [0.0; 24],
+            t_rel: [0.0; 24],
+        }
+    }
+}
+
 /// Decode a checked packet whose first firing happened at `t_packet` (absolute seconds).
 pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, out: &mut Vec<Frame>) {
     match <&[u8; PACKET_LEN]>::try_from(p) {
         Ok(p) if head.mode != ReturnMode::Dual => {
-            let run = plan_single(p, head, t_packet, dec, out);
+            let mut run = Run::new();
+            plan_single(p, head, t_packet, dec, out, &mut run);
             write_run(p, &run, dec);
         }
         _ => decode_any(p, head, t_packet, dec, out),
@@ -168,7 +184,7 @@ pub(crate) fn decode(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDec
 }
 
 /// Single return, the hot path, first half: the blocks' columns are pushed and the run of the
-/// packet's columns is returned; [`write_run`] then computes each ring's row of the packet as one
+/// packet's columns is set in `run`; [`write_run`] then computes each ring's row of the packet as one
 /// vector over its columns, written straight into the frame. Columns before a frame cut are
 /// written here.
 pub(crate) fn plan_single(
@@ -177,11 +193,11 @@ pub(crate) fn plan_single(
     t_packet: f64,
     dec: &mut PacketDecoder,
     out: &mut Vec<Frame>,
-) -> Run {
+    run: &mut Run,
+) {
     let trig = trig_table();
-    let rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
-    let mut run =
-        Run { lo: 0, hi: 0, col0: 0, rtype, ca: [0.0; 24], sa: [0.0; 24], drad: [0.0; 24], t_rel: [0.0; 24] };
+    run.rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
+    (run.lo, run.hi, run.col0) = (0, 0, 0);
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
         let measured = if b + 1 < BLOCKS {
@@ -197,7 +213,7 @@ pub(crate) fn plan_single(
             dec.last_delta()
         };
         if dec.would_cut(az as u16, 1) {
-            write_run(p, &run, dec);
+            write_run(p, run, dec);
             run.lo = 2 * b;
         }
         dec.begin_block(az as u16, 1, out);
@@ -219,7 +235,6 @@ pub(crate) fn plan_single(
             run.t_rel[j] = (t_block - builder.t0) as f32;
         }
     }
-    run
 }
 
 /// Write the points of the run's columns into the frame, ring by ring.
