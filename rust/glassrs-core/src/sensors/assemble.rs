@@ -535,14 +535,7 @@ impl PacketDecoder {
                 velodyne::decode(payload, &head, t, self, out);
             }
             Sensor::Rs16 => {
-                if payload.len() != robosense::PACKET_LEN {
-                    self.stats.wrong_size += 1;
-                    return Err(Error::format(format!(
-                        "RS-16 MSOP packet: expected {} bytes, got {}",
-                        robosense::PACKET_LEN,
-                        payload.len()
-                    )));
-                }
+                self.check_size(payload, "RS-16 MSOP packet", robosense::PACKET_LEN)?;
                 if payload.starts_with(&robosense::DIFOP_ID) {
                     self.stats.difop += 1;
                     if let Some(m) = robosense::difop_return_mode(payload) {
@@ -570,17 +563,19 @@ impl PacketDecoder {
         Ok(())
     }
 
+    /// An error naming `what` (counted) unless the payload has `len` bytes.
+    fn check_size(&mut self, payload: &[u8], what: &str, len: usize) -> Result<()> {
+        if payload.len() == len {
+            return Ok(());
+        }
+        self.stats.wrong_size += 1;
+        Err(Error::format(format!("{what}: expected {len} bytes, got {}", payload.len())))
+    }
+
     /// Check a VLP-16 payload (counting a bad one) and place its time: the header and the
     /// absolute time of its first firing.
     fn vlp16_head(&mut self, payload: &[u8], capture_time: f64) -> Result<(velodyne::Header, f64)> {
-        if payload.len() != velodyne::PACKET_LEN {
-            self.stats.wrong_size += 1;
-            return Err(Error::format(format!(
-                "VLP-16 data packet: expected {} bytes, got {}",
-                velodyne::PACKET_LEN,
-                payload.len()
-            )));
-        }
+        self.check_size(payload, "VLP-16 data packet", velodyne::PACKET_LEN)?;
         let head = match velodyne::check(payload) {
             Ok(h) => h,
             Err(e) => {
