@@ -531,33 +531,11 @@ impl PacketDecoder {
     pub fn push_into(&mut self, payload: &[u8], capture_time: f64, out: &mut Vec<Frame>) -> Result<()> {
         match self.sensor {
             Sensor::Vlp16 => {
-                if payload.len() != velodyne::PACKET_LEN {
-                    self.stats.wrong_size += 1;
-                    return Err(Error::format(format!(
-                        "VLP-16 data packet: expected {} bytes, got {}",
-                        velodyne::PACKET_LEN,
-                        payload.len()
-                    )));
-                }
-                let head = match velodyne::check(payload) {
-                    Ok(h) => h,
-                    Err(e) => {
-                        self.stats.bad_packets += 1;
-                        return Err(e);
-                    }
-                };
-                let t = self.clock.velodyne(head.toh_us, capture_time);
+                let (head, t) = self.vlp16_head(payload, capture_time)?;
                 velodyne::decode(payload, &head, t, self, out);
             }
             Sensor::Rs16 => {
-                if payload.len() != robosense::PACKET_LEN {
-                    self.stats.wrong_size += 1;
-                    return Err(Error::format(format!(
-                        "RS-16 MSOP packet: expected {} bytes, got {}",
-                        robosense::PACKET_LEN,
-                        payload.len()
-                    )));
-                }
+                self.check_size(payload, "RS-16 MSOP packet", robosense::PACKET_LEN)?;
                 if payload.starts_with(&robosense::DIFOP_ID) {
                     self.stats.difop += 1;
                     if let Some(m) = robosense::difop_return_mode(payload) {
@@ -583,6 +561,29 @@ impl PacketDecoder {
         }
         self.stats.packets += 1;
         Ok(())
+    }
+
+    /// An error naming `what` (counted) unless the payload has `len` bytes.
+    fn check_size(&mut self, payload: &[u8], what: &str, len: usize) -> Result<()> {
+        if payload.len() == len {
+            return Ok(());
+        }
+        self.stats.wrong_size += 1;
+        Err(Error::format(format!("{what}: expected {len} bytes, got {}", payload.len())))
+    }
+
+    /// Check a VLP-16 payload (counting a bad one) and place its time: the header and the
+    /// absolute time of its first firing.
+    fn vlp16_head(&mut self, payload: &[u8], capture_time: f64) -> Result<(velodyne::Header, f64)> {
+        self.check_size(payload, "VLP-16 data packet", velodyne::PACKET_LEN)?;
+        let head = match velodyne::check(payload) {
+            Ok(h) => h,
+            Err(e) => {
+                self.stats.bad_packets += 1;
+                return Err(e);
+            }
+        };
+        Ok((head, self.clock.velodyne(head.toh_us, capture_time)))
     }
 
     /// [`PacketDecoder::push_into`] returning the completed frames.
@@ -648,8 +649,20 @@ impl PacketDecoder {
 
     /// Called before the columns of a block (or dual pair) at sensor azimuth `az` (0.01°) are
     /// written: cuts the frame at a wrap, switches layers when the return count changes.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn begin_block(&mut self, az: u16, returns: usize, out: &mut Vec<Frame>) {
+        if self.would_cut(az, returns) || returns != self.builder.returns {
+            self.cut_or_switch(az, returns, out);
+        } else {
+            self.builder.reserve_empty(self.col_hint);
+            self.last_azimuth = Some(az);
+        }
+    }
+
+    /// [`PacketDecoder::begin_block`] when the frame ends or the layer count changes.
+    #[cold]
+    #[inline(never)]
+    fn cut_or_switch(&mut self, az: u16, returns: usize, out: &mut Vec<Frame>) {
         let wrapped = self.split && matches!(self.last_azimuth, Some(prev) if az < prev);
         if wrapped || (returns != self.builder.returns && self.builder.cols > 0) {
             let partial = self.first || !wrapped;
@@ -689,9 +702,26 @@ pub fn decode_scan(
     dec.col_hint = (packets.len() * 24).max(16);
     dec.split = false;
     let mut frames = Vec::new();
-    for (i, p) in packets.iter().enumerate() {
-        let t = stamps.get(i).copied().unwrap_or(f64::NAN);
-        dec.push_into(p, t, &mut frames).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+    let single: Option<Vec<&[u8; velodyne::PACKET_LEN]>> = match sensor {
+        Sensor::Vlp16 => packets.iter().map(|p| velodyne::single_return(p)).collect(),
+        Sensor::Rs16 => None,
+    };
+    if let Some(single) = single {
+        // every packet single return: the columns of all packets are pushed first, then each
+        // ring's row is written in one sweep (no frame cut: one return layer, no split)
+        let mut runs: Vec<velodyne::Run> = (0..single.len()).map(|_| velodyne::Run::new()).collect();
+        for (i, (p, run)) in single.iter().zip(&mut runs).enumerate() {
+            let t = stamps.get(i).copied().unwrap_or(f64::NAN);
+            let (head, t) = dec.vlp16_head(*p, t).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+            velodyne::plan_single(p, &head, t, &mut dec, &mut frames, run);
+            dec.stats.packets += 1;
+        }
+        velodyne::write_scan(&single, &runs, &mut dec);
+    } else {
+        for (i, p) in packets.iter().enumerate() {
+            let t = stamps.get(i).copied().unwrap_or(f64::NAN);
+            dec.push_into(p, t, &mut frames).map_err(|e| Error::format(format!("packet {i}: {e}")))?;
+        }
     }
     if let Some(f) = dec.builder.take(&dec.tables.ring_elevation_deg, false) {
         frames.push(f);
