@@ -104,14 +104,7 @@ impl GlassPhysics {
     /// Reflectance of one air–glass face at incidence `theta` (radians), unpolarised light
     /// (mean of the s and p Fresnel reflectances).
     pub fn face_reflectance(&self, theta: f64) -> f64 {
-        let n = self.refractive_index;
-        let ci = theta.cos().clamp(0.0, 1.0);
-        let si = (1.0 - ci * ci).sqrt();
-        let st = si / n;
-        let ct = (1.0 - st * st).max(0.0).sqrt();
-        let rs = ((ci - n * ct) / (ci + n * ct)).powi(2);
-        let rp = ((ct - n * ci) / (ct + n * ci)).powi(2);
-        0.5 * (rs + rp)
+        self.face_reflectance_cos(theta.cos())
     }
 
     /// [`GlassPhysics::face_reflectance`] from the cosine of the incidence angle.
