@@ -9,32 +9,42 @@
 //!    makes the point a glass candidate (PCoG), otherwise it is opaque (PCoO).
 //! 2. **Filter 2** (Algorithm 2): along the ring's sequence of returns (no-return samples are
 //!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and ends
-//!    where range falls by that much; intensity must fall into the span and rise out of it (the
-//!    span's median intensity below the medians of the 3·`before` returns ahead and the 3·`after`
-//!    returns behind it, by more than `intensity_step`), and 80 % of its returns must lie behind
-//!    the line through its ends. A span is accepted when at least `min_candidate_fraction` of its
-//!    interior points (those more than `after` / `before` samples from its ends, whose windows do
-//!    not straddle the jumps) are candidates and its surroundings are √`transmission_ratio` times
-//!    brighter, or when they are `transmission_ratio` times brighter (the pane's transmission
-//!    loss). Spans accepted on intensity alone or lying mostly on horizontal surfaces are kept only
-//!    where spans of 2 other rings on vertical surfaces cover 70 % of their columns; for each end the earliest open start whose span passes is taken, and a fall that
-//!    closes no span leaves the starts open (so objects seen through the pane at other ranges do not
-//!    split the span). Candidates outside accepted spans go back
-//!    to opaque. With `whole_span` every return of an accepted span is judged through glass (the
-//!    paper keeps only the candidates: `whole_span = false`).
+//!    where range falls by that much (also over two steps where neither step alone is a jump);
+//!    intensity must fall into the span and rise out of it (the span's median intensity below the
+//!    medians of the 3·`before` returns ahead and the 3·`after` returns behind it, by more than
+//!    `intensity_step`); 80 % of its returns must lie behind the line through its ends and no run
+//!    of 11 on it. A span is accepted when at least `min_candidate_fraction` of its interior points
+//!    (those more than `after` / `before` samples from its ends, whose windows do not straddle the
+//!    jumps) are candidates and its surroundings are √`transmission_ratio` times brighter, or when
+//!    they are `transmission_ratio` times brighter (the pane's transmission loss). At each fall the
+//!    earliest open start whose span passes is taken, then the longest span that still passes
+//!    over the next falls and the earlier open starts (objects seen through the pane, and direct
+//!    returns from it, make falls and rises inside one pane); a fall that closes no span leaves
+//!    the starts open. Spans accepted on intensity alone, lying mostly on horizontal surfaces or
+//!    extended are kept only where other spans of 2 other rings cover 70 % of their columns (an
+//!    extended span falls back to its first closing). Candidates outside accepted spans go back to
+//!    opaque. With `whole_span` every return of an accepted span is judged through glass, except
+//!    those on the pane line, which are the pane itself (the paper keeps only the candidates:
+//!    `whole_span = false`).
 //! 3. **Correction** (Eq. 6, Algorithm 3): the span's ends D1 (the last return before the rise)
 //!    and D2 (the first after the fall) lie on the pane's plane; each through-glass point is moved
 //!    along its own beam onto the straight segment D1–D2 in the horizontal plane (exact for a
 //!    vertical planar pane; [`Correction::Beam`]), or, with [`Correction::Index`], its range is
 //!    the paper's linear interpolation D1 + (D2 − D1)·k/N by sample count. Beam mode falls back to
 //!    Index where the segment is nearly parallel to the beam, and uses a least-squares line through
-//!    the ends and up to 3 returns beside each when they are collinear within 3 cm. A corrected range never exceeds the
-//!    raw one. Raw and corrected ranges and coordinates are both kept.
+//!    the ends and up to 3 returns beside each when they are collinear within 3 cm. In a column
+//!    where 3 rings were corrected, each is moved to their median horizontal distance. A
+//!    corrected range never exceeds the raw one. Raw and corrected ranges and coordinates are both
+//!    kept.
+//! 4. **The floor behind a pane's foot** (no range jump there): in such a column, floor returns
+//!    below the through-glass ones that lie more than `column_margin_m` beyond the pane are through
+//!    glass too, and moved onto it.
 //!
-//! Labels: [`Label::BehindGlass`] for beams judged through glass, [`Label::Opaque`] for other
-//! returns, [`Label::None`] for no return. `glass_prob` per point: with z = σ/threshold,
-//! f = z²/(1 + z²) (½ at the threshold); outside accepted spans p = f/2 (< ½); for through-glass
-//! points p = ½ + (q + f)/4 where q is the span's candidate fraction (> ½); no return: 0.
+//! Labels: [`Label::BehindGlass`] for beams judged through glass, [`Label::Glass`] for returns on
+//! the pane line inside an accepted span, [`Label::Opaque`] for other returns, [`Label::None`] for
+//! no return. `glass_prob` per point: with z = σ/threshold, f = z²/(1 + z²) (½ at the threshold);
+//! outside accepted spans p = f/2 (< ½); inside them p = ½ + (q + f)/4 where q is the span's
+//! evidence (> ½); no return: 0.
 //!
 //! Edges: a frame covering a full rotation (not `partial`, azimuths spanning 360°) is a closed
 //! ring (σ windows and spans continue across the seam); otherwise the ring is cut at its ends and a
@@ -671,12 +681,12 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
     let judge = JudgeCtx { inp: &inp, cfg, seq: &seq, pref: &pref, use_int };
     let last = last_event.min(m - 1);
-    // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
-    // foot returns a range in between): a rise or fall over two steps counts when neither step
-    // alone does; the return in between then belongs to the span.
     // ranges along the sequence, contiguous
     let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
     let jump_abs = cfg.jump_abs_m;
+    // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
+    // foot returns a range in between): a rise or fall over two steps counts when neither step
+    // alone does; the return in between then belongs to the span.
     let event = |k: usize| -> Event {
         // every jump exceeds `jump_abs_m`: most returns are settled without the full tests
         let (r0, r1) = (rs[k], rs[k - 1]);
