@@ -105,7 +105,10 @@ def test_laserscan_round_trip(ranges, a0, inc, dt):
     np.testing.assert_array_equal(back.intensities, m.intensities)
     d = (back.angle_min - a0 + math.pi) % (2 * math.pi) - math.pi  # the same direction (-π ≡ π)
     assert abs(d) < 1e-6 and -math.pi < back.angle_min <= math.pi
-    assert back.angle_increment == pytest.approx(inc, rel=1e-4, abs=1e-7)
+    # the frame keeps column azimuths as float32 degrees in [0, 360): the spacing is resolved to
+    # about one float32 step at 360 degrees over the scan's span
+    az_step = math.radians(float(np.spacing(np.float32(360.0))))
+    assert back.angle_increment == pytest.approx(inc, rel=1e-4, abs=2 * az_step / (ranges.size - 1))
     assert back.time_increment == pytest.approx(dt, rel=1e-5, abs=1e-9)
 
 
