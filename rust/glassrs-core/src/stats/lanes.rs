@@ -232,11 +232,12 @@ fn block<T: Sample, O: Output, const DENSE: bool, const SIMD: bool>(
             let mut var = [0f64; LANES];
             for l in 0..LANES {
                 let c = if DENSE { wf } else { cn[l] };
-                let nu = (c * s2[l] - s1[l] * s1[l]).max(0.0);
+                // a single sample has exactly zero spread (the running sums may still hold the
+                // rounding of samples that left the window)
+                let nu = if c > 1.5 { (c * s2[l] - s1[l] * s1[l]).max(0.0) } else { 0.0 };
                 let ok = c >= p.min_std;
                 let v = nu * if DENSE { inv_full } else { recip(c * (c - p.ddof)) };
                 var[l] = if ok { v } else { f64::NAN };
-                // (a single sample has exactly zero spread: never flagged)
                 bad[l] += if ok & (c > 1.5) & (nu < KAPPA * c * s2max[l]) { 1.0 } else { 0.0 };
             }
             O::std16(&var, &mut st[t][r]);
