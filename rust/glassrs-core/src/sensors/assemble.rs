@@ -289,6 +289,19 @@ impl Builder {
         self.cols - 1
     }
 
+    /// Start columns at `azimuth_deg` after the first column, within the capacity (else None,
+    /// nothing done), their slots written by the caller; returns the first one's index.
+    #[inline]
+    pub fn push_columns_unfilled(&mut self, azimuth_deg: &[f32]) -> Option<usize> {
+        let col0 = self.cols;
+        if col0 == 0 || col0 + azimuth_deg.len() > self.cap {
+            return None;
+        }
+        self.azimuth.extend_from_slice(azimuth_deg);
+        self.cols += azimuth_deg.len();
+        Some(col0)
+    }
+
     /// Start a new column at `azimuth_deg`, every point of it no-return until written through
     /// [`Builder::cells`]; returns its index.
     #[inline]
@@ -638,6 +651,28 @@ impl PacketDecoder {
     #[inline(always)]
     pub(crate) fn set_last_delta(&mut self, d: f32) {
         self.last_delta = d;
+    }
+
+    /// Whether a single-return VLP-16 packet with these block azimuths can go into the current
+    /// frame whole: one return layer, a first column already pushed, room for its 24 columns,
+    /// and no block that [`PacketDecoder::begin_block`] would cut at. When true, its blocks are
+    /// taken as begun (the last azimuth is kept, as `begin_block` does).
+    pub(crate) fn takes_whole_packet(&mut self, az: &[i32; 12]) -> bool {
+        let b = &self.builder;
+        if b.returns != 1 || b.cols == 0 || b.cols + 24 > b.cap {
+            return false;
+        }
+        if self.split {
+            let mut prev = self.last_azimuth.map_or(0, i32::from);
+            for &a in az {
+                if a < prev {
+                    return false;
+                }
+                prev = a;
+            }
+        }
+        self.last_azimuth = Some(az[11] as u16);
+        true
     }
 
     /// Whether [`PacketDecoder::begin_block`] with these arguments would end the current frame.

@@ -195,8 +195,11 @@ pub(crate) fn plan_single(
     out: &mut Vec<Frame>,
     run: &mut Run,
 ) {
-    let trig = trig_table();
     run.rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
+    if plan_whole(p, t_packet, dec, run) {
+        return;
+    }
+    let trig = trig_table();
     (run.lo, run.hi, run.col0) = (0, 0, 0);
     for b in 0..BLOCKS {
         let az = azimuth(p, b);
@@ -235,6 +238,43 @@ pub(crate) fn plan_single(
             run.t_rel[j] = (t_block - builder.t0) as f32;
         }
     }
+}
+
+/// [`plan_single`] for a packet that neither ends the frame nor makes it grow (all packets but a
+/// few of each frame): the same steps and values, taken per packet instead of per block. Returns
+/// false, having changed nothing, for any other packet.
+fn plan_whole(p: &[u8; PACKET_LEN], t_packet: f64, dec: &mut PacketDecoder, run: &mut Run) -> bool {
+    let az: [i32; BLOCKS] = std::array::from_fn(|b| azimuth(p, b));
+    if !dec.takes_whole_packet(&az) {
+        return false;
+    }
+    let mut delta = [0f32; BLOCKS];
+    for b in 0..BLOCKS {
+        let measured =
+            if b + 1 < BLOCKS { dec.seam_step(az[b], az[b + 1], step(az[b], az[b + 1])) } else { -1 };
+        delta[b] = if (0..=MAX_DELTA).contains(&measured) {
+            dec.set_last_delta(measured as f32);
+            measured as f32
+        } else {
+            dec.last_delta()
+        };
+    }
+    let trig = trig_table();
+    let (_, builder) = dec.parts();
+    let mut az_col = [0f32; 24];
+    for b in 0..BLOCKS {
+        let (ca, sa) = trig[az[b] as usize % 36000];
+        let drad = delta[b] * (std::f32::consts::PI / 18000.0);
+        let t_rel = (t_packet + b as f64 * BLOCK_US * 1e-6 - builder.t0) as f32;
+        for f in 0..2 {
+            let j = 2 * b + f;
+            az_col[j] = ros_azimuth_deg(az[b] as f32 + delta[b] * TIMING.frac[f][0]);
+            (run.ca[j], run.sa[j], run.drad[j], run.t_rel[j]) = (ca, sa, drad, t_rel);
+        }
+    }
+    let Some(col0) = builder.push_columns_unfilled(&az_col) else { return false };
+    (run.lo, run.hi, run.col0) = (0, 24, col0);
+    true
 }
 
 /// Write the points of the run's columns into the frame, ring by ring.
@@ -289,44 +329,8 @@ fn laser_span(p: &[u8; PACKET_LEN], k: usize) -> Option<&[u8; LASER_SPAN]> {
     p.get(3 * k..).and_then(<[u8]>::first_chunk::<LASER_SPAN>)
 }
 
-/// [`laser_words`] with three 8-lane AVX2 gathers.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-fn laser_words_avx2(p: &[u8; PACKET_LEN], k: usize) -> [u32; 24] {
-    use std::arch::x86_64::{__m256i, _mm256_i32gather_epi32, _mm256_setr_epi32};
-    let mut words = [0u32; 24];
-    let Some(q) = laser_span(p, k) else { return words };
-    let base = q.as_ptr() as *const i32;
-    let lanes = |j0: i32| -> __m256i {
-        // byte offsets of columns j0..j0 + 8 (block j / 2, firing j % 2) from the span start
-        let o = |j: i32| (j / 2) * BLOCK_LEN as i32 + 48 * (j % 2) + 4;
-        let idx = _mm256_setr_epi32(
-            o(j0),
-            o(j0 + 1),
-            o(j0 + 2),
-            o(j0 + 3),
-            o(j0 + 4),
-            o(j0 + 5),
-            o(j0 + 6),
-            o(j0 + 7),
-        );
-        // SAFETY: every offset is at most 11 * 100 + 48 + 4 and reads 4 bytes, so each read
-        // ends within the LASER_SPAN bytes of `q` (unaligned reads are allowed by the gather).
-        unsafe { _mm256_i32gather_epi32::<1>(base, idx) }
-    };
-    let g: [[u32; 8]; 3] = [lanes(0), lanes(8), lanes(16)].map(|v| {
-        // SAFETY: __m256i and [u32; 8] have the same size, and every bit pattern is valid in both.
-        unsafe { std::mem::transmute::<__m256i, [u32; 8]>(v) }
-    });
-    for (w, v) in words.iter_mut().zip(g.iter().flatten()) {
-        *w = *v;
-    }
-    words
-}
-
-/// One ring (laser `k`) of one packet. `GATHER`: read the words with AVX2 gathers (only from
-/// [`write_scan_avx2`], which runs when the CPU has AVX2).
+/// One ring (laser `k`) of one packet. `GATHER`: the AVX2 kernel [`avx2::ring_packet`] (only
+/// from [`write_scan_avx2`], which runs when the CPU has AVX2).
 #[inline(always)]
 fn ring_packet<const GATHER: bool>(
     run: &Run,
@@ -337,9 +341,11 @@ fn ring_packet<const GATHER: bool>(
     out: &mut LanesMut<'_>,
 ) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: GATHER is true only in write_scan_avx2, called when the CPU has AVX2.
-    let words = if GATHER { unsafe { laser_words_avx2(p, k) } } else { laser_words(p, k) };
-    #[cfg(not(target_arch = "x86_64"))]
+    if GATHER {
+        // SAFETY: GATHER is true only in write_scan_avx2, called when the CPU has AVX2.
+        unsafe { avx2::ring_packet(run, ring, p, k, offsets, out) };
+        return;
+    }
     let words = laser_words(p, k);
     if offsets {
         ring_kernel::<true>(run, ring, &words, out);
@@ -618,6 +624,126 @@ fn decode_any(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, o
                 cells.put(i, p0);
                 cells.put(i + layer1, p1);
             }
+        }
+    }
+}
+
+/// The single-return kernel in AVX2 intrinsics: [`ring_kernel`]'s operations in the same order
+/// (no fused multiply-adds), so the same values, with the lasers' words read by gathers and every
+/// intermediate kept in registers.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{LanesMut, RingConsts, Run, BLOCK_LEN, DISTANCE_UNIT_M, LASER_SPAN, PACKET_LEN};
+    use std::arch::x86_64::*;
+
+    /// Byte offsets, from the start of laser 0's span, of the words of columns `8v..8v + 8`
+    /// (column j is firing j % 2 of block j / 2).
+    const fn offsets() -> [[i32; 8]; 3] {
+        let mut o = [[0; 8]; 3];
+        let mut j = 0;
+        while j < 24 {
+            o[j / 8][j % 8] = ((j / 2) * BLOCK_LEN + 48 * (j % 2) + 4) as i32;
+            j += 1;
+        }
+        o
+    }
+    static OFFSETS: [[i32; 8]; 3] = offsets();
+
+    /// Byte k of entry m is 1 when bit k of m is set: the has-a-return flags of 8 columns from
+    /// their bit mask.
+    const fn flag_bytes() -> [u64; 256] {
+        let mut t = [0u64; 256];
+        let mut m = 0;
+        while m < 256 {
+            let mut k = 0;
+            while k < 8 {
+                if m & (1 << k) != 0 {
+                    t[m] |= 1 << (8 * k);
+                }
+                k += 1;
+            }
+            m += 1;
+        }
+        t
+    }
+    static FLAGS: [u64; 256] = flag_bytes();
+
+    /// One ring (laser `k` < 16) of one packet's 24 columns into `out`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn ring_packet(
+        run: &Run,
+        ring: &RingConsts<'_>,
+        p: &[u8; PACKET_LEN],
+        k: usize,
+        offsets: bool,
+        out: &mut LanesMut<'_>,
+    ) {
+        let Some(q) = p.get(3 * k..).and_then(<[u8]>::first_chunk::<LASER_SPAN>) else { return };
+        let base = q.as_ptr() as *const i32;
+        let ld = |a: &[f32; 24], j0: usize| -> __m256 {
+            // SAFETY: j0 ≤ 16, so the 8 floats at j0 lie inside the 24.
+            unsafe { _mm256_loadu_ps(a.as_ptr().add(j0)) }
+        };
+        let (one, half, c24) = (_mm256_set1_ps(1.0), _mm256_set1_ps(0.5), _mm256_set1_ps(1.0 / 24.0));
+        let (c6, c120) = (_mm256_set1_ps(1.0 / 6.0), _mm256_set1_ps(1.0 / 120.0));
+        let (oc, os) = (_mm256_set1_ps(ring.off.0), _mm256_set1_ps(ring.off.1));
+        let (ce, se) = (_mm256_set1_ps(ring.el.0), _mm256_set1_ps(ring.el.1));
+        let unit = _mm256_set1_ps(DISTANCE_UNIT_M);
+        let nan = _mm256_set1_ps(f32::NAN);
+        let sign = _mm256_set1_ps(-0.0);
+        let low16 = _mm256_set1_epi32(0xFFFF);
+        let low8 = _mm256_set1_epi32(0xFF);
+        let rtype = u64::from(run.rtype);
+        for (v, idx) in OFFSETS.iter().enumerate() {
+            let j0 = 8 * v;
+            // SAFETY: the offsets are at most 11 * 100 + 48 + 4 and each read takes 4 bytes, so
+            // every read ends inside the LASER_SPAN bytes of `q` (the gather reads unaligned).
+            let w = unsafe {
+                _mm256_i32gather_epi32::<1>(base, _mm256_loadu_si256(idx.as_ptr() as *const __m256i))
+            };
+            let dist = _mm256_and_si256(w, low16);
+            let none = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dist, _mm256_setzero_si256()));
+            let range = _mm256_blendv_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(dist), unit), nan, none);
+            // azimuth of the laser: the block's, turned by the small angle d (small_cos_sin)
+            let d = _mm256_mul_ps(ld(&run.drad, j0), ld(ring.frac, j0));
+            let d2 = _mm256_mul_ps(d, d);
+            let cd = _mm256_sub_ps(one, _mm256_mul_ps(d2, _mm256_sub_ps(half, _mm256_mul_ps(d2, c24))));
+            let sd = _mm256_mul_ps(
+                d,
+                _mm256_sub_ps(one, _mm256_mul_ps(d2, _mm256_sub_ps(c6, _mm256_mul_ps(d2, c120)))),
+            );
+            let (ca, sa) = (ld(&run.ca, j0), ld(&run.sa, j0));
+            let mut c = _mm256_sub_ps(_mm256_mul_ps(ca, cd), _mm256_mul_ps(sa, sd));
+            let mut s = _mm256_add_ps(_mm256_mul_ps(sa, cd), _mm256_mul_ps(ca, sd));
+            if offsets {
+                let c2 = _mm256_add_ps(_mm256_mul_ps(c, oc), _mm256_mul_ps(s, os));
+                s = _mm256_sub_ps(_mm256_mul_ps(s, oc), _mm256_mul_ps(c, os));
+                c = c2;
+            }
+            let xy = _mm256_mul_ps(range, ce);
+            let x = _mm256_mul_ps(xy, c);
+            let y = _mm256_mul_ps(_mm256_xor_ps(xy, sign), s);
+            let z = _mm256_mul_ps(range, se);
+            let refl = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<16>(w), low8));
+            let intensity = _mm256_andnot_ps(none, refl);
+            let time = _mm256_add_ps(ld(&run.t_rel, j0), ld(ring.secs, j0));
+            let has = (!_mm256_movemask_ps(none) & 0xFF) as usize;
+            let st = |a: &mut [super::Slot<f32>; 24], val: __m256| {
+                // SAFETY: the 8 slots at j0 ≤ 16 lie inside the 24; MaybeUninit<f32> has the
+                // layout of f32.
+                unsafe { _mm256_storeu_ps(a.as_mut_ptr().add(j0) as *mut f32, val) }
+            };
+            st(out.range, range);
+            st(out.x, x);
+            st(out.y, y);
+            st(out.z, z);
+            st(out.intensity, intensity);
+            st(out.time, time);
+            // each flag byte is 0 or 1, so the product holds rtype (< 256) in every flagged byte
+            let flags = FLAGS[has].wrapping_mul(rtype);
+            // SAFETY: the 8 bytes at j0 ≤ 16 lie inside the 24 slots; an unaligned write of bytes.
+            unsafe { std::ptr::write_unaligned(out.rtype.as_mut_ptr().add(j0) as *mut u64, flags) };
         }
     }
 }
