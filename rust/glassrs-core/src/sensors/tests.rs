@@ -182,6 +182,58 @@ fn synthetic_vlp16(columns: usize, dual: bool, seed: u64) -> Frame {
     f
 }
 
+/// Every array of two frames, bit for bit (NaN included).
+fn assert_same_bits(a: &Frame, b: &Frame) {
+    assert_eq!((a.rings, a.columns, a.returns), (b.rings, b.columns, b.returns));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (name, x, y) in [
+        ("range", &a.range, &b.range),
+        ("intensity", &a.intensity, &b.intensity),
+        ("x", &a.x, &b.x),
+        ("y", &a.y, &b.y),
+        ("z", &a.z, &b.z),
+        ("time_offset", &a.time_offset, &b.time_offset),
+        ("azimuth_deg", &a.azimuth_deg, &b.azimuth_deg),
+    ] {
+        assert!(bits(x) == bits(y), "{name} differs");
+    }
+    assert_eq!(a.return_type, b.return_type);
+    assert_eq!(a.timestamp.to_bits(), b.timestamp.to_bits());
+}
+
+/// The AVX2 kernel of the single-return path computes what the portable one does, bit for bit,
+/// with and without azimuth offsets, for a whole scan and for the streaming decoder.
+#[test]
+fn vlp16_simd_and_portable_kernels_agree() {
+    let f = synthetic_vlp16(1800 * 2 + 96, false, 21);
+    let packets = encode::encode_packets(&f, Sensor::Vlp16, None).unwrap();
+    let slices: Vec<&[u8]> = packets.iter().map(|p| p.payload.as_slice()).collect();
+    let stamps: Vec<f64> = packets.iter().map(|p| p.time).collect();
+    let mut off = Sensor::Vlp16.default_calibration();
+    off.azimuth_offset_deg = (0..16).map(|k| (k as f32 - 7.5) * 0.37).collect();
+    for cal in [None, Some(off)] {
+        let run = |portable: bool| {
+            velodyne::PORTABLE_ONLY.with(|c| c.set(portable));
+            let scan = decode_scan(Sensor::Vlp16, cal.clone(), &slices, &stamps).unwrap();
+            let mut dec = PacketDecoder::new(Sensor::Vlp16, cal.clone()).unwrap();
+            let mut frames = Vec::new();
+            for (p, t) in slices.iter().zip(&stamps) {
+                frames.extend(dec.push(p, *t).unwrap());
+            }
+            frames.extend(dec.finish());
+            velodyne::PORTABLE_ONLY.with(|c| c.set(false));
+            (scan, frames)
+        };
+        let ((scan_a, frames_a), (scan_b, frames_b)) = (run(false), run(true));
+        assert_same_bits(&scan_a, &scan_b);
+        assert!(frames_a.len() >= 3, "the stream crosses the wrap twice");
+        assert_eq!(frames_a.len(), frames_b.len());
+        for (a, b) in frames_a.iter().zip(&frames_b) {
+            assert_same_bits(a, b);
+        }
+    }
+}
+
 #[test]
 fn vlp16_round_trip_within_quantisation() {
     for dual in [false, true] {

@@ -287,11 +287,25 @@ fn write_run(p: &[u8; PACKET_LEN], run: &Run, dec: &mut PacketDecoder) {
 /// ring's row is written in one sweep over all packets: one output stream per array at a time.
 pub(crate) fn write_scan(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if std::arch::is_x86_feature_detected!("avx2") && !portable_only() {
         // SAFETY: the CPU has AVX2 (checked just above).
         return unsafe { write_scan_avx2(packets, runs, dec) };
     }
     write_scan_any::<false>(packets, runs, dec)
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests set this to run the portable kernel on a CPU with AVX2.
+    pub(crate) static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+#[inline(always)]
+fn portable_only() -> bool {
+    #[cfg(test)]
+    return PORTABLE_ONLY.with(|c| c.get());
+    #[cfg(not(test))]
+    false
 }
 
 /// [`write_scan_any`] compiled for AVX2 (8 lanes) and reading the lasers' words with its gathers:
