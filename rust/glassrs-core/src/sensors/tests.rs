@@ -201,10 +201,11 @@ fn assert_same_bits(a: &Frame, b: &Frame) {
     assert_eq!(a.timestamp.to_bits(), b.timestamp.to_bits());
 }
 
-/// The AVX2 kernel of the single-return path computes what the portable one does, bit for bit,
-/// with and without azimuth offsets, for a whole scan and for the streaming decoder.
+/// The fast single-return path (whole packets planned at once, the AVX2 kernel) computes what the
+/// reference path (blocks planned one by one, the portable kernel) does, bit for bit, with and
+/// without azimuth offsets, for a whole scan and for the streaming decoder.
 #[test]
-fn vlp16_simd_and_portable_kernels_agree() {
+fn vlp16_fast_and_reference_paths_agree() {
     let f = synthetic_vlp16(1800 * 2 + 96, false, 21);
     let packets = encode::encode_packets(&f, Sensor::Vlp16, None).unwrap();
     let slices: Vec<&[u8]> = packets.iter().map(|p| p.payload.as_slice()).collect();
@@ -213,7 +214,7 @@ fn vlp16_simd_and_portable_kernels_agree() {
     off.azimuth_offset_deg = (0..16).map(|k| (k as f32 - 7.5) * 0.37).collect();
     for cal in [None, Some(off)] {
         let run = |portable: bool| {
-            velodyne::PORTABLE_ONLY.with(|c| c.set(portable));
+            velodyne::REFERENCE_PATH.with(|c| c.set(portable));
             let scan = decode_scan(Sensor::Vlp16, cal.clone(), &slices, &stamps).unwrap();
             let mut dec = PacketDecoder::new(Sensor::Vlp16, cal.clone()).unwrap();
             let mut frames = Vec::new();
@@ -221,7 +222,7 @@ fn vlp16_simd_and_portable_kernels_agree() {
                 frames.extend(dec.push(p, *t).unwrap());
             }
             frames.extend(dec.finish());
-            velodyne::PORTABLE_ONLY.with(|c| c.set(false));
+            velodyne::REFERENCE_PATH.with(|c| c.set(false));
             (scan, frames)
         };
         let ((scan_a, frames_a), (scan_b, frames_b)) = (run(false), run(true));

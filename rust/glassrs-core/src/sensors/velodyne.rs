@@ -196,7 +196,7 @@ pub(crate) fn plan_single(
     run: &mut Run,
 ) {
     run.rtype = if head.mode == ReturnMode::Last { rt::LAST } else { rt::STRONGEST };
-    if plan_whole(p, t_packet, dec, run) {
+    if !reference_path() && plan_whole(p, t_packet, dec, run) {
         return;
     }
     let trig = trig_table();
@@ -287,7 +287,7 @@ fn write_run(p: &[u8; PACKET_LEN], run: &Run, dec: &mut PacketDecoder) {
 /// ring's row is written in one sweep over all packets: one output stream per array at a time.
 pub(crate) fn write_scan(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && !portable_only() {
+    if std::arch::is_x86_feature_detected!("avx2") && !reference_path() {
         // SAFETY: the CPU has AVX2 (checked just above).
         return unsafe { write_scan_avx2(packets, runs, dec) };
     }
@@ -296,14 +296,15 @@ pub(crate) fn write_scan(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut 
 
 #[cfg(test)]
 thread_local! {
-    /// Tests set this to run the portable kernel on a CPU with AVX2.
-    pub(crate) static PORTABLE_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// Tests set this to take the reference path: blocks planned one by one, the portable kernel
+    /// (also on a CPU with AVX2).
+    pub(crate) static REFERENCE_PATH: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 #[inline(always)]
-fn portable_only() -> bool {
+fn reference_path() -> bool {
     #[cfg(test)]
-    return PORTABLE_ONLY.with(|c| c.get());
+    return REFERENCE_PATH.with(|c| c.get());
     #[cfg(not(test))]
     false
 }
