@@ -90,7 +90,8 @@ impl Payload<'_> {
     }
 }
 
-fn payload_of<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Payload<'py>> {
+/// The bytes of a payload; `name` (called only on error) names it in the message.
+fn payload_of<'py>(obj: &Bound<'py, PyAny>, name: impl Fn() -> String) -> PyResult<Payload<'py>> {
     if let Ok(b) = obj.cast::<PyBytes>() {
         return Ok(Payload::Borrowed(b.clone()));
     }
@@ -98,9 +99,9 @@ fn payload_of<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Payload<'py>
         return Ok(Payload::Owned(b.to_vec()));
     }
     let a = obj.py().import("numpy")?.call_method1("frombuffer", (obj, "uint8")).map_err(|e| {
-        input_error(name, "bytes, bytearray, memoryview or a uint8 array", e.value(obj.py()).to_string())
+        input_error(&name(), "bytes, bytearray, memoryview or a uint8 array", e.value(obj.py()).to_string())
     })?;
-    let a = array_of::<u8>(&a, name, "uint8")?;
+    let a = array_of::<u8>(&a, &name(), "uint8")?;
     Ok(Payload::Owned(to_vec(&a.as_array())))
 }
 
@@ -148,7 +149,7 @@ impl PyPacketDecoder {
         payload: &Bound<'py, PyAny>,
         timestamp: f64,
     ) -> PyResult<Bound<'py, PyList>> {
-        let payload = payload_of(payload, "payload")?;
+        let payload = payload_of(payload, || "payload".to_string())?;
         let bytes = payload.as_slice();
         let inner = &mut self.inner;
         let frames = py.detach(|| inner.push(bytes, timestamp)).py_err()?;
@@ -251,7 +252,7 @@ fn decode_scan(
     };
     let mut held = Vec::new();
     for (i, item) in packets.try_iter()?.enumerate() {
-        held.push(payload_of(&item?, &format!("packets[{i}]"))?);
+        held.push(payload_of(&item?, || format!("packets[{i}]"))?);
     }
     let slices: Vec<&[u8]> = held.iter().map(|p| p.as_slice()).collect();
     let f = py.detach(|| core_decode_scan(s, cal, &slices, &stamps)).py_err()?;

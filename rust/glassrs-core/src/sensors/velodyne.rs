@@ -344,10 +344,9 @@ fn laser_span(p: &[u8; PACKET_LEN], k: usize) -> Option<&[u8; LASER_SPAN]> {
     p.get(3 * k..).and_then(<[u8]>::first_chunk::<LASER_SPAN>)
 }
 
-/// One ring (laser `k`) of one packet. `GATHER`: the AVX2 kernel [`avx2::ring_packet`] (only
-/// from [`write_scan_avx2`], which runs when the CPU has AVX2).
+/// One ring (laser `k`) of one packet, portable.
 #[inline(always)]
-fn ring_packet<const GATHER: bool>(
+fn ring_packet(
     run: &Run,
     ring: &RingConsts<'_>,
     p: &[u8; PACKET_LEN],
@@ -355,12 +354,6 @@ fn ring_packet<const GATHER: bool>(
     offsets: bool,
     out: &mut LanesMut<'_>,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if GATHER {
-        // SAFETY: GATHER is true only in write_scan_avx2, called when the CPU has AVX2.
-        unsafe { avx2::ring_packet(run, ring, p, k, offsets, out) };
-        return;
-    }
     let words = laser_words(p, k);
     if offsets {
         ring_kernel::<true>(run, ring, &words, out);
@@ -394,8 +387,14 @@ fn write_scan_any<const GATHER: bool>(packets: &[&[u8; PACKET_LEN]], runs: &[Run
             if whole {
                 // the common case: whole packets, written straight into the frame's row
                 let Some(row) = builder.row(r, col0 + 24 * GROUP * g, 24 * runs_g.len()) else { return };
+                #[cfg(target_arch = "x86_64")]
+                if GATHER {
+                    // SAFETY: GATHER is true only in write_scan_avx2, run when the CPU has AVX2.
+                    unsafe { avx2::ring_row(runs_g, packets_g, &ring, k, tables.has_offsets, row) };
+                    continue;
+                }
                 for ((run, p), mut out) in runs_g.iter().zip(packets_g).zip(LanesMut::chunks(row)) {
-                    ring_packet::<GATHER>(run, &ring, p, k, tables.has_offsets, &mut out);
+                    ring_packet(run, &ring, p, k, tables.has_offsets, &mut out);
                 }
             } else {
                 for (run, p) in runs_g.iter().zip(packets_g) {
@@ -404,7 +403,24 @@ fn write_scan_any<const GATHER: bool>(packets: &[&[u8; PACKET_LEN]], runs: &[Run
                         continue;
                     }
                     let Some(row) = builder.row(r, run.col0, hi - lo) else { return };
-                    ring_packet::<GATHER>(run, &ring, p, k, tables.has_offsets, &mut scratch.as_mut());
+                    #[cfg(target_arch = "x86_64")]
+                    if GATHER {
+                        let one = std::slice::from_ref(run);
+                        // SAFETY: as above.
+                        unsafe {
+                            avx2::ring_row(
+                                one,
+                                std::slice::from_ref(p),
+                                &ring,
+                                k,
+                                tables.has_offsets,
+                                scratch.as_row(),
+                            )
+                        };
+                        scratch.copy_to(row, lo, hi);
+                        continue;
+                    }
+                    ring_packet(run, &ring, p, k, tables.has_offsets, &mut scratch.as_mut());
                     scratch.copy_to(row, lo, hi);
                 }
             }
@@ -456,6 +472,19 @@ impl Lanes {
 
     fn as_mut(&mut self) -> LanesMut<'_> {
         LanesMut {
+            range: &mut self.range,
+            intensity: &mut self.intensity,
+            x: &mut self.x,
+            y: &mut self.y,
+            z: &mut self.z,
+            time: &mut self.time,
+            rtype: &mut self.rtype,
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn as_row(&mut self) -> Row<'_> {
+        Row {
             range: &mut self.range,
             intensity: &mut self.intensity,
             x: &mut self.x,
@@ -648,7 +677,7 @@ fn decode_any(p: &[u8], head: &Header, t_packet: f64, dec: &mut PacketDecoder, o
 /// intermediate kept in registers.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{LanesMut, RingConsts, Run, BLOCK_LEN, DISTANCE_UNIT_M, LASER_SPAN, PACKET_LEN};
+    use super::{RingConsts, Row, Run, BLOCK_LEN, DISTANCE_UNIT_M, LASER_SPAN, PACKET_LEN};
     use std::arch::x86_64::*;
 
     /// Byte offsets, from the start of laser 0's span, of the words of columns `8v..8v + 8`
@@ -662,7 +691,7 @@ mod avx2 {
         }
         o
     }
-    static OFFSETS: [[i32; 8]; 3] = offsets();
+    static WORD_OFFSETS: [[i32; 8]; 3] = offsets();
 
     /// Byte k of entry m is 1 when bit k of m is set: the has-a-return flags of 8 columns from
     /// their bit mask.
@@ -683,19 +712,43 @@ mod avx2 {
     }
     static FLAGS: [u64; 256] = flag_bytes();
 
-    /// One ring (laser `k` < 16) of one packet's 24 columns into `out`.
+    /// One ring (laser `k`) of consecutive packets (`runs[i]` of `packets[i]`, all 24 columns
+    /// of each) into `row`, whose arrays hold 24 columns per packet (shorter rows: nothing is
+    /// written).
     #[target_feature(enable = "avx2")]
-    #[inline]
-    pub(super) fn ring_packet(
-        run: &Run,
+    pub(super) fn ring_row(
+        runs: &[Run],
+        packets: &[&[u8; PACKET_LEN]],
         ring: &RingConsts<'_>,
-        p: &[u8; PACKET_LEN],
         k: usize,
         offsets: bool,
-        out: &mut LanesMut<'_>,
+        row: Row<'_>,
     ) {
-        let Some(q) = p.get(3 * k..).and_then(<[u8]>::first_chunk::<LASER_SPAN>) else { return };
-        let base = q.as_ptr() as *const i32;
+        if offsets {
+            ring_row_with::<true>(runs, packets, ring, k, row)
+        } else {
+            ring_row_with::<false>(runs, packets, ring, k, row)
+        }
+    }
+
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn ring_row_with<const OFFSETS: bool>(
+        runs: &[Run],
+        packets: &[&[u8; PACKET_LEN]],
+        ring: &RingConsts<'_>,
+        k: usize,
+        row: Row<'_>,
+    ) {
+        let n = 24 * runs.len().min(packets.len());
+        let Row { range, intensity, x, y, z, time, rtype } = row;
+        let lens = [range.len(), intensity.len(), x.len(), y.len(), z.len(), time.len(), rtype.len()];
+        if lens.iter().any(|&l| l < n) {
+            return;
+        }
+        // MaybeUninit<T> has the layout of T; every store below is at an index < n.
+        let out = [range, intensity, x, y, z, time].map(|a| a.as_mut_ptr() as *mut f32);
+        let out_rtype = rtype.as_mut_ptr() as *mut u8;
         let ld = |a: &[f32; 24], j0: usize| -> __m256 {
             // SAFETY: j0 ≤ 16, so the 8 floats at j0 lie inside the 24.
             unsafe { _mm256_loadu_ps(a.as_ptr().add(j0)) }
@@ -709,56 +762,64 @@ mod avx2 {
         let sign = _mm256_set1_ps(-0.0);
         let low16 = _mm256_set1_epi32(0xFFFF);
         let low8 = _mm256_set1_epi32(0xFF);
-        let rtype = u64::from(run.rtype);
-        for (v, idx) in OFFSETS.iter().enumerate() {
-            let j0 = 8 * v;
-            // SAFETY: the offsets are at most 11 * 100 + 48 + 4 and each read takes 4 bytes, so
-            // every read ends inside the LASER_SPAN bytes of `q` (the gather reads unaligned).
-            let w = unsafe {
-                _mm256_i32gather_epi32::<1>(base, _mm256_loadu_si256(idx.as_ptr() as *const __m256i))
-            };
-            let dist = _mm256_and_si256(w, low16);
-            let none = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dist, _mm256_setzero_si256()));
-            let range = _mm256_blendv_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(dist), unit), nan, none);
-            // azimuth of the laser: the block's, turned by the small angle d (small_cos_sin)
-            let d = _mm256_mul_ps(ld(&run.drad, j0), ld(ring.frac, j0));
-            let d2 = _mm256_mul_ps(d, d);
-            let cd = _mm256_sub_ps(one, _mm256_mul_ps(d2, _mm256_sub_ps(half, _mm256_mul_ps(d2, c24))));
-            let sd = _mm256_mul_ps(
-                d,
-                _mm256_sub_ps(one, _mm256_mul_ps(d2, _mm256_sub_ps(c6, _mm256_mul_ps(d2, c120)))),
-            );
-            let (ca, sa) = (ld(&run.ca, j0), ld(&run.sa, j0));
-            let mut c = _mm256_sub_ps(_mm256_mul_ps(ca, cd), _mm256_mul_ps(sa, sd));
-            let mut s = _mm256_add_ps(_mm256_mul_ps(sa, cd), _mm256_mul_ps(ca, sd));
-            if offsets {
-                let c2 = _mm256_add_ps(_mm256_mul_ps(c, oc), _mm256_mul_ps(s, os));
-                s = _mm256_sub_ps(_mm256_mul_ps(s, oc), _mm256_mul_ps(c, os));
-                c = c2;
+        let idx = WORD_OFFSETS.map(|o| {
+            // SAFETY: an [i32; 8] is 32 readable bytes (an unaligned load).
+            unsafe { _mm256_loadu_si256(o.as_ptr() as *const __m256i) }
+        });
+        let k = k % 16;
+        for (i, (run, p)) in runs.iter().zip(packets).enumerate() {
+            // laser k's words start 3k bytes into the packet; LASER_SPAN bytes from there lie
+            // inside it (3 · 15 + LASER_SPAN = 1201 ≤ 1206)
+            const _: () = assert!(3 * 15 + LASER_SPAN <= PACKET_LEN);
+            // SAFETY: 3k ≤ 45 < PACKET_LEN.
+            let base = unsafe { p.as_ptr().add(3 * k) } as *const i32;
+            let rtype = u64::from(run.rtype);
+            for (v, idx) in idx.iter().enumerate() {
+                let j0 = 8 * v;
+                // SAFETY: every offset is at most 11 · 100 + 48 + 4 and each read takes 4 bytes,
+                // so every read ends inside the LASER_SPAN bytes from `base` (the gather reads
+                // unaligned).
+                let w = unsafe { _mm256_i32gather_epi32::<1>(base, *idx) };
+                let dist = _mm256_and_si256(w, low16);
+                let none = _mm256_castsi256_ps(_mm256_cmpeq_epi32(dist, _mm256_setzero_si256()));
+                let range = _mm256_blendv_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(dist), unit), nan, none);
+                // the laser's azimuth: the block's, turned by the small angle d (small_cos_sin)
+                let d = _mm256_mul_ps(ld(&run.drad, j0), ld(ring.frac, j0));
+                let d2 = _mm256_mul_ps(d, d);
+                let cd = _mm256_sub_ps(one, _mm256_mul_ps(d2, _mm256_sub_ps(half, _mm256_mul_ps(d2, c24))));
+                let sd = _mm256_mul_ps(
+                    d,
+                    _mm256_sub_ps(one, _mm256_mul_ps(d2, _mm256_sub_ps(c6, _mm256_mul_ps(d2, c120)))),
+                );
+                let (ca, sa) = (ld(&run.ca, j0), ld(&run.sa, j0));
+                let mut c = _mm256_sub_ps(_mm256_mul_ps(ca, cd), _mm256_mul_ps(sa, sd));
+                let mut s = _mm256_add_ps(_mm256_mul_ps(sa, cd), _mm256_mul_ps(ca, sd));
+                if OFFSETS {
+                    let c2 = _mm256_add_ps(_mm256_mul_ps(c, oc), _mm256_mul_ps(s, os));
+                    s = _mm256_sub_ps(_mm256_mul_ps(s, oc), _mm256_mul_ps(c, os));
+                    c = c2;
+                }
+                let xy = _mm256_mul_ps(range, ce);
+                let refl = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<16>(w), low8));
+                let values = [
+                    range,
+                    _mm256_andnot_ps(none, refl),
+                    _mm256_mul_ps(xy, c),
+                    _mm256_mul_ps(_mm256_xor_ps(xy, sign), s),
+                    _mm256_mul_ps(range, se),
+                    _mm256_add_ps(ld(&run.t_rel, j0), ld(ring.secs, j0)),
+                ];
+                let o = 24 * i + j0;
+                for (ptr, val) in out.iter().zip(values) {
+                    // SAFETY: o + 8 ≤ n, within every array's length (checked above).
+                    unsafe { _mm256_storeu_ps(ptr.add(o), val) };
+                }
+                // each flag byte is 0 or 1, so the product holds rtype (< 256) in every flagged byte
+                let has = (!_mm256_movemask_ps(none) & 0xFF) as usize;
+                let flags = FLAGS[has].wrapping_mul(rtype);
+                // SAFETY: o + 8 ≤ n, within the return-type array; an unaligned write of 8 bytes.
+                unsafe { std::ptr::write_unaligned(out_rtype.add(o) as *mut u64, flags) };
             }
-            let xy = _mm256_mul_ps(range, ce);
-            let x = _mm256_mul_ps(xy, c);
-            let y = _mm256_mul_ps(_mm256_xor_ps(xy, sign), s);
-            let z = _mm256_mul_ps(range, se);
-            let refl = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<16>(w), low8));
-            let intensity = _mm256_andnot_ps(none, refl);
-            let time = _mm256_add_ps(ld(&run.t_rel, j0), ld(ring.secs, j0));
-            let has = (!_mm256_movemask_ps(none) & 0xFF) as usize;
-            let st = |a: &mut [super::Slot<f32>; 24], val: __m256| {
-                // SAFETY: the 8 slots at j0 ≤ 16 lie inside the 24; MaybeUninit<f32> has the
-                // layout of f32.
-                unsafe { _mm256_storeu_ps(a.as_mut_ptr().add(j0) as *mut f32, val) }
-            };
-            st(out.range, range);
-            st(out.x, x);
-            st(out.y, y);
-            st(out.z, z);
-            st(out.intensity, intensity);
-            st(out.time, time);
-            // each flag byte is 0 or 1, so the product holds rtype (< 256) in every flagged byte
-            let flags = FLAGS[has].wrapping_mul(rtype);
-            // SAFETY: the 8 bytes at j0 ≤ 16 lie inside the 24 slots; an unaligned write of bytes.
-            unsafe { std::ptr::write_unaligned(out.rtype.as_mut_ptr().add(j0) as *mut u64, flags) };
         }
     }
 }
