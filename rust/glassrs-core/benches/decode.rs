@@ -82,9 +82,19 @@ fn bench(c: &mut Criterion) {
     }
     if let Some(n) = std::env::var("GLASSRS_BENCH_CALLS").ok().and_then(|v| v.parse::<usize>().ok()) {
         // a fixed number of decodes and nothing else, for instruction counts (callgrind): the
-        // difference of two counts is the steady cost per rotation
+        // difference of two counts is the steady cost per rotation (GLASSRS_BENCH_STREAM: through
+        // the streaming decoder, packet by packet)
+        let stream = std::env::var("GLASSRS_BENCH_STREAM").is_ok();
         for _ in 0..n {
-            black_box(decode_scan(Sensor::Vlp16, None, &slices, &stamps).unwrap());
+            if stream {
+                let mut d = PacketDecoder::new(Sensor::Vlp16, None).unwrap();
+                for (p, t) in slices.iter().zip(&stamps) {
+                    black_box(d.push(p, *t).unwrap());
+                }
+                black_box(d.finish());
+            } else {
+                black_box(decode_scan(Sensor::Vlp16, None, &slices, &stamps).unwrap());
+            }
         }
         return;
     }
