@@ -810,8 +810,24 @@ fn merge_frames(frames: Vec<Frame>) -> Result<Frame> {
 
 /// Total azimuth swept by columns in acquisition order (ROS azimuths decrease as the sensor turns).
 fn sweep_deg(az: &[f32]) -> f32 {
-    az.windows(2)
-        .map(|w| if w[0] >= w[1] { w[0] - w[1] } else { w[0] - w[1] + 360.0 })
-        .filter(|d| *d < 10.0)
-        .sum()
+    let step = |a: f32, b: f32| {
+        let d = if a >= b { a - b } else { a - b + 360.0 };
+        if d < 10.0 {
+            d
+        } else {
+            0.0
+        }
+    };
+    let next = az.get(1..).unwrap_or(&[]);
+    let prev = &az[..next.len()];
+    // eight running sums, so that the additions do not wait on each other
+    let mut acc = [0f32; 8];
+    let (pc, nc) = (prev.chunks_exact(8), next.chunks_exact(8));
+    let tail: f32 = pc.remainder().iter().zip(nc.remainder()).map(|(&a, &b)| step(a, b)).sum();
+    for (p, n) in pc.zip(nc) {
+        for k in 0..8 {
+            acc[k] += step(p[k], n[k]);
+        }
+    }
+    acc.iter().sum::<f32>() + tail
 }
