@@ -227,7 +227,7 @@ pub(crate) fn check_blocks(
     first: usize,
     block_len: usize,
     blocks: usize,
-    azimuth: fn(&[u8], usize) -> u16,
+    azimuth: impl Fn(&[u8], usize) -> u16,
 ) -> Result<()> {
     for b in 0..blocks {
         let o = first + b * block_len;

@@ -261,16 +261,17 @@ fn plan_whole(p: &[u8; PACKET_LEN], t_packet: f64, dec: &mut PacketDecoder, run:
     }
     let trig = trig_table();
     let (_, builder) = dec.parts();
-    let mut az_col = [0f32; 24];
+    // simple loops over the packet's columns (j = 2b + f), which vectorise
+    let az_col: [f32; 24] =
+        std::array::from_fn(|j| az[j / 2] as f32 + delta[j / 2] * TIMING.frac[j % 2][0]).map(ros_azimuth_deg);
+    let t0 = builder.t0;
+    for j in 0..24 {
+        run.drad[j] = delta[j / 2] * (std::f32::consts::PI / 18000.0);
+        run.t_rel[j] = (t_packet + (j / 2) as f64 * BLOCK_US * 1e-6 - t0) as f32;
+    }
     for b in 0..BLOCKS {
         let (ca, sa) = trig[az[b] as usize % 36000];
-        let drad = delta[b] * (std::f32::consts::PI / 18000.0);
-        let t_rel = (t_packet + b as f64 * BLOCK_US * 1e-6 - builder.t0) as f32;
-        for f in 0..2 {
-            let j = 2 * b + f;
-            az_col[j] = ros_azimuth_deg(az[b] as f32 + delta[b] * TIMING.frac[f][0]);
-            (run.ca[j], run.sa[j], run.drad[j], run.t_rel[j]) = (ca, sa, drad, t_rel);
-        }
+        (run.ca[2 * b], run.ca[2 * b + 1], run.sa[2 * b], run.sa[2 * b + 1]) = (ca, ca, sa, sa);
     }
     let Some(col0) = builder.push_columns_unfilled(&az_col) else { return false };
     (run.lo, run.hi, run.col0) = (0, 24, col0);
