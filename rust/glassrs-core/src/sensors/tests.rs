@@ -527,6 +527,58 @@ mod fuzz {
             let _ = d.finish();
         }
 
+        /// Scans whose block azimuths jump (frame cuts, steps out of range, the wrap) and whose
+        /// packets switch return modes: the fast path decodes them as the reference path does,
+        /// bit for bit, in a whole scan and streamed.
+        #[test]
+        fn fast_path_matches_reference_on_irregular_scans(
+            n in 2usize..12,
+            azimuths in proptest::collection::vec((0usize..12, 0usize..12, 0u16..=36000), 0..6),
+            modes in proptest::collection::vec((0usize..12, prop_oneof![Just(0x37u8), Just(0x38), Just(0x39)]), 0..3),
+            words in proptest::collection::vec((0usize..12, 0usize..1200, any::<u8>()), 0..30),
+        ) {
+            let f = super::synthetic_vlp16(24 * n, false, 5);
+            let mut packets: Vec<Vec<u8>> =
+                encode::encode_packets(&f, Sensor::Vlp16, None).unwrap().into_iter().map(|p| p.payload).collect();
+            let stamps: Vec<f64> = (0..packets.len()).map(|i| 10.0 + i as f64 * 1.3e-3).collect();
+            let n = packets.len();
+            for (i, b, az) in azimuths {
+                packets[i % n][100 * b + 2..100 * b + 4].copy_from_slice(&az.to_le_bytes());
+            }
+            for (i, m) in modes {
+                packets[i % n][1204] = m;
+            }
+            for (i, o, v) in words {
+                // distance and reflectivity bytes only (the block flags and azimuths stay valid)
+                let (b, k) = (o / 100, o % 100);
+                if k >= 4 { packets[i % n][100 * b + k] = v; }
+            }
+            let slices: Vec<&[u8]> = packets.iter().map(|p| p.as_slice()).collect();
+            let run = |reference: bool| {
+                velodyne::REFERENCE_PATH.with(|c| c.set(reference));
+                let scan = decode_scan(Sensor::Vlp16, None, &slices, &stamps);
+                let mut d = PacketDecoder::new(Sensor::Vlp16, None).unwrap();
+                let mut frames = Vec::new();
+                for (p, t) in slices.iter().zip(&stamps) {
+                    frames.extend(d.push(p, *t).unwrap_or_default());
+                }
+                frames.extend(d.finish());
+                velodyne::REFERENCE_PATH.with(|c| c.set(false));
+                (scan, frames)
+            };
+            let ((scan_a, frames_a), (scan_b, frames_b)) = (run(false), run(true));
+            match (&scan_a, &scan_b) {
+                (Ok(a), Ok(b)) => { prop_assert!(a.validate().is_ok()); super::assert_same_bits(a, b) }
+                (Err(a), Err(b)) => prop_assert_eq!(a.to_string(), b.to_string()),
+                _ => prop_assert!(false, "one path failed: {:?} / {:?}", scan_a.is_ok(), scan_b.is_ok()),
+            }
+            prop_assert_eq!(frames_a.len(), frames_b.len());
+            for (a, b) in frames_a.iter().zip(&frames_b) {
+                prop_assert!(a.validate().is_ok());
+                super::assert_same_bits(a, b);
+            }
+        }
+
         #[test]
         fn decoder_never_panics_on_mutated_packets(
             edits in proptest::collection::vec((0usize..1206, any::<u8>()), 1..40),
