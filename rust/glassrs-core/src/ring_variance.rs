@@ -395,7 +395,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
             }
         }
     }
-    let mut corr: Vec<(usize, f32)> = Vec::new();
+    let mut kept_spans: Vec<(usize, SpanPoints)> = Vec::new();
     for (r, mut ro) in per_ring.into_iter().enumerate() {
         let o = r * cols;
         for sp in ro.points {
@@ -416,13 +416,14 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
                     ro.labels[c] = l;
                     ro.prob[c] = p;
                 }
-                corr.extend(sp.corrections.iter().map(|&(c, k)| (o + c, k)));
-                det.spans.push(sp.span);
+                det.spans.push(sp.span.clone());
+                kept_spans.push((o, sp));
             }
         }
         det.labels[o..o + cols].copy_from_slice(&ro.labels);
         det.glass_prob[o..o + cols].copy_from_slice(&ro.prob);
     }
+    let corr = recessed_corrections(frame, &rho, cols, &kept_spans, cfg);
     // A pane is vertical: in one column its horizontal distance is the same on every ring. Where
     // at least `MIN_COLUMN_RINGS` rings corrected a return in a column, each is moved to the median
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
@@ -584,6 +585,8 @@ struct SpanPoints {
     prob: Vec<f32>,
     /// (column, corrected/raw range ratio) of the BEHIND_GLASS returns
     corrections: Vec<(usize, f32)>,
+    /// The wall around the span and the returns on its opening's reveal, when found.
+    cue: Option<PaneCue>,
 }
 
 impl SpanPoints {
@@ -759,15 +762,20 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                 let extended = end > k || s < s_first;
                 let kind = SpanKind { on_floor: on_floor(s, end), by_intensity: ev.1, extended };
                 let mut sp = apply_span(&inp, cfg, &seq, s, end, ev.0, kind, &is_cand, f1);
+                if use_int {
+                    sp.cue = pane_cue(&inp, cfg, &seq, s, end);
+                }
                 if extended {
                     let kind = SpanKind {
                         on_floor: on_floor(s_first, k),
                         by_intensity: ev_first.1,
                         extended: false,
                     };
-                    sp.fallback = Some(Box::new(apply_span(
-                        &inp, cfg, &seq, s_first, k, ev_first.0, kind, &is_cand, f1,
-                    )));
+                    let mut first = apply_span(&inp, cfg, &seq, s_first, k, ev_first.0, kind, &is_cand, f1);
+                    if use_int {
+                        first.cue = pane_cue(&inp, cfg, &seq, s_first, k);
+                    }
+                    sp.fallback = Some(Box::new(first));
                 }
                 out.points.push(sp);
                 k = end + 1;
@@ -1021,6 +1029,7 @@ fn apply_span(
         labels: Vec::with_capacity(e - s),
         prob: Vec::with_capacity(e - s),
         corrections: Vec::with_capacity(e - s),
+        cue: None,
     };
     for k in s..e {
         if !(cfg.whole_span || is_cand(k)) {
@@ -1061,6 +1070,335 @@ fn apply_span(
         rec.prob.push((0.5 + 0.25 * (q + f1(c))) as f32);
     }
     rec
+}
+
+/// What a span gives for its pane's position: the returns of the wall face on both sides of its
+/// opening, and the returns on the opening's reveal (its side face, between the wall face and the
+/// span's jump).
+#[derive(Debug, Clone)]
+struct PaneCue {
+    /// Wall-face returns (x, y) before and after the span.
+    sides: [Vec<(f64, f64)>; 2],
+    /// Median intensity of each side's wall-face returns.
+    side_intensity: [f64; 2],
+    /// Reveal returns (x, y, ln intensity).
+    reveal: Vec<(f64, f64, f64)>,
+}
+
+/// Returns on each side of a span fitted as the wall face around it.
+const WALL_RETURNS: usize = 16;
+
+/// Fewest wall returns on each side of a span.
+const MIN_WALL_SIDE: usize = 4;
+
+/// Largest RMS distance of a pane's wall returns from their line, m (a few times the range noise).
+const WALL_RMS_M: f64 = 0.015;
+
+/// Largest mean distance of one side's wall returns from the pane's wall line, m (about twice the
+/// range noise: a pane seen directly on one side, or a frame standing out of the wall, is not
+/// the wall face).
+const WALL_GAP_M: f64 = 0.01;
+
+/// Deepest reveal considered, m (window and door openings are a wall's thickness deep).
+const MAX_REVEAL_M: f64 = 0.3;
+
+/// Fewest reveal returns on each side of the pane's depth for the depth estimate.
+const MIN_REVEAL_SIDE: usize = 3;
+
+/// A line in the horizontal plane: a point, its unit direction and RMS distance of the points.
+type Line = ((f64, f64), (f64, f64), f64);
+
+/// Least-squares line through points.
+fn fit_line<'a>(pts: impl Iterator<Item = &'a (f64, f64)> + Clone) -> Option<Line> {
+    let nf = pts.clone().count() as f64;
+    if nf < 2.0 {
+        return None;
+    }
+    let (mx, my) = pts.clone().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf));
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in pts.clone() {
+        let (dx, dy) = (p.0 - mx, p.1 - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let (ux, uy) = (ang.cos(), ang.sin());
+    let ss = pts.map(|p| ((p.0 - mx) * uy - (p.1 - my) * ux).powi(2)).sum::<f64>();
+    Some(((mx, my), (ux, uy), (ss / nf).sqrt()))
+}
+
+/// Signed distance of `p` from the line.
+fn line_dist(l: &Line, p: (f64, f64)) -> f64 {
+    let ((mx, my), (ux, uy), _) = *l;
+    (p.0 - mx) * uy - (p.1 - my) * ux
+}
+
+/// Robust line fit: least squares, then three times the points within 3 robust σ (at least
+/// 1 cm) of the line refitted. Returns the line and which points are on it.
+fn robust_line(pts: &[(f64, f64)]) -> Option<(Line, Vec<bool>)> {
+    let mut inl = vec![true; pts.len()];
+    let mut res: Vec<f64> = Vec::with_capacity(pts.len());
+    let mut line = fit_line(pts.iter())?;
+    for _ in 0..3 {
+        res.clear();
+        res.extend(pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| line_dist(&line, *p).abs()));
+        if res.is_empty() {
+            return None;
+        }
+        let mid = res.len() / 2;
+        let mad = *res.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+        let thr = (3.0 * 1.4826 * mad).max(0.01);
+        for (p, k) in pts.iter().zip(inl.iter_mut()) {
+            *k = line_dist(&line, *p).abs() <= thr;
+        }
+        line = fit_line(pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| p))?;
+    }
+    Some((line, inl))
+}
+
+/// The wall face around the span `seq[s..e]` and its reveal (see [`PaneCue`]): on each side the
+/// returns continuing the span's end without a range jump (at most [`WALL_RETURNS`]) are fitted
+/// with one line ([`robust_line`]); at least [`MIN_WALL_SIDE`] returns of each side must lie on
+/// it. The returns between a span end and the first wall return of its side are the reveal's.
+fn pane_cue(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> Option<PaneCue> {
+    let jump = |a: usize, b: usize| {
+        let (ra, rb) = (inp.range[a] as f64, inp.range[b] as f64);
+        (ra - rb).abs() > cfg.jump_abs_m + cfg.jump_rel * ra.min(rb)
+    };
+    let side = |ks: &mut dyn Iterator<Item = usize>| -> Vec<usize> {
+        let mut v: Vec<usize> = Vec::with_capacity(WALL_RETURNS);
+        for k in ks {
+            let c = seq[k];
+            if v.last().is_some_and(|&p| jump(p, c)) || v.len() == WALL_RETURNS {
+                break;
+            }
+            v.push(c);
+        }
+        v
+    };
+    // nearest to the span first
+    let sides = [side(&mut (0..s).rev()), side(&mut (e..seq.len()))];
+    if sides.iter().any(|v| v.len() < MIN_WALL_SIDE) {
+        return None;
+    }
+    let pts: Vec<(f64, f64)> = sides.iter().flatten().map(|&c| (inp.x[c] as f64, inp.y[c] as f64)).collect();
+    let split = sides[0].len();
+    let (_, inl) = robust_line(&pts)?;
+    let mut cue = PaneCue { sides: [Vec::new(), Vec::new()], side_intensity: [0.0; 2], reveal: Vec::new() };
+    let mut lum: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
+    for (k, (v, flags)) in [(&sides[0], &inl[..split]), (&sides[1], &inl[split..])].into_iter().enumerate() {
+        let mut wall = false;
+        for (&c, &on) in v.iter().zip(flags) {
+            let p = (inp.x[c] as f64, inp.y[c] as f64);
+            if on {
+                wall = true;
+                cue.sides[k].push(p);
+                lum[k].push(inp.intensity[c]);
+            } else if !wall {
+                cue.reveal.push((p.0, p.1, (inp.intensity[c] as f64).max(0.5).ln()));
+            }
+        }
+    }
+    if cue.sides.iter().any(|v| v.len() < MIN_WALL_SIDE) {
+        return None;
+    }
+    for k in 0..2 {
+        let v = std::mem::take(&mut lum[k]);
+        cue.side_intensity[k] = median(&mut lum[k], v.into_iter());
+    }
+    Some(cue)
+}
+
+/// The pane's depth behind the wall face from the returns on its opening's reveal, (depth, ln
+/// intensity): the part of the reveal behind the pane is seen through it and loses the round-trip
+/// transmittance. The returns, ordered by depth, are split in two where the two-level fit of their
+/// log intensity is best; the split counts when the deeper part is dimmer by at least
+/// `ln(min_ratio)` and significantly so (3 standard errors), with at least [`MIN_REVEAL_SIDE`]
+/// returns on each side. Returns the depth half-way between the returns at the split.
+fn pane_depth(rev: &mut [(f64, f64)], min_ratio: f64) -> Option<f64> {
+    let n = rev.len();
+    if n < 2 * MIN_REVEAL_SIDE {
+        return None;
+    }
+    rev.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut s1, mut s2) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for (k, r) in rev.iter().enumerate() {
+        s1[k + 1] = s1[k] + r.1;
+        s2[k + 1] = s2[k] + r.1 * r.1;
+    }
+    let mut best: Option<(f64, usize)> = None;
+    for j in MIN_REVEAL_SIDE..=n - MIN_REVEAL_SIDE {
+        let (nf, nb) = (j as f64, (n - j) as f64);
+        let (mf, mb) = (s1[j] / nf, (s1[n] - s1[j]) / nb);
+        if mf <= mb {
+            continue;
+        }
+        let sse = (s2[j] - s1[j] * mf) + (s2[n] - s2[j] - (s1[n] - s1[j]) * mb);
+        if best.map_or(true, |(b, _)| sse < b) {
+            best = Some((sse, j));
+        }
+    }
+    let (sse, j) = best?;
+    let (nf, nb) = (j as f64, (n - j) as f64);
+    let drop = s1[j] / nf - (s1[n] - s1[j]) / nb;
+    let se = (sse.max(0.0) / (n - 2) as f64).sqrt() * (1.0 / nf + 1.0 / nb).sqrt();
+    if drop < min_ratio.ln() || drop < 3.0 * se {
+        return None;
+    }
+    // a second sheet (double glazing) dims the reveal once more behind it: the first pane is the
+    // shallowest such step (binary segmentation of the part in front)
+    pane_depth(&mut rev[..j], min_ratio).or(Some(0.5 * (rev[j - 1].0 + rev[j].0)))
+}
+
+/// The corrections (index, corrected/raw range ratio) of the kept spans. Spans that share
+/// columns see the same pane (in one vertical wall): the wall returns of all of them are fitted
+/// with one line ([`robust_line`], within [`WALL_RMS_M`]); the spans whose two sides both lie on
+/// it (within [`WALL_GAP_M`] on average) pool their reveal returns for the pane's depth behind the
+/// wall face ([`pane_depth`]), and their returns are moved onto the wall face shifted by that
+/// depth: a pane set back in its opening lies behind the span's ends, which are on the wall face
+/// or the reveal. Otherwise a span keeps its own correction (onto the line through its ends).
+fn recessed_corrections(
+    frame: &Frame,
+    rho: &[f64],
+    cols: usize,
+    spans: &[(usize, SpanPoints)],
+    cfg: &Config,
+) -> Vec<(usize, f32)> {
+    // union-find over spans sharing a column
+    let mut parent: Vec<usize> = (0..spans.len()).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let mut owner = vec![usize::MAX; cols];
+    for (k, (_, sp)) in spans.iter().enumerate().filter(|(_, (_, sp))| sp.cue.is_some()) {
+        for &c in &sp.cols {
+            if owner[c] == usize::MAX {
+                owner[c] = k;
+            } else {
+                let (a, b) = (root(&mut parent, owner[c]), root(&mut parent, k));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    let min_ratio = if cfg.transmission_ratio > 1.0 { cfg.transmission_ratio } else { 1.5 };
+    let groups: Vec<usize> = (0..spans.len()).map(|k| root(&mut parent, k)).collect();
+    // per group: (pane line offset along its normal, unit normal away from the sensor, members on the wall)
+    let mut pane: Vec<Option<(f64, (f64, f64))>> = vec![None; spans.len()];
+    let mut on_wall = vec![false; spans.len()];
+    for g in 0..spans.len() {
+        let members: Vec<usize> =
+            (0..spans.len()).filter(|&k| groups[k] == g && spans[k].1.cue.is_some()).collect();
+        if members.is_empty() {
+            continue;
+        }
+        let pts: Vec<(f64, f64)> = members
+            .iter()
+            .flat_map(|&k| spans[k].1.cue.as_ref().into_iter().flat_map(|c| c.sides.iter().flatten()))
+            .copied()
+            .collect();
+        let Some((first, _)) = robust_line(&pts) else { continue };
+        // the spans whose two sides agree along the normal of that fit (one side on a pane seen
+        // directly, or on a frame standing out of the wall, would not), fitted again
+        let mean =
+            |l: &Line, v: &[(f64, f64)]| v.iter().map(|&p| line_dist(l, p)).sum::<f64>() / v.len() as f64;
+        for &k in &members {
+            let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+            on_wall[k] = (mean(&first, &cue.sides[0]) - mean(&first, &cue.sides[1])).abs() <= WALL_GAP_M;
+        }
+        let pts: Vec<(f64, f64)> = members
+            .iter()
+            .filter(|&&k| on_wall[k])
+            .flat_map(|&k| spans[k].1.cue.as_ref().into_iter().flat_map(|c| c.sides.iter().flatten()))
+            .copied()
+            .collect();
+        let Some((line, _)) = robust_line(&pts) else { continue };
+        if line.2 > WALL_RMS_M {
+            continue;
+        }
+        let ((mx, my), (ux, uy), _) = line;
+        let mut n = (uy, -ux);
+        let off = n.0 * mx + n.1 * my;
+        if off.abs() < 0.05 {
+            continue; // the wall passes through the sensor
+        }
+        if off < 0.0 {
+            n = (-n.0, -n.1);
+        }
+        let off = off.abs();
+        // A span with one side on this wall and the other on a brighter surface set back from it
+        // by more than the noise (within a reveal's depth) ends on the pane itself, seen near
+        // normal incidence (specular, brighter than the wall): those returns give the pane's depth
+        // directly.
+        let mut direct: Vec<f64> = Vec::new();
+        let mut direct_spans: Vec<usize> = Vec::new();
+        for &k in &members {
+            let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+            let m = [mean(&line, &cue.sides[0]), mean(&line, &cue.sides[1])];
+            for j in 0..2 {
+                let depth = |p: &(f64, f64)| n.0 * p.0 + n.1 * p.1 - off;
+                let other = 1 - j;
+                if m[other].abs() <= WALL_GAP_M
+                    && (WALL_GAP_M..=MAX_REVEAL_M).contains(&(m[j] * (n.0 * uy - n.1 * ux)).abs())
+                    && cue.sides[j].iter().map(depth).sum::<f64>() > 0.0
+                    && cue.side_intensity[j] > cue.side_intensity[other]
+                {
+                    direct.extend(cue.sides[j].iter().map(depth));
+                    direct_spans.push(k);
+                }
+            }
+        }
+        if direct.len() >= 2 * MIN_WALL_SIDE {
+            let mid = direct.len() / 2;
+            let d = *direct.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+            for &k in &direct_spans {
+                on_wall[k] = true;
+            }
+            pane[g] = Some((off + d, n));
+            for &k in &members {
+                let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+                on_wall[k] = on_wall[k] || cue.sides.iter().all(|v| mean(&line, v).abs() <= WALL_GAP_M);
+            }
+            continue;
+        }
+        let mut rev: Vec<(f64, f64)> = Vec::new();
+        for &k in &members {
+            let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+            on_wall[k] = on_wall[k] && cue.sides.iter().all(|v| mean(&line, v).abs() <= WALL_GAP_M);
+            if on_wall[k] {
+                rev.extend(
+                    cue.reveal
+                        .iter()
+                        .map(|r| (n.0 * r.0 + n.1 * r.1 - off, r.2))
+                        .filter(|r| r.0 > 0.0 && r.0 <= MAX_REVEAL_M),
+                );
+            }
+        }
+        if let Some(d) = pane_depth(&mut rev, min_ratio) {
+            pane[g] = Some((off + d, n));
+        }
+    }
+    let mut out = Vec::new();
+    for (k, (o, sp)) in spans.iter().enumerate() {
+        match pane[groups[k]].filter(|_| on_wall[k]) {
+            Some((off, n)) => {
+                for &(c, k0) in &sp.corrections {
+                    let i = o + c;
+                    let den = n.0 * frame.x[i] as f64 + n.1 * frame.y[i] as f64;
+                    // beam not within ~3° of the pane's line
+                    let scale = if den > 0.05 * rho[i] { off / den } else { f64::NAN };
+                    let k = if scale.is_finite() && scale > 0.0 { scale.min(1.0) as f32 } else { k0 };
+                    out.push((i, k));
+                }
+            }
+            None => out.extend(sp.corrections.iter().map(|&(c, k)| (o + c, k))),
+        }
+    }
+    out
 }
 
 /// Threshold calibration (Eq. 1–3).
