@@ -66,20 +66,22 @@ def test_paper_experiments(config, name):
     # paper: 96.2 % detected, RMSD 0.0429 m; the goal is >= 98 % on both rates and <= 0.02 m
     assert m["detected_beyond"] >= 0.98, m
     assert m["rejected"] >= 0.98, m
+    assert m["rmsd_m"] <= 0.02, m
     assert m["detected"] >= REACHED[name]["detected"], m
     assert not m["rmsd_m"] > REACHED[name]["rmsd_m"], m  # NaN when nothing was detected
 
 
 # Levels reached (seeds 7, 8; see docs/ring_variance.md), asserted with some margin. Of all
 # through-glass returns 97.4-97.9 % are detected: the rest lie within a few cm of the pane (floor at
-# its foot, frame behind its edge). The RMSD goal is met where the pane sits in a frame (double
-# glazing, 0.009 m); where a frameless pane sits in the middle of a 10 cm wall (office, two panes)
-# the span's ends lie on the wall's face 5 cm before the pane and the corrected ranges fall short by
-# about 2 cm (0.026 and 0.030 m).
+# its foot, the reveal behind it, frame behind its edge). The RMSD goal (<= 0.02 m) is met on every
+# scene (seeds 7, 8: 0.010, 0.009, 0.003 m): the panes are set back from the wall face around them
+# (frameless in a 10 cm wall, or in a frame), and the corrected ranges are put on the wall face
+# shifted by the pane's depth, from direct pane returns or from where the opening's reveal dims
+# behind the pane.
 REACHED = {
-    "office_glass_wall": {"detected": 0.97, "rmsd_m": 0.03},
+    "office_glass_wall": {"detected": 0.97, "rmsd_m": 0.02},
     "double_glazing": {"detected": 0.97, "rmsd_m": 0.02},
-    "two_panes": {"detected": 0.965, "rmsd_m": 0.035},
+    "two_panes": {"detected": 0.965, "rmsd_m": 0.02},
 }
 
 

@@ -1134,12 +1134,15 @@ fn line_dist(l: &Line, p: (f64, f64)) -> f64 {
     (p.0 - mx) * uy - (p.1 - my) * ux
 }
 
-/// Robust line fit: least squares, then three times the points within 3 robust σ (at least
-/// 1 cm) of the line refitted. Returns the line and which points are on it.
-fn robust_line(pts: &[(f64, f64)]) -> Option<(Line, Vec<bool>)> {
+/// Robust line fit: from `start` (else the least-squares line), three times the points within
+/// 3 robust σ (at least 1 cm) of the line refitted. Returns the line and which points are on it.
+fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<bool>)> {
     let mut inl = vec![true; pts.len()];
     let mut res: Vec<f64> = Vec::with_capacity(pts.len());
-    let mut line = fit_line(pts.iter())?;
+    let mut line = match start {
+        Some(l) => l,
+        None => fit_line(pts.iter())?,
+    };
     for _ in 0..3 {
         res.clear();
         res.extend(pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| line_dist(&line, *p).abs()));
@@ -1184,7 +1187,20 @@ fn pane_cue(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -
     }
     let pts: Vec<(f64, f64)> = sides.iter().flatten().map(|&c| (inp.x[c] as f64, inp.y[c] as f64)).collect();
     let split = sides[0].len();
-    let (_, inl) = robust_line(&pts)?;
+    // starting from the line through the centroids of the outer halves of the two sides (the
+    // returns farthest from the opening, off its reveal)
+    let outer = |v: &[(f64, f64)]| {
+        let h = &v[v.len() / 2..];
+        let nf = h.len() as f64;
+        h.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf))
+    };
+    let (o0, o1) = (outer(&pts[..split]), outer(&pts[split..]));
+    let len = (o1.0 - o0.0).hypot(o1.1 - o0.1);
+    if len.is_nan() || len <= 1e-6 {
+        return None;
+    }
+    let start = (o0, ((o1.0 - o0.0) / len, (o1.1 - o0.1) / len), 0.0);
+    let (_, inl) = robust_line(&pts, Some(start))?;
     let mut cue = PaneCue { sides: [Vec::new(), Vec::new()], side_intensity: [0.0; 2], reveal: Vec::new() };
     let mut lum: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
     for (k, (v, flags)) in [(&sides[0], &inl[..split]), (&sides[1], &inl[split..])].into_iter().enumerate() {
@@ -1301,7 +1317,7 @@ fn recessed_corrections(
             .flat_map(|&k| spans[k].1.cue.as_ref().into_iter().flat_map(|c| c.sides.iter().flatten()))
             .copied()
             .collect();
-        let Some((first, _)) = robust_line(&pts) else { continue };
+        let Some((first, _)) = robust_line(&pts, None) else { continue };
         // the spans whose two sides agree along the normal of that fit (one side on a pane seen
         // directly, or on a frame standing out of the wall, would not), fitted again
         let mean =
@@ -1316,7 +1332,7 @@ fn recessed_corrections(
             .flat_map(|&k| spans[k].1.cue.as_ref().into_iter().flat_map(|c| c.sides.iter().flatten()))
             .copied()
             .collect();
-        let Some((line, _)) = robust_line(&pts) else { continue };
+        let Some((line, _)) = robust_line(&pts, None) else { continue };
         if line.2 > WALL_RMS_M {
             continue;
         }
@@ -1662,6 +1678,75 @@ mod tests {
         let missed =
             (0..glass.len()).filter(|&i| glass[i] && off.labels[i] != Label::BehindGlass as u8).count();
         assert!(missed > 20, "{missed}");
+    }
+
+    /// Rings 2° apart from −8° to 8°, azimuth 0°–50° in 0.1° steps: a wall whose face is the
+    /// plane x = 3 (0.1 m thick) with an opening for 0.5 < y < 2 and a pane set back in it at
+    /// x = 3.05; the beams through the pane return from a wall at x = 8 (dim, with range noise).
+    /// The opening's reveal (its side face y = 2, 3 ≤ x ≤ 3.1) shows beyond the span's far end:
+    /// bright in front of the pane, dimmed by the pane's transmittance behind it. Returns the
+    /// frame, which returns went through the pane to the far wall, and the true range to the pane.
+    fn recessed_pane(elevations: &[f32]) -> (Frame, Vec<bool>, Vec<f64>) {
+        let cols = 500;
+        let az: Vec<f32> = (0..cols).map(|c| 0.1 * c as f32).collect();
+        let n = elevations.len() * cols;
+        let (mut range, mut inten) = (vec![0f32; n], vec![0f32; n]);
+        let (mut glass, mut pane_range) = (vec![false; n], vec![f64::NAN; n]);
+        let mut seed = 5u64;
+        for (r, &el) in elevations.iter().enumerate() {
+            let ce = (el as f64).to_radians().cos();
+            for c in 0..cols {
+                let (sa, ca) = (az[c] as f64).to_radians().sin_cos();
+                let i = r * cols + c;
+                // horizontal distance to the hit, intensity
+                let (rho, lum) = if !(0.5..2.0).contains(&(3.0 * sa / ca)) {
+                    (3.0 / ca, 40.0)
+                } else if 2.0 * ca / sa <= 3.1 {
+                    // the reveal: in front of the pane or seen through it
+                    let x = 2.0 * ca / sa;
+                    (2.0 / sa, if x < 3.05 { 40.0 } else { 15.0 })
+                } else {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+                    let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    glass[i] = true;
+                    pane_range[i] = 3.05 / ca / ce;
+                    (8.0 / ca + 0.3 * u, 10.0)
+                };
+                range[i] = (rho / ce) as f32;
+                inten[i] = lum;
+            }
+        }
+        let mut f = Frame::from_ranges(range, az, elevations.to_vec()).unwrap();
+        f.intensity = inten;
+        (f, glass, pane_range)
+    }
+
+    #[test]
+    fn a_pane_set_back_in_its_opening_is_found_where_the_reveal_dims() {
+        let el: Vec<f32> = (0..9).map(|k| -8.0 + 2.0 * k as f32).collect();
+        let (f, glass, pane_range) = recessed_pane(&el);
+        let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
+        assert!(glass.iter().filter(|&&g| g).count() > 1500);
+        let mut worst = 0.0f64;
+        for i in (0..glass.len()).filter(|&i| glass[i]) {
+            let (r, c) = (i / f.columns, i % f.columns);
+            assert_eq!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+            worst = worst.max((d.range[i] as f64 - pane_range[i]).abs());
+        }
+        // the span's ends lie on the wall face (5 cm before the pane) and on the reveal behind
+        // it: the line through them misses the pane by up to 5 cm; the reveal's dimming puts the
+        // pane within half a reveal sample (≈ 6 mm) of its depth
+        assert!(worst < 0.01, "{worst}");
+        // without intensity there is no such cue: the correction stays on the line through the
+        // span's ends, in front of the pane
+        let off =
+            detect(&f, &Config { threshold_m: 0.05, intensity: IntensityMode::Ignore, ..Config::default() })
+                .unwrap();
+        let short = (0..glass.len())
+            .filter(|&i| glass[i] && off.labels[i] == Label::BehindGlass as u8)
+            .map(|i| pane_range[i] - off.range[i] as f64)
+            .fold(0.0f64, f64::max);
+        assert!(short > 0.03, "{short}");
     }
 
     #[test]
