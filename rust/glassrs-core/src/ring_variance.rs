@@ -32,7 +32,12 @@
 //!    vertical planar pane; [`Correction::Beam`]), or, with [`Correction::Index`], its range is
 //!    the paper's linear interpolation D1 + (D2 − D1)·k/N by sample count. Beam mode falls back to
 //!    Index where the segment is nearly parallel to the beam, and uses a least-squares line through
-//!    the ends and up to 3 returns beside each when they are collinear within 3 cm. In a column
+//!    the ends and up to 3 returns beside each when they are collinear within 3 cm. A pane set
+//!    back in its opening lies behind its span's ends (on the wall face, or on the opening's
+//!    reveal): where the spans of one pane have the wall face on both sides, their returns are
+//!    moved onto that face shifted by the pane's depth behind it, from direct returns of the pane
+//!    at a span's end, or else from where the reveal dims behind the pane (its transmission loss,
+//!    pooled over the rings); without such a cue the line through the ends stays. In a column
 //!    where 3 rings were corrected, each is moved to their median horizontal distance. A
 //!    corrected range never exceeds the raw one. Raw and corrected ranges and coordinates are both
 //!    kept.
@@ -1359,7 +1364,7 @@ fn recessed_corrections(
                 let depth = |p: &(f64, f64)| n.0 * p.0 + n.1 * p.1 - off;
                 let other = 1 - j;
                 if m[other].abs() <= WALL_GAP_M
-                    && (WALL_GAP_M..=MAX_REVEAL_M).contains(&(m[j] * (n.0 * uy - n.1 * ux)).abs())
+                    && (WALL_GAP_M..=MAX_REVEAL_M).contains(&m[j].abs())
                     && cue.sides[j].iter().map(depth).sum::<f64>() > 0.0
                     && cue.side_intensity[j] > cue.side_intensity[other]
                 {
