@@ -74,7 +74,7 @@ def test_paper_experiments(config, name):
 # Levels reached (seeds 7, 8; see docs/ring_variance.md), asserted with some margin. Of all
 # through-glass returns 97.4-97.9 % are detected: the rest lie within a few cm of the pane (floor at
 # its foot, the reveal behind it, frame behind its edge). The RMSD goal (<= 0.02 m) is met on every
-# scene (seeds 7, 8: 0.010, 0.009, 0.003 m): the panes are set back from the wall face around them
+# scene (seeds 7, 8: 0.009, 0.009, 0.003 m): the panes are set back from the wall face around them
 # (frameless in a 10 cm wall, or in a frame), and the corrected ranges are put on the wall face
 # shifted by the pane's depth, from direct pane returns or from where the opening's reveal dims
 # behind the pane.

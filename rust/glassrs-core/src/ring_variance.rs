@@ -1093,6 +1093,9 @@ struct PaneCue {
 /// Returns on each side of a span fitted as the wall face around it.
 const WALL_RETURNS: usize = 16;
 
+/// Wall returns of each side of a span kept for the wall fit of its pane (evenly spaced).
+const SIDE_SAMPLE: usize = 6;
+
 /// Fewest wall returns on each side of a span.
 const MIN_WALL_SIDE: usize = 4;
 
@@ -1227,6 +1230,11 @@ fn pane_cue(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -
     for k in 0..2 {
         let v = std::mem::take(&mut lum[k]);
         cue.side_intensity[k] = median(&mut lum[k], v.into_iter());
+        // the pane's wall fit over many spans needs only a few returns of each side
+        let step = cue.sides[k].len().div_ceil(SIDE_SAMPLE);
+        if step > 1 {
+            cue.sides[k] = cue.sides[k].iter().step_by(step).copied().collect();
+        }
     }
     Some(cue)
 }
