@@ -1142,8 +1142,8 @@ fn line_dist(l: &Line, p: (f64, f64)) -> f64 {
     (p.0 - mx) * uy - (p.1 - my) * ux
 }
 
-/// Robust line fit: from `start` (else the least-squares line), three times the points within
-/// 3 robust σ (at least 1 cm) of the line refitted. Returns the line and which points are on it.
+/// Robust line fit: from `start` (else the least-squares line), up to three times the points
+/// within 3 robust σ (at least 1 cm) of the line refitted (until they stay the same). Returns the line and which points are on it.
 fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<bool>)> {
     let mut inl = vec![true; pts.len()];
     let mut res: Vec<f64> = Vec::with_capacity(pts.len());
@@ -1151,7 +1151,7 @@ fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<boo
         Some(l) => l,
         None => fit_line(pts.iter())?,
     };
-    for _ in 0..3 {
+    for it in 0..3 {
         res.clear();
         res.extend(pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| line_dist(&line, *p).abs()));
         if res.is_empty() {
@@ -1160,8 +1160,14 @@ fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<boo
         let mid = res.len() / 2;
         let mad = *res.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
         let thr = (3.0 * 1.4826 * mad).max(0.01);
+        let mut changed = false;
         for (p, k) in pts.iter().zip(inl.iter_mut()) {
-            *k = line_dist(&line, *p).abs() <= thr;
+            let on = line_dist(&line, *p).abs() <= thr;
+            changed |= on != *k;
+            *k = on;
+        }
+        if it > 0 && !changed {
+            break; // the line is already the fit of these points
         }
         line = fit_line(pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| p))?;
     }
