@@ -1322,33 +1322,32 @@ fn recessed_corrections(
     }
     let min_ratio = if cfg.transmission_ratio > 1.0 { cfg.transmission_ratio } else { 1.5 };
     let groups: Vec<usize> = (0..spans.len()).map(|k| root(&mut parent, k)).collect();
-    // per group: (pane line offset along its normal, unit normal away from the sensor, members on the wall)
+    // per group: the pane's line (offset along its normal, unit normal away from the sensor); per
+    // span: whether it is corrected onto it
     let mut pane: Vec<Option<(f64, (f64, f64))>> = vec![None; spans.len()];
     let mut on_wall = vec![false; spans.len()];
     for g in 0..spans.len() {
-        let members: Vec<usize> =
-            (0..spans.len()).filter(|&k| groups[k] == g && spans[k].1.cue.is_some()).collect();
+        let members: Vec<(usize, &PaneCue)> = (0..spans.len())
+            .filter(|&k| groups[k] == g)
+            .filter_map(|k| spans[k].1.cue.as_ref().map(|c| (k, c)))
+            .collect();
         if members.is_empty() {
             continue;
         }
-        let pts: Vec<(f64, f64)> = members
-            .iter()
-            .flat_map(|&k| spans[k].1.cue.as_ref().into_iter().flat_map(|c| c.sides.iter().flatten()))
-            .copied()
-            .collect();
+        let pts: Vec<(f64, f64)> =
+            members.iter().flat_map(|&(_, c)| c.sides.iter().flatten()).copied().collect();
         let Some((first, _)) = robust_line(&pts, None) else { continue };
         // the spans whose two sides agree along the normal of that fit (one side on a pane seen
         // directly, or on a frame standing out of the wall, would not), fitted again
         let mean =
             |l: &Line, v: &[(f64, f64)]| v.iter().map(|&p| line_dist(l, p)).sum::<f64>() / v.len() as f64;
-        for &k in &members {
-            let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+        for &(k, cue) in &members {
             on_wall[k] = (mean(&first, &cue.sides[0]) - mean(&first, &cue.sides[1])).abs() <= WALL_GAP_M;
         }
         let pts: Vec<(f64, f64)> = members
             .iter()
-            .filter(|&&k| on_wall[k])
-            .flat_map(|&k| spans[k].1.cue.as_ref().into_iter().flat_map(|c| c.sides.iter().flatten()))
+            .filter(|&&(k, _)| on_wall[k])
+            .flat_map(|&(_, c)| c.sides.iter().flatten())
             .copied()
             .collect();
         let Some((line, _)) = robust_line(&pts, None) else { continue };
@@ -1371,8 +1370,7 @@ fn recessed_corrections(
         // directly.
         let mut direct: Vec<f64> = Vec::new();
         let mut direct_spans: Vec<usize> = Vec::new();
-        for &k in &members {
-            let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+        for &(k, cue) in &members {
             let m = [mean(&line, &cue.sides[0]), mean(&line, &cue.sides[1])];
             for j in 0..2 {
                 let depth = |p: &(f64, f64)| n.0 * p.0 + n.1 * p.1 - off;
@@ -1394,15 +1392,13 @@ fn recessed_corrections(
                 on_wall[k] = true;
             }
             pane[g] = Some((off + d, n));
-            for &k in &members {
-                let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+            for &(k, cue) in &members {
                 on_wall[k] = on_wall[k] || cue.sides.iter().all(|v| mean(&line, v).abs() <= WALL_GAP_M);
             }
             continue;
         }
         let mut rev: Vec<(f64, f64)> = Vec::new();
-        for &k in &members {
-            let cue = spans[k].1.cue.as_ref().expect("members have a cue");
+        for &(k, cue) in &members {
             on_wall[k] = on_wall[k] && cue.sides.iter().all(|v| mean(&line, v).abs() <= WALL_GAP_M);
             if on_wall[k] {
                 rev.extend(
