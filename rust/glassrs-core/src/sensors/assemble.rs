@@ -152,7 +152,8 @@ impl Pt {
     }
 }
 
-/// Mutable views of the builder's arrays, all of the same length (so one bounds check covers all).
+/// Mutable views of the builder's point arrays: all of them ([`Builder::cells`], indexed by
+/// point) or one row over a run of columns ([`Builder::row`]).
 pub(crate) struct Cells<'a> {
     pub range: &'a mut [Slot<f32>],
     pub intensity: &'a mut [Slot<f32>],
@@ -162,6 +163,9 @@ pub(crate) struct Cells<'a> {
     pub time: &'a mut [Slot<f32>],
     pub rtype: &'a mut [Slot<u8>],
 }
+
+/// One row (layer 0, one ring) of the builder over a run of columns.
+pub(crate) type Row<'a> = Cells<'a>;
 
 impl Cells<'_> {
     /// Write point `i` (flat index `(layer * 16 + ring) * cap + col`); out-of-range indices are
@@ -186,17 +190,6 @@ impl Cells<'_> {
             self.rtype[i] = Slot::new(p.rtype);
         }
     }
-}
-
-/// Mutable views of one row (layer 0, one ring) of the builder over a run of columns.
-pub(crate) struct Row<'a> {
-    pub range: &'a mut [Slot<f32>],
-    pub intensity: &'a mut [Slot<f32>],
-    pub x: &'a mut [Slot<f32>],
-    pub y: &'a mut [Slot<f32>],
-    pub z: &'a mut [Slot<f32>],
-    pub time: &'a mut [Slot<f32>],
-    pub rtype: &'a mut [Slot<u8>],
 }
 
 /// `n` unwritten slots.

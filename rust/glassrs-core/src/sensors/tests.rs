@@ -201,6 +201,26 @@ fn assert_same_bits(a: &Frame, b: &Frame) {
     assert_eq!(a.timestamp.to_bits(), b.timestamp.to_bits());
 }
 
+/// VLP-16 packets decoded as one scan and streamed (the packets that fail are skipped), through
+/// the reference path (blocks planned one by one, the portable kernel) or the fast one.
+fn decode_both_ways(
+    packets: &[&[u8]],
+    stamps: &[f64],
+    cal: Option<Calibration>,
+    reference: bool,
+) -> (Result<Frame>, Vec<Frame>) {
+    velodyne::REFERENCE_PATH.with(|c| c.set(reference));
+    let scan = decode_scan(Sensor::Vlp16, cal.clone(), packets, stamps);
+    let mut dec = PacketDecoder::new(Sensor::Vlp16, cal).unwrap();
+    let mut frames = Vec::new();
+    for (p, t) in packets.iter().zip(stamps) {
+        frames.extend(dec.push(p, *t).unwrap_or_default());
+    }
+    frames.extend(dec.finish());
+    velodyne::REFERENCE_PATH.with(|c| c.set(false));
+    (scan, frames)
+}
+
 /// The fast single-return path (whole packets planned at once, the AVX2 kernel) computes what the
 /// reference path (blocks planned one by one, the portable kernel) does, bit for bit, with and
 /// without azimuth offsets, for a whole scan and for the streaming decoder.
@@ -213,20 +233,9 @@ fn vlp16_fast_and_reference_paths_agree() {
     let mut off = Sensor::Vlp16.default_calibration();
     off.azimuth_offset_deg = (0..16).map(|k| (k as f32 - 7.5) * 0.37).collect();
     for cal in [None, Some(off)] {
-        let run = |portable: bool| {
-            velodyne::REFERENCE_PATH.with(|c| c.set(portable));
-            let scan = decode_scan(Sensor::Vlp16, cal.clone(), &slices, &stamps).unwrap();
-            let mut dec = PacketDecoder::new(Sensor::Vlp16, cal.clone()).unwrap();
-            let mut frames = Vec::new();
-            for (p, t) in slices.iter().zip(&stamps) {
-                frames.extend(dec.push(p, *t).unwrap());
-            }
-            frames.extend(dec.finish());
-            velodyne::REFERENCE_PATH.with(|c| c.set(false));
-            (scan, frames)
-        };
+        let run = |reference: bool| decode_both_ways(&slices, &stamps, cal.clone(), reference);
         let ((scan_a, frames_a), (scan_b, frames_b)) = (run(false), run(true));
-        assert_same_bits(&scan_a, &scan_b);
+        assert_same_bits(&scan_a.unwrap(), &scan_b.unwrap());
         assert!(frames_a.len() >= 3, "the stream crosses the wrap twice");
         assert_eq!(frames_a.len(), frames_b.len());
         for (a, b) in frames_a.iter().zip(&frames_b) {
@@ -554,18 +563,7 @@ mod fuzz {
                 if k >= 4 { packets[i % n][100 * b + k] = v; }
             }
             let slices: Vec<&[u8]> = packets.iter().map(|p| p.as_slice()).collect();
-            let run = |reference: bool| {
-                velodyne::REFERENCE_PATH.with(|c| c.set(reference));
-                let scan = decode_scan(Sensor::Vlp16, None, &slices, &stamps);
-                let mut d = PacketDecoder::new(Sensor::Vlp16, None).unwrap();
-                let mut frames = Vec::new();
-                for (p, t) in slices.iter().zip(&stamps) {
-                    frames.extend(d.push(p, *t).unwrap_or_default());
-                }
-                frames.extend(d.finish());
-                velodyne::REFERENCE_PATH.with(|c| c.set(false));
-                (scan, frames)
-            };
+            let run = |reference: bool| super::decode_both_ways(&slices, &stamps, None, reference);
             let ((scan_a, frames_a), (scan_b, frames_b)) = (run(false), run(true));
             match (&scan_a, &scan_b) {
                 (Ok(a), Ok(b)) => { prop_assert!(a.validate().is_ok()); super::assert_same_bits(a, b) }

@@ -421,7 +421,9 @@ fn write_scan_any<const GATHER: bool>(packets: &[&[u8; PACKET_LEN]], runs: &[Run
                         scratch.copy_to(row, lo, hi);
                         continue;
                     }
-                    ring_packet(run, &ring, p, k, tables.has_offsets, &mut scratch.as_mut());
+                    if let Some(mut out) = LanesMut::chunks(scratch.as_row()).next() {
+                        ring_packet(run, &ring, p, k, tables.has_offsets, &mut out);
+                    }
                     scratch.copy_to(row, lo, hi);
                 }
             }
@@ -471,19 +473,6 @@ impl Lanes {
         Lanes { range: f, intensity: f, x: f, y: f, z: f, time: f, rtype: u }
     }
 
-    fn as_mut(&mut self) -> LanesMut<'_> {
-        LanesMut {
-            range: &mut self.range,
-            intensity: &mut self.intensity,
-            x: &mut self.x,
-            y: &mut self.y,
-            z: &mut self.z,
-            time: &mut self.time,
-            rtype: &mut self.rtype,
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
     fn as_row(&mut self) -> Row<'_> {
         Row {
             range: &mut self.range,
