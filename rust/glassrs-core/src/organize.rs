@@ -271,7 +271,7 @@ pub fn organize(cloud: &Cloud<'_>, opts: &OrganizeOptions) -> Result<(Frame, Org
                 for j in [k.wrapping_sub(1), k] {
                     if let Some(&(e, id)) = s.get(j) {
                         let d = (e - el).abs();
-                        if best.map_or(true, |b| d < b.0) {
+                        if best.is_none_or(|b| d < b.0) {
                             best = Some((d, id));
                         }
                     }

@@ -717,7 +717,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         let ev = events[k - first_event];
         if let Event::Rise(start) = ev {
             // (a two-step rise right after a one-step one adds no start)
-            if !starts.last().is_some_and(|&(s, _)| s + 1 >= start) {
+            if starts.last().is_none_or(|&(s, _)| s + 1 < start) {
                 // a start half a ring back can end no span (its ends would be 180° apart)
                 starts.retain(|&(s, _)| s + nv / 2 > start);
                 if starts.len() == MAX_OPEN_STARTS {

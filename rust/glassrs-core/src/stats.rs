@@ -23,7 +23,10 @@
 //!   path elsewhere). Inputs of a frame's size (under 65,536 values) run on the calling thread;
 //!   larger ones split groups of segments over rayon.
 
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod lanes;
+mod rows;
 mod simd;
 
 use rayon::prelude::*;
@@ -104,7 +107,7 @@ impl Window {
 }
 
 /// An input sample type (read as float64).
-pub trait Sample: simd::Transpose + Send + Sync {
+pub trait Sample: simd::Transpose + ArchLoad + Send + Sync {
     /// Filler of unused lane positions.
     const ZERO: Self;
     /// A missing sample.
@@ -128,12 +131,31 @@ impl Sample for f64 {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+use avx512::{Load as ArchLoad, Store as ArchStore};
+/// Stores of the AVX-512 kernel (none elsewhere).
+#[cfg(not(target_arch = "x86_64"))]
+pub trait ArchStore {}
+#[cfg(not(target_arch = "x86_64"))]
+impl ArchStore for f32 {}
+#[cfg(not(target_arch = "x86_64"))]
+impl ArchStore for f64 {}
+/// Loads of the AVX-512 kernel (none elsewhere).
+#[cfg(not(target_arch = "x86_64"))]
+pub trait ArchLoad {}
+#[cfg(not(target_arch = "x86_64"))]
+impl ArchLoad for f32 {}
+#[cfg(not(target_arch = "x86_64"))]
+impl ArchLoad for f64 {}
+
 /// An output type: float64, or float32 (rounded once from the float64 statistics).
-pub trait Output: simd::Transpose + Send + Sync + Default {
+pub trait Output: simd::Transpose + ArchStore + Send + Sync + Default {
     const NAN: Self;
     fn from_f64(v: f64) -> Self;
     /// `sqrt(num / den)`.
     fn std_of(num: f64, den: f64) -> Self;
+    /// `sqrt(var)` (NaN stays NaN).
+    fn root(var: f64) -> Self;
     /// `sqrt(var)` of 16 lanes (NaN stays NaN).
     fn std16(var: &[f64; 16], out: &mut [Self; 16]);
 }
@@ -146,6 +168,10 @@ impl Output for f64 {
     #[inline(always)]
     fn std_of(num: f64, den: f64) -> Self {
         (num / den).sqrt()
+    }
+    #[inline(always)]
+    fn root(var: f64) -> Self {
+        var.sqrt()
     }
     /// A float32 reciprocal root refined by one float64 Newton step (relative error ≈ 1e-14,
     /// far below the float64 sums' own) where all 16 values lie in [1e-30, 1e30]; the exact root
@@ -174,6 +200,10 @@ impl Output for f32 {
     fn std_of(num: f64, den: f64) -> Self {
         ((num / den) as f32).sqrt()
     }
+    #[inline(always)]
+    fn root(var: f64) -> Self {
+        (var as f32).sqrt()
+    }
     /// The float32 root of the variance rounded to float32 (correctly rounded root).
     #[inline(always)]
     fn std16(var: &[f64; 16], out: &mut [f32; 16]) {
@@ -194,9 +224,104 @@ pub fn rolling<T: Sample, O: Output>(
     mean: Option<&mut [O]>,
     std: Option<&mut [O]>,
 ) -> Result<()> {
-    rolling_with(data, rows, cols, win, mean, std, Isa::detect())
+    rolling_with(data, rows, cols, win, mean, std, Isa::detect(), Kernel::Auto)
 }
 
+/// Which kernel a call runs (tests pin one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kernel {
+    /// The row kernel for windows up to [`rows::MAX_W`] samples, the lane kernel beyond.
+    Auto,
+    /// The lane kernel for every window.
+    Lanes,
+}
+
+/// Outputs per task of the row kernel.
+const PIECE: usize = 1 << 13;
+
+/// Every row with the row kernel: pieces of rows (in flat order, so each covers a contiguous range
+/// of the outputs), on the calling thread for a frame's size, over rayon for larger inputs.
+fn rows_all<T: Sample, O: Output>(
+    data: &[T],
+    rows: usize,
+    cols: usize,
+    p: &lanes::Params,
+    mut mean: Option<&mut [O]>,
+    mut std: Option<&mut [O]>,
+    isa: Isa,
+) {
+    let mut tasks = vec![];
+    for r in 0..rows {
+        for c0 in (0..cols).step_by(PIECE) {
+            let c1 = (c0 + PIECE).min(cols);
+            tasks.push((r, c0, c1, take(&mut mean, c1 - c0), take(&mut std, c1 - c0)));
+        }
+    }
+    let run = |sc: &mut rows::Scratch<'_, T>, (r, c0, c1, m, s): RowTask<'_, O>| {
+        row_piece(&data[r * cols..(r + 1) * cols], p, c0, c1, m, s, sc, isa)
+    };
+    if tasks.len() == 1 || rows * cols < 1 << 16 || rayon::current_num_threads() == 1 {
+        rows::with_scratch(|sc| tasks.into_iter().for_each(|t| run(sc, t)));
+    } else {
+        tasks.into_par_iter().for_each(|t| rows::with_scratch(|sc| run(sc, t)));
+    }
+}
+
+/// A row, its columns `c0 .. c1`, its parts of the outputs.
+type RowTask<'a, O> = (usize, usize, usize, Option<&'a mut [O]>, Option<&'a mut [O]>);
+
+/// A piece of a row with the widest instruction set of the CPU (picked at run time).
+#[allow(clippy::too_many_arguments)]
+fn row_piece<T: Sample, O: Output>(
+    row: &[T],
+    p: &lanes::Params,
+    c0: usize,
+    c1: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut rows::Scratch<'_, T>,
+    isa: Isa,
+) {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Isa::detect` found the features the function is compiled for.
+        Isa::Avx512 => unsafe { row_piece_avx512(row, p, c0, c1, mean, std, sc) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Isa::Avx2 => unsafe { row_piece_avx2(row, p, c0, c1, mean, std, sc) },
+        _ => rows::piece::<T, O, false>(row, p, c0, c1, mean, std, sc),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn row_piece_avx512<T: Sample, O: Output>(
+    row: &[T],
+    p: &lanes::Params,
+    c0: usize,
+    c1: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut rows::Scratch<'_, T>,
+) {
+    rows::piece::<T, O, true>(row, p, c0, c1, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn row_piece_avx2<T: Sample, O: Output>(
+    row: &[T],
+    p: &lanes::Params,
+    c0: usize,
+    c1: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut rows::Scratch<'_, T>,
+) {
+    rows::piece::<T, O, false>(row, p, c0, c1, mean, std, sc)
+}
+
+#[allow(clippy::too_many_arguments)]
 fn rolling_with<T: Sample, O: Output>(
     data: &[T],
     rows: usize,
@@ -205,6 +330,7 @@ fn rolling_with<T: Sample, O: Output>(
     mut mean: Option<&mut [O]>,
     mut std: Option<&mut [O]>,
     isa: Isa,
+    kernel: Kernel,
 ) -> Result<()> {
     let n = rows.checked_mul(cols).ok_or_else(|| Error::input("shape", "rows*cols to fit", "overflow"))?;
     if data.len() != n {
@@ -222,6 +348,10 @@ fn rolling_with<T: Sample, O: Output>(
     }
     win.validate(cols)?;
     let p = lanes::Params::new(win, cols);
+    if p.w <= rows::MAX_W && kernel != Kernel::Lanes {
+        rows_all(data, rows, cols, &p, mean, std, isa);
+        return Ok(());
+    }
     let segs = lanes::segments(rows, cols, p.w);
     // groups of 16 consecutive segments; each covers a contiguous range of the flat outputs
     let mut tasks = vec![];
@@ -416,6 +546,17 @@ mod tests {
         (m, s)
     }
 
+    /// Every kernel with the CPU's widest instruction set and the portable path.
+    fn cases() -> [(Isa, Kernel); 4] {
+        let isa = Isa::detect();
+        [
+            (Isa::Portable, Kernel::Auto),
+            (Isa::Portable, Kernel::Lanes),
+            (isa, Kernel::Auto),
+            (isa, Kernel::Lanes),
+        ]
+    }
+
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64
@@ -444,10 +585,10 @@ mod tests {
                 })
                 .collect();
             let win = Window { before, after, min_count: 2, ddof: 0, edge };
-            for isa in [Isa::detect(), Isa::Portable] {
+            for (isa, kernel) in cases() {
                 let mut m = vec![0.0f64; data.len()];
                 let mut s = vec![0.0f64; data.len()];
-                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa).unwrap();
+                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
                 for r in 0..rows {
                     let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
                     for c in 0..cols {
@@ -486,15 +627,78 @@ mod tests {
                 base + 1e-6 * lcg(&mut seed)
             })
             .collect();
-        for isa in [Isa::detect(), Isa::Portable] {
+        for (isa, kernel) in cases() {
             for win in [Window::default(), Window { before: 40, after: 3, ..Window::default() }] {
                 let mut s = vec![0.0f64; data.len()];
-                rolling_with(&data, 2, cols, &win, None, Some(&mut s), isa).unwrap();
+                rolling_with(&data, 2, cols, &win, None, Some(&mut s), isa, kernel).unwrap();
                 for r in 0..2 {
                     let (_, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
                     for c in 0..cols {
                         let (a, b) = (s[r * cols + c], rs[c]);
                         assert!((a - b).abs() <= 1e-9 * b, "{isa:?} {r},{c}: {a} vs {b}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The row kernel on every window length it takes (and one beyond), both edges, dense rows,
+    /// rows with missing samples, offset data and ill-conditioned stretches: the SIMD path gives
+    /// the same values as the portable one, and both match the two-pass reference.
+    #[test]
+    fn row_kernel_paths_agree_and_match_reference() {
+        let mut seed = 11;
+        let cols = 301;
+        for w in 1..=rows::MAX_W + 1 {
+            for (edge, holes, offset) in [
+                (Edge::Truncate, 0.0, 0.0),
+                (Edge::Wrap, 0.0, 1000.0),
+                (Edge::Truncate, 0.05, 20.0),
+                (Edge::Wrap, 0.05, 0.0),
+            ] {
+                let rows = 2;
+                let data: Vec<f64> = (0..rows * cols)
+                    .map(|i| {
+                        let c = i % cols;
+                        if lcg(&mut seed) < holes {
+                            f64::NAN
+                        } else if (100..160).contains(&c) {
+                            // a step of 500 with a spread of 1e-6: one-pass sums would cancel
+                            offset + if c < 130 { 0.0 } else { 500.0 } + 1e-6 * lcg(&mut seed)
+                        } else {
+                            offset + 10.0 * lcg(&mut seed)
+                        }
+                    })
+                    .collect();
+                let before = w / 3;
+                let win = Window { before, after: w - 1 - before, min_count: 1 + w / 4, ddof: w % 2, edge };
+                let run = |isa: Isa| {
+                    let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
+                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, Kernel::Auto)
+                        .unwrap();
+                    let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
+                    let mut s32 = vec![0.0f32; data.len()];
+                    rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, Kernel::Auto).unwrap();
+                    (m, s, s32)
+                };
+                let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+                let (pm, ps, ps32) = run(Isa::Portable);
+                let (vm, vs, vs32) = run(Isa::detect());
+                for i in 0..data.len() {
+                    assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "w {w} {edge:?} at {i}");
+                    assert!(same(ps32[i] as f64, vs32[i] as f64), "w {w} {edge:?} f32 at {i}");
+                }
+                for r in 0..rows {
+                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                    for c in 0..cols {
+                        let (a, b) = (ps[r * cols + c], rs[c]);
+                        assert!(a.is_nan() == b.is_nan(), "w {w} {edge:?} nan at {r},{c}: {a} {b}");
+                        if b.is_finite() {
+                            let tol = 1e-9 * b + 1e-12 * (offset + 510.0);
+                            assert!((a - b).abs() <= tol, "w {w} {edge:?} std at {r},{c}: {a} vs {b}");
+                            let (a, b) = (pm[r * cols + c], rm[c]);
+                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+                        }
                     }
                 }
             }

@@ -18,8 +18,8 @@ pub fn array_of<'py, T: Element>(
         // ndarray views need strides in whole elements and aligned data (numpy's `aligned` flag);
         // a field of a packed structured array may have neither: convert it once below.
         let item = std::mem::size_of::<T>() as isize;
-        let aligned =
-            a.strides().iter().all(|s| s % item == 0) && (a.data() as usize) % std::mem::align_of::<T>() == 0;
+        let aligned = a.strides().iter().all(|s| s % item == 0)
+            && (a.data() as usize).is_multiple_of(std::mem::align_of::<T>());
         if aligned {
             return Ok(a.readonly());
         }

@@ -173,7 +173,7 @@ impl<R: Read> CaptureReader<R> {
             _ => return Err(Error::format("pcapng section header: bad byte-order magic")),
         };
         let len = u32_at(&h, 0, le) as usize;
-        if !(28..=MAX_RECORD).contains(&len) || len % 4 != 0 {
+        if !(28..=MAX_RECORD).contains(&len) || !len.is_multiple_of(4) {
             return Err(Error::format(format!("pcapng section header: block length {len}")));
         }
         let mut rest = vec![0u8; len - 12];
@@ -247,7 +247,7 @@ impl<R: Read> CaptureReader<R> {
                         continue;
                     }
                     let len = u32_at(&h, 4, le) as usize;
-                    if !(12..=MAX_RECORD).contains(&len) || len % 4 != 0 {
+                    if !(12..=MAX_RECORD).contains(&len) || !len.is_multiple_of(4) {
                         return Err(Error::format(format!(
                             "pcapng block {}: length {len} (expected a multiple of 4 in 12..{MAX_RECORD})",
                             self.records

@@ -439,7 +439,7 @@ impl RtObject {
 fn cylinder_hit(o: [f32; 3], d: [f32; 3], r: f32, h: f32, max_t: f32) -> Option<(f32, [f32; 3])> {
     let mut best: Option<(f32, [f32; 3])> = None;
     let mut take = |t: f32, n: [f32; 3]| {
-        if t > 0.0 && t <= max_t && best.map_or(true, |(b, _)| t < b) {
+        if t > 0.0 && t <= max_t && best.is_none_or(|(b, _)| t < b) {
             best = Some((t, n));
         }
     };
