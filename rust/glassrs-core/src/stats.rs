@@ -107,12 +107,14 @@ impl Window {
 }
 
 /// An input sample type (read as float64).
-pub trait Sample: simd::Transpose + ArchLoad + Send + Sync {
+pub trait Sample: simd::Transpose + Send + Sync {
     /// Filler of unused lane positions.
     const ZERO: Self;
     /// A missing sample.
     const NAN: Self;
     fn to_f64(self) -> f64;
+    /// Whether the sample is missing (non-finite), from its bits (vectorises).
+    fn missing(self) -> bool;
 }
 impl Sample for f32 {
     const ZERO: Self = 0.0;
@@ -120,6 +122,10 @@ impl Sample for f32 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
+    }
+    #[inline(always)]
+    fn missing(self) -> bool {
+        self.to_bits() & 0x7f80_0000 == 0x7f80_0000
     }
 }
 impl Sample for f64 {
@@ -129,10 +135,14 @@ impl Sample for f64 {
     fn to_f64(self) -> f64 {
         self
     }
+    #[inline(always)]
+    fn missing(self) -> bool {
+        self.to_bits() & 0x7ff0_0000_0000_0000 == 0x7ff0_0000_0000_0000
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
-use avx512::{Load as ArchLoad, Store as ArchStore};
+use avx512::Store as ArchStore;
 /// Stores of the AVX-512 kernel (none elsewhere).
 #[cfg(not(target_arch = "x86_64"))]
 pub trait ArchStore {}
@@ -140,13 +150,6 @@ pub trait ArchStore {}
 impl ArchStore for f32 {}
 #[cfg(not(target_arch = "x86_64"))]
 impl ArchStore for f64 {}
-/// Loads of the AVX-512 kernel (none elsewhere).
-#[cfg(not(target_arch = "x86_64"))]
-pub trait ArchLoad {}
-#[cfg(not(target_arch = "x86_64"))]
-impl ArchLoad for f32 {}
-#[cfg(not(target_arch = "x86_64"))]
-impl ArchLoad for f64 {}
 
 /// An output type: float64, or float32 (rounded once from the float64 statistics).
 pub trait Output: simd::Transpose + ArchStore + Send + Sync + Default {
@@ -227,13 +230,24 @@ pub fn rolling<T: Sample, O: Output>(
     rolling_with(data, rows, cols, win, mean, std, Isa::detect(), Kernel::Auto)
 }
 
-/// Which kernel a call runs (tests pin one).
+/// Which kernel a call runs (the library always picks; tests pin one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(not(test), allow(dead_code))]
 enum Kernel {
-    /// The row kernel for windows up to [`rows::MAX_W`] samples, the lane kernel beyond.
+    /// The row kernel where its AVX-512 register kernel applies (windows of 2 ..= 15 samples)
+    /// and missing samples are few; the lane kernel otherwise.
     Auto,
+    /// The row kernel for windows up to [`rows::MAX_W`] samples (the lane kernel beyond).
+    Rows,
     /// The lane kernel for every window.
     Lanes,
+}
+
+/// Whether missing samples look rare, judged from every 61st sample (a guess that only picks the
+/// faster kernel: the row kernel's chunks with a missing sample take its slower masked path, and
+/// the lane kernel is faster where most chunks hold one).
+fn few_missing<T: Sample>(data: &[T]) -> bool {
+    !data.iter().step_by(61).any(|v| v.missing())
 }
 
 /// Outputs per task of the row kernel.
@@ -348,7 +362,12 @@ fn rolling_with<T: Sample, O: Output>(
     }
     win.validate(cols)?;
     let p = lanes::Params::new(win, cols);
-    if p.w <= rows::MAX_W && kernel != Kernel::Lanes {
+    let use_rows = match kernel {
+        Kernel::Auto => isa == Isa::Avx512 && (2..=15).contains(&p.w) && few_missing(data),
+        Kernel::Rows => p.w <= rows::MAX_W,
+        Kernel::Lanes => false,
+    };
+    if use_rows {
         rows_all(data, rows, cols, &p, mean, std, isa);
         return Ok(());
     }
@@ -550,10 +569,10 @@ mod tests {
     fn cases() -> [(Isa, Kernel); 4] {
         let isa = Isa::detect();
         [
-            (Isa::Portable, Kernel::Auto),
+            (Isa::Portable, Kernel::Rows),
             (Isa::Portable, Kernel::Lanes),
             (isa, Kernel::Auto),
-            (isa, Kernel::Lanes),
+            (isa, Kernel::Rows),
         ]
     }
 
@@ -674,11 +693,11 @@ mod tests {
                 let win = Window { before, after: w - 1 - before, min_count: 1 + w / 4, ddof: w % 2, edge };
                 let run = |isa: Isa| {
                     let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
-                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, Kernel::Auto)
+                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, Kernel::Rows)
                         .unwrap();
                     let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
                     let mut s32 = vec![0.0f32; data.len()];
-                    rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, Kernel::Auto).unwrap();
+                    rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, Kernel::Rows).unwrap();
                     (m, s, s32)
                 };
                 let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());

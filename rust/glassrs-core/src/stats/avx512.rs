@@ -78,33 +78,6 @@ pub(super) struct Consts {
     pub kappa: f64,
 }
 
-/// Sample types with AVX-512 loads of 8 values as float64.
-pub trait Load: Sized {
-    /// Lanes in `mask` of `p[..8]` as float64, 0 elsewhere.
-    ///
-    /// # Safety
-    /// AVX-512F/VL are available; `p` is valid for reads of the lanes in `mask`.
-    unsafe fn load8(p: *const Self, mask: __mmask8) -> __m512d;
-}
-
-impl Load for f32 {
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn load8(p: *const f32, mask: __mmask8) -> __m512d {
-        // SAFETY: the caller passes a pointer valid for the lanes in `mask`.
-        _mm512_cvtps_pd(unsafe { _mm256_maskz_loadu_ps(mask, p) })
-    }
-}
-
-impl Load for f64 {
-    #[inline]
-    #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn load8(p: *const f64, mask: __mmask8) -> __m512d {
-        // SAFETY: as for f32.
-        unsafe { _mm512_maskz_loadu_pd(mask, p) }
-    }
-}
-
 /// Output types with AVX-512 stores of 8 results.
 pub trait Store: Sized {
     /// `out[..]` lanes in `mask` = `sqrt(var)` (the same rounding as [`Output::root`]).
@@ -150,12 +123,13 @@ impl Store for f64 {
     }
 }
 
-/// The `n ≤ 128` outputs of a dense chunk with windows of `W` samples: `src` holds the samples
-/// the windows read (`n + W − 1`), `a` is the anchor. Returns the outputs to redo (bit `i`): a
-/// variance that may have cancelled or a non-finite sum (a missing sample).
+/// The `n ≤ 128` outputs of a dense chunk with windows of `W` samples: `d` holds the deviations
+/// from the anchor `a` of the samples the windows read, and more up to `8 · (⌈n/8⌉ + 3)` values
+/// (those only enter outputs past `n`). Returns the outputs to redo (bit `i`): a variance that
+/// may have cancelled or a non-finite sum (a missing sample).
 #[target_feature(enable = "avx512f,avx512vl")]
-pub(super) fn dense<const W: usize, T: super::Sample, O: super::Output>(
-    src: &[T],
+pub(super) fn dense<const W: usize, O: super::Output>(
+    d: &[f64],
     n: usize,
     a: f64,
     c: &Consts,
@@ -165,26 +139,15 @@ pub(super) fn dense<const W: usize, T: super::Sample, O: super::Output>(
     let steps = n.div_ceil(8);
     assert!(
         n <= 128
-            && src.len() + 1 >= n + W
+            && d.len() >= 8 * (steps + 3)
             && std.as_ref().is_none_or(|s| s.len() >= n)
             && mean.as_ref().is_none_or(|m| m.len() >= n)
     );
     let (t, nt) = super::rows::terms(W);
     let t = &t[..nt];
     let av = _mm512_set1_pd(a);
-    let len = src.len();
-    // deviations at positions 8j .. 8j + 8 (0 past the chunk's reach)
-    let load = |j: usize| {
-        if 8 * j + 8 <= len {
-            // SAFETY: positions 8j .. 8j + 8 lie in `src`; AVX-512F/VL are available here.
-            return _mm512_sub_pd(unsafe { T::load8(src.as_ptr().add(8 * j), 0xff) }, av);
-        }
-        let k = len.saturating_sub(8 * j).min(8);
-        let mask = if k == 8 { 0xff } else { (1u8 << k) - 1 };
-        // SAFETY: the mask covers positions below `len` only; AVX-512F/VL are available here.
-        let x = unsafe { T::load8(src.as_ptr().add((8 * j).min(len)), mask) };
-        _mm512_maskz_sub_pd(mask, x, av)
-    };
+    // SAFETY: `d` holds 8 · (steps + 3) values (checked above); each load is a whole vector in it.
+    let load = |j: usize| unsafe { _mm512_loadu_pd(d.as_ptr().add(8 * j)) };
     let sq = |v: __m512d| _mm512_mul_pd(v, v);
     // the trees at step 0 with level 0 up to step 2; `step` brings in step 3
     let x = [load(0), load(1), load(2), load(2)];

@@ -24,7 +24,7 @@ use super::{Edge, Output, Sample};
 /// Longest window the row kernel takes (longer ones go to the lane kernel).
 pub(super) const MAX_W: usize = 32;
 /// Outputs per chunk.
-const CH: usize = 128;
+const CH: usize = 64;
 /// One bit per output of a chunk.
 pub(super) type Redo = u128;
 /// Positions a chunk reads at most, rounded up to a whole number of vectors.
@@ -193,20 +193,44 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
     let fast = AVX512 && (2..=15).contains(&w);
     // a window of one sample has exactly zero spread (Σd² − (Σd)² is exactly 0): nothing to redo
     let kappa = if w == 1 { 0.0 } else { KAPPA };
+    let cols = row.len();
+    let after = w - 1 - p.before;
     let mut c0 = c_lo;
     while c0 < c_hi {
-        let total = (BATCH * CH).min(c_hi - c0);
-        let nb = total.div_ceil(CH);
+        // chunks of the batch: outputs offs[b] .. offs[b + 1] from c0; with truncated edges the
+        // outputs whose windows reach past the row's ends get chunks of their own (masked path)
+        let mut offs = [0usize; BATCH + 1];
+        let mut edge = [false; BATCH];
+        let mut nb = 0;
+        while nb < BATCH && c0 + offs[nb] < c_hi {
+            let start = c0 + offs[nb];
+            let mut n = CH.min(c_hi - start);
+            if p.edge == Edge::Truncate {
+                for e in [p.before, cols - after] {
+                    if start < e && e < start + n {
+                        n = e - start;
+                    }
+                }
+                edge[nb] = start < p.before || start + n > cols - after;
+            }
+            offs[nb + 1] = offs[nb] + n;
+            nb += 1;
+        }
+        let total = offs[nb];
         let mut srcs: [&[T]; BATCH] = [&[]; BATCH];
         let mut anchors = [0f64; BATCH];
         for (b, pad) in pad.iter_mut().enumerate().take(nb) {
-            let n = CH.min(total - b * CH);
-            let src = chunk_src(row, p, c0 + b * CH, n, pad);
+            let n = offs[b + 1] - offs[b];
+            let src = chunk_src(row, p, c0 + offs[b], n, pad);
             let a = anchor(src);
             let at = b * BUF;
             // dense (speculative: a missing sample turns its windows' sums non-finite, which the
             // conditioning test below flags)
-            if !fast {
+            if fast {
+                for (d, v) in sc.d[0][at..at + src.len()].iter_mut().zip(src) {
+                    *d = v.to_f64() - a;
+                }
+            } else {
                 for ((d, q), v) in sc.d[0][at..at + src.len()].iter_mut().zip(&mut sc.q[0][at..]).zip(src) {
                     let x = v.to_f64() - a;
                     *d = x;
@@ -218,8 +242,8 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
         }
         let mut out_s = std.as_deref_mut().map(|s| &mut s[c0 - c_lo..c0 - c_lo + total]);
         let mut out_m = mean.as_deref_mut().map(|m| &mut m[c0 - c_lo..c0 - c_lo + total]);
-        // outputs to redo, per chunk
-        let mut redo: [Redo; BATCH] = [0; BATCH];
+        // outputs to redo, per chunk (every output of an edge chunk)
+        let mut redo: [Redo; BATCH] = std::array::from_fn(|b| if edge[b] { Redo::MAX } else { 0 });
         if !dense_std {
             // no window can hold enough samples
             if let Some(o) = out_s.as_deref_mut() {
@@ -235,22 +259,23 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
         let want_m = out_m.is_some() && dense_mean;
         if fast {
             #[cfg(target_arch = "x86_64")]
-            for (b, r) in redo.iter_mut().enumerate().take(nb) {
-                let rg = b * CH..(b * CH + CH).min(total);
+            for (b, r) in redo.iter_mut().enumerate().take(nb).filter(|(b, _)| !edge[*b]) {
+                let rg = offs[b]..offs[b + 1];
                 let s = out_s.as_deref_mut().filter(|_| want_s).map(|o| &mut o[rg.clone()]);
                 let m = out_m.as_deref_mut().filter(|_| want_m).map(|o| &mut o[rg.clone()]);
                 let c = super::avx512::Consts { inv_n, inv_den, kappa: KAPPA };
+                let d = &sc.d[0][b * BUF..(b + 1) * BUF];
                 // SAFETY: `AVX512`: the caller runs with AVX-512F/VL.
-                *r = unsafe { dense_avx512(w, srcs[b], rg.len(), anchors[b], &c, s, m) };
+                *r = unsafe { dense_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
             }
         } else {
             let span = (nb - 1) * BUF + srcs[nb - 1].len();
             levels(&mut sc.d, span, top);
             levels(&mut sc.q, span, top);
             for b in 0..nb {
-                let n = CH.min(total - b * CH);
-                window_sums(&mut sc.s1[b * CH..], &sc.d, b * BUF, t, n);
-                window_sums(&mut sc.s2[b * CH..], &sc.q, b * BUF, t, n);
+                let n = offs[b + 1] - offs[b];
+                window_sums(&mut sc.s1[offs[b]..], &sc.d, b * BUF, t, n);
+                window_sums(&mut sc.s2[offs[b]..], &sc.q, b * BUF, t, n);
             }
             let (s1, s2) = (&sc.s1[..total], &sc.s2[..total]);
             let mut bad = false;
@@ -265,9 +290,9 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
             }
             if let Some(out) = out_m.as_deref_mut().filter(|_| want_m) {
                 let mut fin = true;
-                for (b, o) in out.chunks_mut(CH).enumerate() {
-                    let a = anchors[b];
-                    for (o, &s1) in o.iter_mut().zip(&s1[b * CH..]) {
+                for b in 0..nb {
+                    let (a, rg) = (anchors[b], offs[b]..offs[b + 1]);
+                    for (o, &s1) in out[rg.clone()].iter_mut().zip(&s1[rg]) {
                         fin &= s1.is_finite();
                         *o = O::from_f64(a + s1 * inv_n);
                     }
@@ -275,10 +300,12 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
                 bad |= !fin;
             }
             if bad {
-                for (i, (&s1, &s2)) in s1.iter().zip(s2).enumerate() {
-                    let nu = s2 - s1 * (s1 * inv_n);
-                    let flag = (want_s && !(nu >= kappa * s2)) || (want_m && !s1.is_finite());
-                    redo[i / CH] |= Redo::from(flag) << (i % CH);
+                for (b, r) in redo.iter_mut().enumerate().take(nb) {
+                    for (i, (&s1, &s2)) in s1[offs[b]..offs[b + 1]].iter().zip(&s2[offs[b]..]).enumerate() {
+                        let nu = s2 - s1 * (s1 * inv_n);
+                        let flag = (want_s && !(nu >= kappa * s2)) || (want_m && !s1.is_finite());
+                        *r |= Redo::from(flag) << i;
+                    }
                 }
             }
         }
@@ -286,8 +313,8 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
             if redo[b] == 0 {
                 continue;
             }
-            let rg = b * CH..(b * CH + CH).min(total);
-            if src.iter().all(|v| v.to_f64().is_finite()) {
+            let rg = offs[b]..offs[b + 1];
+            if !edge[b] && src.iter().all(|v| v.to_f64().is_finite()) {
                 // ill-conditioned windows of a dense chunk
                 if let Some(out) = out_s.as_deref_mut().filter(|_| want_s) {
                     exact(src, p, redo[b], &mut out[rg]);
@@ -308,9 +335,9 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
 /// AVX-512F/VL are available.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn dense_avx512<T: Sample, O: Output>(
+unsafe fn dense_avx512<O: Output>(
     w: usize,
-    d: &[T],
+    d: &[f64],
     n: usize,
     a: f64,
     c: &super::avx512::Consts,
@@ -322,7 +349,7 @@ unsafe fn dense_avx512<T: Sample, O: Output>(
         ($($k:literal)*) => {
             match w {
                 // SAFETY: the caller guarantees the features.
-                $($k => unsafe { dense::<$k, T, O>(d, n, a, c, s, m) },)*
+                $($k => unsafe { dense::<$k, O>(d, n, a, c, s, m) },)*
                 _ => Redo::MAX,
             }
         };
