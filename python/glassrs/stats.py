@@ -14,13 +14,15 @@ The window of sample ``c`` holds samples ``c - before ... c + after`` (the paper
 - **Edges**: ``edge="truncate"`` cuts windows at the row's ends (a window longer than the row covers the
   whole row); ``edge="wrap"`` treats each row as a closed ring (a full 360° rotation), which needs
   ``before + 1 + after <= row length`` (else :class:`glassrs.InputError`).
-- **Accuracy**: float64 running sums of deviations from an anchor inside the window, restarted from a
-  direct sum with a fresh anchor every 32 samples; windows whose spread is tiny against their distance
-  from the anchor are recomputed exactly with two passes: the error stays below 1e-9 of the window's
-  own standard deviation, also on data offset by +1000 or after large jumps.
-- The kernel releases the GIL; rows are cut into segments processed 16 at a time (one per SIMD lane).
-  Inputs of 65,536 values or more run groups of segments in parallel (rayon; ``RAYON_NUM_THREADS`` caps
-  threads), smaller ones on the calling thread.
+- **Accuracy**: float64 sums of deviations from an anchor near the window (one per chunk of 64 outputs in
+  the row kernel, restarted every 32 samples in the lane kernel); windows whose spread is tiny against
+  their distance from the anchor are recomputed exactly with two passes: the error stays below 1e-9 of
+  the window's own standard deviation, also on data offset by +1000 or after large jumps.
+- The kernel releases the GIL. Windows of 2 to 15 samples on CPUs with AVX-512 (when missing samples
+  are rare) run the row kernel: sum trees along each row, 8 outputs per SIMD step. Other calls run the
+  lane kernel: rows cut into segments processed 16 at a time (one per SIMD lane). Inputs of 65,536
+  values or more run in parallel (rayon; ``RAYON_NUM_THREADS`` caps threads), smaller ones on the
+  calling thread.
 """
 
 from __future__ import annotations

@@ -11,17 +11,31 @@
 //!   a window longer than the row covers the whole row). [`Edge::Wrap`]: the row is a closed ring
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
-//! - **Accuracy.** float64 running sums of deviations from an anchor (a finite sample of the
-//!   window), restarted from a direct sum with a fresh anchor every 32 outputs, so rounding does
-//!   not accumulate along a row; windows whose spread is below 2⁻⁹ of their distance from the
-//!   anchor (where one-pass sums could cancel) are recomputed exactly with two passes. The result
-//!   matches a two-pass float64 reference to about 1e-12 relative on ordinary data, also on data
-//!   offset by +1000 (where float32 running sums lose the third digit).
-//! - **Cost.** O(n) per row, independent of the window length for windows up to 32 samples and
-//!   O(n · (1 + w / 32)) beyond. Rows are cut into segments and 16 segments run at once, one per
-//!   SIMD lane (lane layout by 16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable
-//!   path elsewhere). Inputs of a frame's size (under 65,536 values) run on the calling thread;
-//!   larger ones split groups of segments over rayon.
+//! - **Kernels.** Two kernels, picked per call; both give results within the accuracy below.
+//!   - *Row kernel* (windows of 2 ..= 15 samples on CPUs with AVX-512F/VL, when missing samples
+//!     look rare — judged from every 61st sample): rows are cut into chunks of 64 outputs, each
+//!     with its own anchor (a finite sample near the chunk's centre). The float64 window sums of
+//!     the deviations `d` from the anchor and of `d²` come from a sum tree along the row (level
+//!     `k` holds sums of `2^k` neighbours; a window adds one level per binary digit of its
+//!     length: 11 = 8 + 2 + 1), kept in AVX-512 registers, 8 outputs per step, with no sum
+//!     carried from one window to the next. Chunks with a missing sample, and the outputs whose
+//!     truncated windows reach past a row's ends, take a masked variant (portable loops that
+//!     also sum the counts). The portable loops of the same tree give the same values (tests
+//!     check that bit for bit); they serve the masked chunks and the tests.
+//!   - *Lane kernel* (every other call): rows are cut into segments and 16 segments run at once,
+//!     one per SIMD lane (16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable path
+//!     elsewhere), with float64 running sums of deviations from an anchor restarted from a direct
+//!     sum with a fresh anchor every 32 outputs, so rounding does not accumulate along a row.
+//! - **Accuracy.** In both kernels, windows whose one-pass variance `Σd² − (Σd)²/n` could have
+//!   cancelled (spread below about 2⁻⁹ of the distance from the anchor) are recomputed exactly
+//!   with two passes. The result matches a two-pass float64 reference to about 1e-12 relative on
+//!   ordinary data (the row kernel about 1e-15), also on data offset by +1000 (where float32
+//!   running sums lose the third digit). float32 output is the float32 root of the float64
+//!   variance rounded to float32.
+//! - **Cost.** Row kernel: O(n · log w) per row, branch-free. Lane kernel: O(n) per row for
+//!   windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs of a frame's size
+//!   (under 65,536 values) run on the calling thread; larger ones split pieces of rows (row
+//!   kernel) or groups of segments (lane kernel) over rayon.
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;

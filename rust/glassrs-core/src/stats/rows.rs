@@ -8,7 +8,9 @@
 //! No sum is carried from one window to the next, so there is no loop-carried dependency and no
 //! rounding accumulates along the row: every loop is a plain elementwise pass over short arrays,
 //! which the compiler vectorises for the instruction set the caller enables (AVX-512, AVX2 or
-//! none: the same operations in the same order, so the same values on every path).
+//! none: the same operations in the same order, so the same values on every path). With AVX-512,
+//! dense chunks of windows of 2 ..= 15 samples run the register version of the same tree
+//! (`avx512.rs`), which gives the same values too.
 //!
 //! A chunk without missing samples takes the dense path (every window holds `w` samples). A chunk
 //! with a missing sample (or one that reaches past a truncated row's end) takes the masked path,
