@@ -14,7 +14,7 @@ The window of sample ``c`` holds samples ``c - before ... c + after`` (the paper
 - **Edges**: ``edge="truncate"`` cuts windows at the row's ends (a window longer than the row covers the
   whole row); ``edge="wrap"`` treats each row as a closed ring (a full 360° rotation), which needs
   ``before + 1 + after <= row length`` (else :class:`glassrs.InputError`).
-- **Accuracy**: float64 sums of deviations from an anchor near the window (one per chunk of 64 outputs in
+- **Accuracy**: float64 sums of deviations from an anchor near the window (one per chunk of 128 outputs in
   the row kernel, restarted every 32 samples in the lane kernel); windows whose spread is tiny against
   their distance from the anchor are recomputed exactly with two passes: the error stays below 1e-9 of
   the window's own standard deviation, also on data offset by +1000 or after large jumps.

@@ -13,7 +13,7 @@
 //!   longer than the row.
 //! - **Kernels.** Two kernels, picked per call; both give results within the accuracy below.
 //!   - *Row kernel* (windows of 2 ..= 15 samples on CPUs with AVX-512F/VL, when missing samples
-//!     look rare — judged from every 61st sample): rows are cut into chunks of 64 outputs, each
+//!     look rare — judged from every 61st sample): rows are cut into chunks of 128 outputs, each
 //!     with its own anchor (a finite sample near the chunk's centre). The float64 window sums of
 //!     the deviations `d` from the anchor and of `d²` come from a sum tree along the row (level
 //!     `k` holds sums of `2^k` neighbours; a window adds one level per binary digit of its

@@ -162,11 +162,9 @@ pub(super) fn dense<const W: usize, O: super::Output>(
     let (kappa, zero) = (_mm512_set1_pd(c.kappa), _mm512_setzero_pd());
     let (std_p, mean_p) = (std.map(|s| s.as_mut_ptr()), mean.map(|m| m.as_mut_ptr()));
     let mut redo: super::rows::Redo = 0;
-    for j in 0..steps {
-        let next = load(j + 3);
-        s1t.step(next);
-        s2t.step(sq(next));
-        let (s1, s2) = (s1t.window(t), s2t.window(t));
+    // the results of step j (its window sums), stored: the step's long chain (variance, root)
+    // overlaps the next step's sums
+    let mut emit = |j: usize, s1: __m512d, s2: __m512d| {
         let valid: __mmask8 = if n - 8 * j >= 8 { 0xff } else { (1u8 << (n - 8 * j)) - 1 };
         let mut bad: __mmask8 = 0;
         if let Some(p) = std_p {
@@ -184,6 +182,19 @@ pub(super) fn dense<const W: usize, O: super::Output>(
             unsafe { O::store(p.add(8 * j), valid, m) };
         }
         redo |= super::rows::Redo::from(bad & valid) << (8 * j);
+    };
+    let mut sums = |j: usize| {
+        let next = load(j + 3);
+        s1t.step(next);
+        s2t.step(sq(next));
+        (s1t.window(t), s2t.window(t))
+    };
+    let mut prev = sums(0);
+    for j in 1..steps {
+        let cur = sums(j);
+        emit(j - 1, prev.0, prev.1);
+        prev = cur;
     }
+    emit(steps - 1, prev.0, prev.1);
     redo
 }

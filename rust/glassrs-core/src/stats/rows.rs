@@ -26,7 +26,7 @@ use super::{Edge, Output, Sample};
 /// Longest window the row kernel takes (longer ones go to the lane kernel).
 pub(super) const MAX_W: usize = 32;
 /// Outputs per chunk.
-const CH: usize = 64;
+const CH: usize = 128;
 /// One bit per output of a chunk.
 pub(super) type Redo = u128;
 /// Positions a chunk reads at most, rounded up to a whole number of vectors.
