@@ -11,19 +11,36 @@
 //!   a window longer than the row covers the whole row). [`Edge::Wrap`]: the row is a closed ring
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
-//! - **Accuracy.** float64 running sums of deviations from an anchor (a finite sample of the
-//!   window), restarted from a direct sum with a fresh anchor every 32 outputs, so rounding does
-//!   not accumulate along a row; windows whose spread is below 2⁻⁹ of their distance from the
-//!   anchor (where one-pass sums could cancel) are recomputed exactly with two passes. The result
-//!   matches a two-pass float64 reference to about 1e-12 relative on ordinary data, also on data
-//!   offset by +1000 (where float32 running sums lose the third digit).
-//! - **Cost.** O(n) per row, independent of the window length for windows up to 32 samples and
-//!   O(n · (1 + w / 32)) beyond. Rows are cut into segments and 16 segments run at once, one per
-//!   SIMD lane (lane layout by 16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable
-//!   path elsewhere). Inputs of a frame's size (under 65,536 values) run on the calling thread;
-//!   larger ones split groups of segments over rayon.
+//! - **Kernels.** Two kernels, picked per call; both give results within the accuracy below.
+//!   - *Row kernel* (windows of 2 ..= 15 samples on CPUs with AVX-512F/VL, when missing samples
+//!     look rare — judged from every 61st sample): rows are cut into chunks of 128 outputs, each
+//!     with its own anchor (a finite sample near the chunk's centre). The float64 window sums of
+//!     the deviations `d` from the anchor and of `d²` come from a sum tree along the row (level
+//!     `k` holds sums of `2^k` neighbours; a window adds one level per binary digit of its
+//!     length: 11 = 8 + 2 + 1), kept in AVX-512 registers, 8 outputs per step, with no sum
+//!     carried from one window to the next. Chunks with a missing sample, and the outputs whose
+//!     truncated windows reach past a row's ends, take a masked variant (portable loops that
+//!     also sum the counts). The portable loops of the same tree give the same values (tests
+//!     check that bit for bit); they serve the masked chunks and the tests.
+//!   - *Lane kernel* (every other call): rows are cut into segments and 16 segments run at once,
+//!     one per SIMD lane (16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable path
+//!     elsewhere), with float64 running sums of deviations from an anchor restarted from a direct
+//!     sum with a fresh anchor every 32 outputs, so rounding does not accumulate along a row.
+//! - **Accuracy.** In both kernels, windows whose one-pass variance `Σd² − (Σd)²/n` could have
+//!   cancelled (spread below about 2⁻⁹ of the distance from the anchor) are recomputed exactly
+//!   with two passes. The result matches a two-pass float64 reference to about 1e-12 relative on
+//!   ordinary data (the row kernel about 1e-15), also on data offset by +1000 (where float32
+//!   running sums lose the third digit). float32 output is the float32 root of the float64
+//!   variance rounded to float32.
+//! - **Cost.** Row kernel: O(n · log w) per row, branch-free. Lane kernel: O(n) per row for
+//!   windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs of a frame's size
+//!   (under 65,536 values) run on the calling thread; larger ones split pieces of rows (row
+//!   kernel) or groups of segments (lane kernel) over rayon.
 
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 mod lanes;
+mod rows;
 mod simd;
 
 use rayon::prelude::*;
@@ -110,6 +127,8 @@ pub trait Sample: simd::Transpose + Send + Sync {
     /// A missing sample.
     const NAN: Self;
     fn to_f64(self) -> f64;
+    /// Whether the sample is missing (non-finite), from its bits (vectorises).
+    fn missing(self) -> bool;
 }
 impl Sample for f32 {
     const ZERO: Self = 0.0;
@@ -117,6 +136,10 @@ impl Sample for f32 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
+    }
+    #[inline(always)]
+    fn missing(self) -> bool {
+        self.to_bits() & 0x7f80_0000 == 0x7f80_0000
     }
 }
 impl Sample for f64 {
@@ -126,14 +149,30 @@ impl Sample for f64 {
     fn to_f64(self) -> f64 {
         self
     }
+    #[inline(always)]
+    fn missing(self) -> bool {
+        self.to_bits() & 0x7ff0_0000_0000_0000 == 0x7ff0_0000_0000_0000
+    }
 }
 
+#[cfg(target_arch = "x86_64")]
+use avx512::Store as ArchStore;
+/// Stores of the AVX-512 kernel (none elsewhere).
+#[cfg(not(target_arch = "x86_64"))]
+pub trait ArchStore {}
+#[cfg(not(target_arch = "x86_64"))]
+impl ArchStore for f32 {}
+#[cfg(not(target_arch = "x86_64"))]
+impl ArchStore for f64 {}
+
 /// An output type: float64, or float32 (rounded once from the float64 statistics).
-pub trait Output: simd::Transpose + Send + Sync + Default {
+pub trait Output: simd::Transpose + ArchStore + Send + Sync + Default {
     const NAN: Self;
     fn from_f64(v: f64) -> Self;
     /// `sqrt(num / den)`.
     fn std_of(num: f64, den: f64) -> Self;
+    /// `sqrt(var)` (NaN stays NaN).
+    fn root(var: f64) -> Self;
     /// `sqrt(var)` of 16 lanes (NaN stays NaN).
     fn std16(var: &[f64; 16], out: &mut [Self; 16]);
 }
@@ -146,6 +185,10 @@ impl Output for f64 {
     #[inline(always)]
     fn std_of(num: f64, den: f64) -> Self {
         (num / den).sqrt()
+    }
+    #[inline(always)]
+    fn root(var: f64) -> Self {
+        var.sqrt()
     }
     /// A float32 reciprocal root refined by one float64 Newton step (relative error ≈ 1e-14,
     /// far below the float64 sums' own) where all 16 values lie in [1e-30, 1e30]; the exact root
@@ -174,6 +217,10 @@ impl Output for f32 {
     fn std_of(num: f64, den: f64) -> Self {
         ((num / den) as f32).sqrt()
     }
+    #[inline(always)]
+    fn root(var: f64) -> Self {
+        (var as f32).sqrt()
+    }
     /// The float32 root of the variance rounded to float32 (correctly rounded root).
     #[inline(always)]
     fn std16(var: &[f64; 16], out: &mut [f32; 16]) {
@@ -194,9 +241,115 @@ pub fn rolling<T: Sample, O: Output>(
     mean: Option<&mut [O]>,
     std: Option<&mut [O]>,
 ) -> Result<()> {
-    rolling_with(data, rows, cols, win, mean, std, Isa::detect())
+    rolling_with(data, rows, cols, win, mean, std, Isa::detect(), Kernel::Auto)
 }
 
+/// Which kernel a call runs (the library always picks; tests pin one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(not(test), allow(dead_code))]
+enum Kernel {
+    /// The row kernel where its AVX-512 register kernel applies (windows of 2 ..= 15 samples)
+    /// and missing samples are few; the lane kernel otherwise.
+    Auto,
+    /// The row kernel for windows up to [`rows::MAX_W`] samples (the lane kernel beyond).
+    Rows,
+    /// The lane kernel for every window.
+    Lanes,
+}
+
+/// Whether missing samples look rare, judged from every 61st sample (a guess that only picks the
+/// faster kernel: the row kernel's chunks with a missing sample take its slower masked path, and
+/// the lane kernel is faster where most chunks hold one).
+fn few_missing<T: Sample>(data: &[T]) -> bool {
+    !data.iter().step_by(61).any(|v| v.missing())
+}
+
+/// Outputs per task of the row kernel.
+const PIECE: usize = 1 << 13;
+
+/// Every row with the row kernel: pieces of rows (in flat order, so each covers a contiguous range
+/// of the outputs), on the calling thread for a frame's size, over rayon for larger inputs.
+fn rows_all<T: Sample, O: Output>(
+    data: &[T],
+    rows: usize,
+    cols: usize,
+    p: &lanes::Params,
+    mut mean: Option<&mut [O]>,
+    mut std: Option<&mut [O]>,
+    isa: Isa,
+) {
+    let mut tasks = vec![];
+    for r in 0..rows {
+        for c0 in (0..cols).step_by(PIECE) {
+            let c1 = (c0 + PIECE).min(cols);
+            tasks.push((r, c0, c1, take(&mut mean, c1 - c0), take(&mut std, c1 - c0)));
+        }
+    }
+    let run = |sc: &mut rows::Scratch<'_, T>, (r, c0, c1, m, s): RowTask<'_, O>| {
+        row_piece(&data[r * cols..(r + 1) * cols], p, c0, c1, m, s, sc, isa)
+    };
+    if tasks.len() == 1 || rows * cols < 1 << 16 || rayon::current_num_threads() == 1 {
+        rows::with_scratch(|sc| tasks.into_iter().for_each(|t| run(sc, t)));
+    } else {
+        tasks.into_par_iter().for_each(|t| rows::with_scratch(|sc| run(sc, t)));
+    }
+}
+
+/// A row, its columns `c0 .. c1`, its parts of the outputs.
+type RowTask<'a, O> = (usize, usize, usize, Option<&'a mut [O]>, Option<&'a mut [O]>);
+
+/// A piece of a row with the widest instruction set of the CPU (picked at run time).
+#[allow(clippy::too_many_arguments)]
+fn row_piece<T: Sample, O: Output>(
+    row: &[T],
+    p: &lanes::Params,
+    c0: usize,
+    c1: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut rows::Scratch<'_, T>,
+    isa: Isa,
+) {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Isa::detect` found the features the function is compiled for.
+        Isa::Avx512 => unsafe { row_piece_avx512(row, p, c0, c1, mean, std, sc) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Isa::Avx2 => unsafe { row_piece_avx2(row, p, c0, c1, mean, std, sc) },
+        _ => rows::piece::<T, O, false>(row, p, c0, c1, mean, std, sc),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn row_piece_avx512<T: Sample, O: Output>(
+    row: &[T],
+    p: &lanes::Params,
+    c0: usize,
+    c1: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut rows::Scratch<'_, T>,
+) {
+    rows::piece::<T, O, true>(row, p, c0, c1, mean, std, sc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn row_piece_avx2<T: Sample, O: Output>(
+    row: &[T],
+    p: &lanes::Params,
+    c0: usize,
+    c1: usize,
+    mean: Option<&mut [O]>,
+    std: Option<&mut [O]>,
+    sc: &mut rows::Scratch<'_, T>,
+) {
+    rows::piece::<T, O, false>(row, p, c0, c1, mean, std, sc)
+}
+
+#[allow(clippy::too_many_arguments)]
 fn rolling_with<T: Sample, O: Output>(
     data: &[T],
     rows: usize,
@@ -205,6 +358,7 @@ fn rolling_with<T: Sample, O: Output>(
     mut mean: Option<&mut [O]>,
     mut std: Option<&mut [O]>,
     isa: Isa,
+    kernel: Kernel,
 ) -> Result<()> {
     let n = rows.checked_mul(cols).ok_or_else(|| Error::input("shape", "rows*cols to fit", "overflow"))?;
     if data.len() != n {
@@ -222,6 +376,15 @@ fn rolling_with<T: Sample, O: Output>(
     }
     win.validate(cols)?;
     let p = lanes::Params::new(win, cols);
+    let use_rows = match kernel {
+        Kernel::Auto => isa == Isa::Avx512 && (2..=15).contains(&p.w) && few_missing(data),
+        Kernel::Rows => p.w <= rows::MAX_W,
+        Kernel::Lanes => false,
+    };
+    if use_rows {
+        rows_all(data, rows, cols, &p, mean, std, isa);
+        return Ok(());
+    }
     let segs = lanes::segments(rows, cols, p.w);
     // groups of 16 consecutive segments; each covers a contiguous range of the flat outputs
     let mut tasks = vec![];
@@ -416,6 +579,17 @@ mod tests {
         (m, s)
     }
 
+    /// Every kernel with the CPU's widest instruction set and the portable path.
+    fn cases() -> [(Isa, Kernel); 4] {
+        let isa = Isa::detect();
+        [
+            (Isa::Portable, Kernel::Rows),
+            (Isa::Portable, Kernel::Lanes),
+            (isa, Kernel::Auto),
+            (isa, Kernel::Rows),
+        ]
+    }
+
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64
@@ -444,10 +618,10 @@ mod tests {
                 })
                 .collect();
             let win = Window { before, after, min_count: 2, ddof: 0, edge };
-            for isa in [Isa::detect(), Isa::Portable] {
+            for (isa, kernel) in cases() {
                 let mut m = vec![0.0f64; data.len()];
                 let mut s = vec![0.0f64; data.len()];
-                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa).unwrap();
+                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
                 for r in 0..rows {
                     let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
                     for c in 0..cols {
@@ -486,15 +660,78 @@ mod tests {
                 base + 1e-6 * lcg(&mut seed)
             })
             .collect();
-        for isa in [Isa::detect(), Isa::Portable] {
+        for (isa, kernel) in cases() {
             for win in [Window::default(), Window { before: 40, after: 3, ..Window::default() }] {
                 let mut s = vec![0.0f64; data.len()];
-                rolling_with(&data, 2, cols, &win, None, Some(&mut s), isa).unwrap();
+                rolling_with(&data, 2, cols, &win, None, Some(&mut s), isa, kernel).unwrap();
                 for r in 0..2 {
                     let (_, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
                     for c in 0..cols {
                         let (a, b) = (s[r * cols + c], rs[c]);
                         assert!((a - b).abs() <= 1e-9 * b, "{isa:?} {r},{c}: {a} vs {b}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The row kernel on every window length it takes (and one beyond), both edges, dense rows,
+    /// rows with missing samples, offset data and ill-conditioned stretches: the SIMD path gives
+    /// the same values as the portable one, and both match the two-pass reference.
+    #[test]
+    fn row_kernel_paths_agree_and_match_reference() {
+        let mut seed = 11;
+        let cols = 301;
+        for w in 1..=rows::MAX_W + 1 {
+            for (edge, holes, offset) in [
+                (Edge::Truncate, 0.0, 0.0),
+                (Edge::Wrap, 0.0, 1000.0),
+                (Edge::Truncate, 0.05, 20.0),
+                (Edge::Wrap, 0.05, 0.0),
+            ] {
+                let rows = 2;
+                let data: Vec<f64> = (0..rows * cols)
+                    .map(|i| {
+                        let c = i % cols;
+                        if lcg(&mut seed) < holes {
+                            f64::NAN
+                        } else if (100..160).contains(&c) {
+                            // a step of 500 with a spread of 1e-6: one-pass sums would cancel
+                            offset + if c < 130 { 0.0 } else { 500.0 } + 1e-6 * lcg(&mut seed)
+                        } else {
+                            offset + 10.0 * lcg(&mut seed)
+                        }
+                    })
+                    .collect();
+                let before = w / 3;
+                let win = Window { before, after: w - 1 - before, min_count: 1 + w / 4, ddof: w % 2, edge };
+                let run = |isa: Isa| {
+                    let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
+                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, Kernel::Rows)
+                        .unwrap();
+                    let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
+                    let mut s32 = vec![0.0f32; data.len()];
+                    rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, Kernel::Rows).unwrap();
+                    (m, s, s32)
+                };
+                let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+                let (pm, ps, ps32) = run(Isa::Portable);
+                let (vm, vs, vs32) = run(Isa::detect());
+                for i in 0..data.len() {
+                    assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "w {w} {edge:?} at {i}");
+                    assert!(same(ps32[i] as f64, vs32[i] as f64), "w {w} {edge:?} f32 at {i}");
+                }
+                for r in 0..rows {
+                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                    for c in 0..cols {
+                        let (a, b) = (ps[r * cols + c], rs[c]);
+                        assert!(a.is_nan() == b.is_nan(), "w {w} {edge:?} nan at {r},{c}: {a} {b}");
+                        if b.is_finite() {
+                            let tol = 1e-9 * b + 1e-12 * (offset + 510.0);
+                            assert!((a - b).abs() <= tol, "w {w} {edge:?} std at {r},{c}: {a} vs {b}");
+                            let (a, b) = (pm[r * cols + c], rm[c]);
+                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+                        }
                     }
                 }
             }
