@@ -1270,7 +1270,7 @@ fn pane_depth(rev: &mut [(f64, f64)], min_ratio: f64) -> Option<f64> {
             continue;
         }
         let sse = (s2[j] - s1[j] * mf) + (s2[n] - s2[j] - (s1[n] - s1[j]) * mb);
-        if best.map_or(true, |(b, _)| sse < b) {
+        if best.is_none_or(|(b, _)| sse < b) {
             best = Some((sse, j));
         }
     }
