@@ -428,7 +428,14 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
         det.labels[o..o + cols].copy_from_slice(&ro.labels);
         det.glass_prob[o..o + cols].copy_from_slice(&ro.prob);
     }
-    let corr = recessed_corrections(frame, &rho, cols, &kept_spans, cfg);
+    let (mut corr, behind) = recessed_corrections(frame, &rho, cols, &kept_spans, cfg);
+    for (i, k, prob) in behind {
+        if det.labels[i] != Label::BehindGlass as u8 && det.labels[i] != Label::Glass as u8 {
+            det.labels[i] = Label::BehindGlass as u8;
+            det.glass_prob[i] = prob;
+            corr.push((i, k));
+        }
+    }
     // A pane is vertical: in one column its horizontal distance is the same on every ring. Where
     // at least `MIN_COLUMN_RINGS` rings corrected a return in a column, each is moved to the median
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
@@ -1086,8 +1093,8 @@ struct PaneCue {
     sides: [Vec<(f64, f64)>; 2],
     /// Median intensity of each side's wall-face returns.
     side_intensity: [f64; 2],
-    /// Reveal returns (x, y, ln intensity).
-    reveal: Vec<(f64, f64, f64)>,
+    /// Reveal returns (x, y, ln intensity, column).
+    reveal: Vec<(f64, f64, f64, usize)>,
 }
 
 /// Returns on each side of a span fitted as the wall face around it.
@@ -1226,7 +1233,7 @@ fn pane_cue(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -
                 cue.sides[k].push(p);
                 lum[k].push(inp.intensity[c]);
             } else if !wall {
-                cue.reveal.push((p.0, p.1, (inp.intensity[c] as f64).max(0.5).ln()));
+                cue.reveal.push((p.0, p.1, (inp.intensity[c] as f64).max(0.5).ln(), c));
             }
         }
     }
@@ -1286,6 +1293,9 @@ fn pane_depth(rev: &mut [(f64, f64)], min_ratio: f64) -> Option<f64> {
     pane_depth(&mut rev[..j], min_ratio).or(Some(0.5 * (rev[j - 1].0 + rev[j].0)))
 }
 
+/// A return beside a span seen through its pane: (index, corrected/raw range ratio, probability).
+type Behind = (usize, f32, f32);
+
 /// The corrections (index, corrected/raw range ratio) of the kept spans. Spans that share
 /// columns see the same pane (in one vertical wall): the wall returns of all of them are fitted
 /// with one line ([`robust_line`], within [`WALL_RMS_M`]); the spans whose two sides both lie on
@@ -1293,13 +1303,15 @@ fn pane_depth(rev: &mut [(f64, f64)], min_ratio: f64) -> Option<f64> {
 /// wall face ([`pane_depth`]), and their returns are moved onto the wall face shifted by that
 /// depth: a pane set back in its opening lies behind the span's ends, which are on the wall face
 /// or the reveal. Otherwise a span keeps its own correction (onto the line through its ends).
+/// Also returns the reveal returns of those spans that lie behind the pane's line (seen through the
+/// pane, just beyond a span's end), with their corrections onto it.
 fn recessed_corrections(
     frame: &Frame,
     rho: &[f64],
     cols: usize,
     spans: &[(usize, SpanPoints)],
     cfg: &Config,
-) -> Vec<(usize, f32)> {
+) -> (Vec<(usize, f32)>, Vec<Behind>) {
     // union-find over spans sharing a column
     let mut parent: Vec<usize> = (0..spans.len()).collect();
     fn root(p: &mut [usize], mut i: usize) -> usize {
@@ -1414,22 +1426,34 @@ fn recessed_corrections(
         }
     }
     let mut out = Vec::new();
+    let mut added = Vec::new();
     for (k, (o, sp)) in spans.iter().enumerate() {
         match pane[groups[k]].filter(|_| on_wall[k]) {
             Some((off, n)) => {
-                for &(c, k0) in &sp.corrections {
-                    let i = o + c;
+                let onto = |i: usize| {
                     let den = n.0 * frame.x[i] as f64 + n.1 * frame.y[i] as f64;
                     // beam not within ~3° of the pane's line
                     let scale = if den > 0.05 * rho[i] { off / den } else { f64::NAN };
-                    let k = if scale.is_finite() && scale > 0.0 { scale.min(1.0) as f32 } else { k0 };
-                    out.push((i, k));
+                    (scale.is_finite() && scale > 0.0).then(|| scale.min(1.0) as f32)
+                };
+                for &(c, k0) in &sp.corrections {
+                    out.push((o + c, onto(o + c).unwrap_or(k0)));
+                }
+                // the reveal returns behind the pane's line were seen through it
+                let prob = sp.prob.iter().copied().fold(0.0f32, f32::max);
+                for r in sp.cue.iter().flat_map(|c| &c.reveal) {
+                    let i = o + r.3;
+                    if n.0 * r.0 + n.1 * r.1 > off {
+                        if let Some(k) = onto(i) {
+                            added.push((i, k, prob));
+                        }
+                    }
                 }
             }
             None => out.extend(sp.corrections.iter().map(|&(c, k)| (o + c, k))),
         }
     }
-    out
+    (out, added)
 }
 
 /// Threshold calibration (Eq. 1–3).
