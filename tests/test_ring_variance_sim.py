@@ -64,6 +64,7 @@ def test_paper_experiments(config, name):
     print(f"\n{name}: {m}")
     assert m["glass_points"] > 0
     # paper: 96.2 % detected, RMSD 0.0429 m; the goal is >= 98 % on both rates and <= 0.02 m
+    assert m["detected"] >= 0.98, m
     assert m["detected_beyond"] >= 0.98, m
     assert m["rejected"] >= 0.98, m
     assert m["rmsd_m"] <= 0.02, m
@@ -72,16 +73,17 @@ def test_paper_experiments(config, name):
 
 
 # Levels reached (seeds 7, 8; see docs/ring_variance.md), asserted with some margin. Of all
-# through-glass returns 97.4-97.9 % are detected: the rest lie within a few cm of the pane (floor at
-# its foot, the reveal behind it, frame behind its edge). The RMSD goal (<= 0.02 m) is met on every
-# scene (seeds 7, 8: 0.009, 0.009, 0.003 m): the panes are set back from the wall face around them
-# (frameless in a 10 cm wall, or in a frame), and the corrected ranges are put on the wall face
-# shifted by the pane's depth, from direct pane returns or from where the opening's reveal dims
-# behind the pane.
+# through-glass returns 99.2-99.6 % are detected, including the part of the opening's reveal seen
+# through the pane just beyond a span's end; the rest lie within a few cm of the pane (floor at its
+# foot, frame behind its edge) or on a ring that meets the pane directly. The RMSD goal (<= 0.02 m)
+# is met on every scene (seeds 7, 8: 0.009, 0.009, 0.003 m): the panes are set back from the wall
+# face around them (frameless in a 10 cm wall, or in a frame), and the corrected ranges are put on
+# the wall face shifted by the pane's depth, from direct pane returns or from where the opening's
+# reveal dims behind the pane.
 REACHED = {
-    "office_glass_wall": {"detected": 0.97, "rmsd_m": 0.02},
-    "double_glazing": {"detected": 0.97, "rmsd_m": 0.02},
-    "two_panes": {"detected": 0.965, "rmsd_m": 0.02},
+    "office_glass_wall": {"detected": 0.985, "rmsd_m": 0.02},
+    "double_glazing": {"detected": 0.985, "rmsd_m": 0.02},
+    "two_panes": {"detected": 0.985, "rmsd_m": 0.02},
 }
 
 

@@ -37,10 +37,11 @@
 //!    reveal): where the spans of one pane have the wall face on both sides, their returns are
 //!    moved onto that face shifted by the pane's depth behind it, from direct returns of the pane
 //!    at a span's end, or else from where the reveal dims behind the pane (its transmission loss,
-//!    pooled over the rings); without such a cue the line through the ends stays. In a column
-//!    where 3 rings were corrected, each is moved to their median horizontal distance. A
-//!    corrected range never exceeds the raw one. Raw and corrected ranges and coordinates are both
-//!    kept.
+//!    pooled over the rings); the reveal returns behind that pane line were seen through the pane
+//!    too and are labelled and moved likewise. Without such a cue the line through the ends stays.
+//!    In a column where 3 rings were corrected, each is moved to their median horizontal
+//!    distance. A corrected range never exceeds the raw one. Raw and corrected ranges and
+//!    coordinates are both kept.
 //! 4. **The floor behind a pane's foot** (no range jump there): in such a column, floor returns
 //!    below the through-glass ones that lie more than `column_margin_m` beyond the pane are through
 //!    glass too, and moved onto it.
@@ -1786,6 +1787,37 @@ mod tests {
             .map(|i| pane_range[i] - off.range[i] as f64)
             .fold(0.0f64, f64::max);
         assert!(short > 0.03, "{short}");
+    }
+
+    #[test]
+    fn the_reveal_behind_a_set_back_pane_is_seen_through_it() {
+        let el: Vec<f32> = (0..9).map(|k| -8.0 + 2.0 * k as f32).collect();
+        let (f, glass, _) = recessed_pane(&el);
+        let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
+        // the reveal (y = 2, 3 <= x <= 3.1): the beams to its part behind the pane (x > 3.05)
+        // crossed the pane's plane x = 3.05, at the range 3.05 / (cos az cos el)
+        let (mut behind, mut front) = (0, 0);
+        for i in (0..glass.len()).filter(|&i| !glass[i]) {
+            let (r, c) = (i / f.columns, i % f.columns);
+            let (x, y) = (f.x[i] as f64, f.y[i] as f64);
+            if (y - 2.0).abs() > 1e-3 || x > 3.1 + 1e-3 {
+                // the wall face: not through the pane
+                assert_ne!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+                continue;
+            }
+            if x > 3.05 {
+                behind += 1;
+                assert_eq!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+                let (az, el) = ((f.azimuth_deg[c] as f64).to_radians(), (el[r] as f64).to_radians());
+                let pane = 3.05 / (az.cos() * el.cos());
+                assert!((d.range[i] as f64 - pane).abs() < 0.01, "ring {r} column {c}: {}", d.range[i]);
+            } else {
+                front += 1;
+                assert_ne!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+            }
+        }
+        // a few columns of each ring on either side of the pane's depth
+        assert!(behind >= 2 * el.len() && front >= 2 * el.len(), "{behind} {front}");
     }
 
     #[test]
