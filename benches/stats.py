@@ -35,12 +35,23 @@ def main() -> None:
     ranges = rng.uniform(0.5, 30.0, (16, 1800)).astype(np.float32)
     offset = (1000.0 + rng.normal(0.0, 1.0, (16, 1800))).astype(np.float32)
     threads = os.environ.get("RAYON_NUM_THREADS", "all")
+    # 20 % missing (NaN = no return): half scattered, half in runs of 2 .. 40 samples
+    holes = ranges.copy()
+    holes[rng.random(holes.shape) < 0.1] = np.nan
+    flat = holes.reshape(-1)
+    while np.isnan(flat).mean() < 0.2:
+        start = int(rng.integers(0, flat.size))
+        flat[start : start + int(rng.integers(2, 41))] = np.nan
 
     # same alignment for both: trailing window of 11 (before=10, after=0), min_count = window
     t_bn = median_us(lambda: bn.move_std(ranges, w, axis=-1))
     t_f64 = median_us(lambda: rolling_std(ranges, w - 1, 0, min_count=w))
     t_f32 = median_us(lambda: rolling_std(ranges, w - 1, 0, min_count=w, dtype=np.float32))
     t_centred = median_us(lambda: rolling_std(ranges, 5, 5, dtype=np.float32))
+    # on 20 % NaN: bottleneck with min_count 1 against the same trailing window with min_count 1
+    t_bn_nan = median_us(lambda: bn.move_std(holes, w, min_count=1, axis=-1))
+    t_nan = median_us(lambda: rolling_std(holes, w - 1, 0, min_count=1, dtype=np.float32))
+    t_nan_centred = median_us(lambda: rolling_std(holes, 5, 5, dtype=np.float32))
 
     ref = reference_trailing(offset, w)
     err_bn = float(np.nanmax(np.abs(bn.move_std(offset, w, axis=-1).astype(np.float64) - ref)))
@@ -53,6 +64,10 @@ def main() -> None:
     print(f"  glassrs rolling_std float32 out          {t_f32:8.1f}   ratio {t_bn / t_f32:5.1f}x")
     print(f"  glassrs rolling_std float64 out          {t_f64:8.1f}   ratio {t_bn / t_f64:5.1f}x")
     print(f"  glassrs rolling_std centred 5+1+5, f32   {t_centred:8.1f}")
+    print(f"rolling std, the same with {100 * np.isnan(holes).mean():.0f} % NaN (scattered and in runs), min_count 1")
+    print(f"  bottleneck.move_std (float32 out)        {t_bn_nan:8.1f}")
+    print(f"  glassrs rolling_std float32 out          {t_nan:8.1f}   ratio {t_bn_nan / t_nan:5.1f}x")
+    print(f"  glassrs rolling_std centred 5+1+5, f32   {t_nan_centred:8.1f}")
     print("max abs error on data offset by +1000 (std ~1), vs float64 two-pass")
     print(f"  bottleneck {err_bn:.3g}   glassrs float64 {err_gl:.3g}   glassrs float32 out {err_gl32:.3g}")
 

@@ -248,20 +248,13 @@ pub fn rolling<T: Sample, O: Output>(
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(not(test), allow(dead_code))]
 enum Kernel {
-    /// The row kernel where its AVX-512 register kernel applies (windows of 2 ..= 15 samples)
-    /// and missing samples are few; the lane kernel otherwise.
+    /// The row kernel where its AVX-512 register kernels apply (windows of 2 ..= 15 samples);
+    /// the lane kernel otherwise.
     Auto,
     /// The row kernel for windows up to [`rows::MAX_W`] samples (the lane kernel beyond).
     Rows,
     /// The lane kernel for every window.
     Lanes,
-}
-
-/// Whether missing samples look rare, judged from every 61st sample (a guess that only picks the
-/// faster kernel: the row kernel's chunks with a missing sample take its slower masked path, and
-/// the lane kernel is faster where most chunks hold one).
-fn few_missing<T: Sample>(data: &[T]) -> bool {
-    !data.iter().step_by(61).any(|v| v.missing())
 }
 
 /// Outputs per task of the row kernel.
@@ -377,7 +370,7 @@ fn rolling_with<T: Sample, O: Output>(
     win.validate(cols)?;
     let p = lanes::Params::new(win, cols);
     let use_rows = match kernel {
-        Kernel::Auto => isa == Isa::Avx512 && (2..=15).contains(&p.w) && few_missing(data),
+        Kernel::Auto => isa == Isa::Avx512 && (2..=15).contains(&p.w),
         Kernel::Rows => p.w <= rows::MAX_W,
         Kernel::Lanes => false,
     };
@@ -731,6 +724,82 @@ mod tests {
                             assert!((a - b).abs() <= tol, "w {w} {edge:?} std at {r},{c}: {a} vs {b}");
                             let (a, b) = (pm[r * cols + c], rm[c]);
                             assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Missing samples as real frames have them (20 % scattered, runs longer than the window,
+    /// all-NaN rows, NaN at a row's ends, both edges, f32 and f64): every kernel matches the
+    /// two-pass reference, and the row kernel's SIMD path gives the portable one's values.
+    #[test]
+    fn missing_sample_patterns_match_reference_on_every_path() {
+        let mut seed = 23;
+        let (rows, cols) = (5, 517);
+        for &(before, after, min_count, ddof, edge, offset) in &[
+            (5, 5, 1, 0, Edge::Truncate, 0.0),
+            (5, 5, 1, 0, Edge::Wrap, 1000.0),
+            (10, 0, 3, 1, Edge::Truncate, 20.0),
+            (2, 4, 2, 0, Edge::Wrap, 0.0),
+            (7, 7, 1, 1, Edge::Truncate, 1000.0),
+            (0, 1, 1, 0, Edge::Truncate, 0.0),
+        ] {
+            let mut data: Vec<f64> = (0..rows * cols)
+                .map(|_| if lcg(&mut seed) < 0.2 { f64::NAN } else { offset + 10.0 * lcg(&mut seed) })
+                .collect();
+            // row 1: runs of 2 ..= 60 missing samples (longer than any window here)
+            for c in 0..cols {
+                if (c / 20) % 3 == 1 || (300..360).contains(&c) {
+                    data[cols + c] = f64::NAN;
+                }
+            }
+            // row 2: all missing; row 3: missing at both ends; row 4: a constant stretch
+            data[2 * cols..3 * cols].fill(f64::NAN);
+            data[3 * cols..3 * cols + 9].fill(f64::NAN);
+            data[4 * cols - 13..4 * cols].fill(f64::NAN);
+            data[4 * cols + 200..4 * cols + 300].fill(offset + 3.0);
+            let win = Window { before, after, min_count, ddof, edge };
+            let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
+            let run = |isa: Isa, kernel: Kernel| {
+                let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
+                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
+                let mut s32 = vec![0.0f32; data.len()];
+                rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, kernel).unwrap();
+                (m, s, s32)
+            };
+            let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+            let (pm, ps, ps32) = run(Isa::Portable, Kernel::Rows);
+            let (vm, vs, vs32) = run(Isa::detect(), Kernel::Rows);
+            for i in 0..data.len() {
+                assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "{win:?} at {i}: {} {}", ps[i], vs[i]);
+                assert!(same(ps32[i] as f64, vs32[i] as f64), "{win:?} f32 at {i}");
+            }
+            let r32: Vec<f64> = d32.iter().map(|&v| v as f64).collect();
+            for (isa, kernel) in cases() {
+                let (m, s, s32) = run(isa, kernel);
+                for r in 0..rows {
+                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                    let (_, rs32) = reference(&r32[r * cols..(r + 1) * cols], &win);
+                    for c in 0..cols {
+                        let i = r * cols + c;
+                        let (a, b) = (s[i], rs[c]);
+                        assert!(
+                            a.is_nan() == b.is_nan(),
+                            "{isa:?} {kernel:?} {win:?} nan at {r},{c}: {a} {b}"
+                        );
+                        if b.is_finite() {
+                            let tol = 1e-9 * b + 1e-12 * (offset + 10.0);
+                            assert!(
+                                (a - b).abs() <= tol,
+                                "{isa:?} {kernel:?} {win:?} at {r},{c}: {a} vs {b}"
+                            );
+                            let (a, b) = (m[i], rm[c]);
+                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
+                            // float32 out: the float32 root of the float64 variance
+                            let (a, b) = (s32[i] as f64, rs32[c]);
+                            assert!((a - b).abs() <= 1e-6 * b + 1e-9 * (offset + 10.0), "f32 {a} vs {b}");
                         }
                     }
                 }

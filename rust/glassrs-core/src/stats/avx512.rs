@@ -198,3 +198,97 @@ pub(super) fn dense<const W: usize, O: super::Output>(
     emit(steps - 1, prev.0, prev.1);
     redo
 }
+
+/// What the masked kernel needs of the call: the thresholds on the finite samples of a window.
+pub(super) struct MaskedConsts {
+    pub min_std: f64,
+    pub min_mean: f64,
+    pub ddof: f64,
+    pub kappa: f64,
+}
+
+/// The `n ≤ 128` outputs of a chunk with missing samples, windows of `W` samples: `d` holds the
+/// deviations from the anchor `a` of the samples the windows read with 0 for a missing one, `cnt`
+/// 1 for a finite sample and 0 for a missing one (both as [`dense`] needs them, and more up to
+/// `8 · (⌈n/8⌉ + 3)` values). Three trees (Σd, Σd², the count) in registers; the variance
+/// `(cΣd² − (Σd)²) / (c(c − ddof))`, the mean `a + Σd / c` and the thresholds are formed with the
+/// same operations as the portable masked loops, so both give the same values. Returns the
+/// standard deviations to redo (bit `i`): a variance that may have cancelled.
+#[target_feature(enable = "avx512f,avx512vl")]
+pub(super) fn masked<const W: usize, O: super::Output>(
+    d: &[f64],
+    cnt: &[f64],
+    n: usize,
+    a: f64,
+    c: &MaskedConsts,
+    std: Option<&mut [O]>,
+    mean: Option<&mut [O]>,
+) -> super::rows::Redo {
+    let steps = n.div_ceil(8);
+    assert!(
+        n <= 128
+            && d.len() >= 8 * (steps + 3)
+            && cnt.len() >= 8 * (steps + 3)
+            && std.as_ref().is_none_or(|s| s.len() >= n)
+            && mean.as_ref().is_none_or(|m| m.len() >= n)
+    );
+    let (t, nt) = super::rows::terms(W);
+    let t = &t[..nt];
+    let av = _mm512_set1_pd(a);
+    // SAFETY: `d` and `cnt` hold 8 · (steps + 3) values (checked above).
+    let load = |j: usize| unsafe { _mm512_loadu_pd(d.as_ptr().add(8 * j)) };
+    // SAFETY: as above.
+    let load_c = |j: usize| unsafe { _mm512_loadu_pd(cnt.as_ptr().add(8 * j)) };
+    let sq = |v: __m512d| _mm512_mul_pd(v, v);
+    let mk = |x: [__m512d; 4]| {
+        let l1 = |i: usize| _mm512_add_pd(x[i], sh(x[i], x[i + 1], 1));
+        let l1 = [l1(0), l1(1), l1(1)];
+        let l2 = [_mm512_add_pd(l1[0], sh(l1[0], l1[1], 2)); 2];
+        Tree { l0: [x[0], x[0], x[1], x[2]], l1: [l1[0], l1[0], l1[1]], l2: [l2[0], l2[0]], l3: l2[0] }
+    };
+    let x = [load(0), load(1), load(2), load(2)];
+    let xc = [load_c(0), load_c(1), load_c(2), load_c(2)];
+    let (mut s1t, mut s2t, mut cnt_t) = (mk(x), mk(x.map(sq)), mk(xc));
+    let (min_std, min_mean) = (_mm512_set1_pd(c.min_std), _mm512_set1_pd(c.min_mean));
+    let (ddof, kappa, zero) = (_mm512_set1_pd(c.ddof), _mm512_set1_pd(c.kappa), _mm512_setzero_pd());
+    let (one_half, nan) = (_mm512_set1_pd(1.5), _mm512_set1_pd(f64::NAN));
+    let (std_p, mean_p) = (std.map(|s| s.as_mut_ptr()), mean.map(|m| m.as_mut_ptr()));
+    let mut redo: super::rows::Redo = 0;
+    let mut emit = |j: usize, s1: __m512d, s2: __m512d, k: __m512d| {
+        let valid: __mmask8 = if n - 8 * j >= 8 { 0xff } else { (1u8 << (n - 8 * j)) - 1 };
+        if let Some(p) = std_p {
+            // a single sample has exactly zero spread
+            let multi = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(k, one_half);
+            let nu = _mm512_sub_pd(_mm512_mul_pd(k, s2), _mm512_mul_pd(s1, s1));
+            let nu = _mm512_mask_blend_pd(multi, zero, nu);
+            let ok = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(k, min_std);
+            let cond = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(nu, _mm512_mul_pd(_mm512_mul_pd(kappa, k), s2));
+            let var = _mm512_div_pd(_mm512_max_pd(nu, zero), _mm512_mul_pd(k, _mm512_sub_pd(k, ddof)));
+            let var = _mm512_mask_blend_pd(ok, nan, var);
+            // SAFETY: the output holds n values and the mask covers outputs 8j .. min(8j + 8, n).
+            unsafe { O::store_root(p.add(8 * j), valid, var) };
+            redo |= super::rows::Redo::from(multi & ok & cond & valid) << (8 * j);
+        }
+        if let Some(p) = mean_p {
+            let ok = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(k, min_mean);
+            let m = _mm512_mask_blend_pd(ok, nan, _mm512_add_pd(av, _mm512_div_pd(s1, k)));
+            // SAFETY: as above.
+            unsafe { O::store(p.add(8 * j), valid, m) };
+        }
+    };
+    let mut sums = |j: usize| {
+        let next = load(j + 3);
+        s1t.step(next);
+        s2t.step(sq(next));
+        cnt_t.step(load_c(j + 3));
+        (s1t.window(t), s2t.window(t), cnt_t.window(t))
+    };
+    let mut prev = sums(0);
+    for j in 1..steps {
+        let cur = sums(j);
+        emit(j - 1, prev.0, prev.1, prev.2);
+        prev = cur;
+    }
+    emit(steps - 1, prev.0, prev.1, prev.2);
+    redo
+}

@@ -221,6 +221,8 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
         let total = offs[nb];
         let mut srcs: [&[T]; BATCH] = [&[]; BATCH];
         let mut anchors = [0f64; BATCH];
+        // chunks with a missing sample (register path: they take the masked register kernel)
+        let mut holey = [false; BATCH];
         for (b, pad) in pad.iter_mut().enumerate().take(nb) {
             let n = offs[b + 1] - offs[b];
             let src = chunk_src(row, p, c0 + offs[b], n, pad);
@@ -229,8 +231,18 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
             // dense (speculative: a missing sample turns its windows' sums non-finite, which the
             // conditioning test below flags)
             if fast {
+                // missing samples as 0 (and their counts, where there are any)
+                let mut miss = 0u32;
                 for (d, v) in sc.d[0][at..at + src.len()].iter_mut().zip(src) {
-                    *d = v.to_f64() - a;
+                    let m = v.missing();
+                    miss += u32::from(m);
+                    *d = if m { 0.0 } else { v.to_f64() - a };
+                }
+                holey[b] = miss > 0 || edge[b];
+                if holey[b] {
+                    for (c, v) in sc.n[0][at..at + src.len()].iter_mut().zip(src) {
+                        *c = if v.missing() { 0.0 } else { 1.0 };
+                    }
                 }
             } else {
                 for ((d, q), v) in sc.d[0][at..at + src.len()].iter_mut().zip(&mut sc.q[0][at..]).zip(src) {
@@ -261,14 +273,29 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
         let want_m = out_m.is_some() && dense_mean;
         if fast {
             #[cfg(target_arch = "x86_64")]
-            for (b, r) in redo.iter_mut().enumerate().take(nb).filter(|(b, _)| !edge[*b]) {
+            for (b, r) in redo.iter_mut().enumerate().take(nb) {
                 let rg = offs[b]..offs[b + 1];
-                let s = out_s.as_deref_mut().filter(|_| want_s).map(|o| &mut o[rg.clone()]);
-                let m = out_m.as_deref_mut().filter(|_| want_m).map(|o| &mut o[rg.clone()]);
-                let c = super::avx512::Consts { inv_n, inv_den, kappa: KAPPA };
                 let d = &sc.d[0][b * BUF..(b + 1) * BUF];
-                // SAFETY: `AVX512`: the caller runs with AVX-512F/VL.
-                *r = unsafe { dense_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
+                if holey[b] {
+                    // every window may hold fewer than w samples: the thresholds apply per window
+                    let s = out_s.as_deref_mut().map(|o| &mut o[rg.clone()]);
+                    let m = out_m.as_deref_mut().map(|o| &mut o[rg.clone()]);
+                    let c = super::avx512::MaskedConsts {
+                        min_std: p.min_std,
+                        min_mean: p.min_mean,
+                        ddof: p.ddof,
+                        kappa: KAPPA,
+                    };
+                    let cnt = &sc.n[0][b * BUF..(b + 1) * BUF];
+                    // SAFETY: `AVX512`: the caller runs with AVX-512F/VL.
+                    *r = unsafe { masked_avx512(w, d, cnt, rg.len(), anchors[b], &c, s, m) };
+                } else {
+                    let s = out_s.as_deref_mut().filter(|_| want_s).map(|o| &mut o[rg.clone()]);
+                    let m = out_m.as_deref_mut().filter(|_| want_m).map(|o| &mut o[rg.clone()]);
+                    let c = super::avx512::Consts { inv_n, inv_den, kappa: KAPPA };
+                    // SAFETY: as above.
+                    *r = unsafe { dense_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
+                }
             }
         } else {
             let span = (nb - 1) * BUF + srcs[nb - 1].len();
@@ -316,8 +343,9 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
                 continue;
             }
             let rg = offs[b]..offs[b + 1];
-            if !edge[b] && src.iter().all(|v| v.to_f64().is_finite()) {
-                // ill-conditioned windows of a dense chunk
+            if holey[b] || (!edge[b] && src.iter().all(|v| v.to_f64().is_finite())) {
+                // ill-conditioned windows of a dense chunk, or of a chunk the masked register
+                // kernel took
                 if let Some(out) = out_s.as_deref_mut().filter(|_| want_s) {
                     exact(src, p, redo[b], &mut out[rg]);
                 }
@@ -352,6 +380,36 @@ unsafe fn dense_avx512<O: Output>(
             match w {
                 // SAFETY: the caller guarantees the features.
                 $($k => unsafe { dense::<$k, O>(d, n, a, c, s, m) },)*
+                _ => Redo::MAX,
+            }
+        };
+    }
+    by_w!(2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+}
+
+/// [`super::avx512::masked`] for a window of `w` (2 ..= 15) samples.
+///
+/// # Safety
+/// AVX-512F/VL are available.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn masked_avx512<O: Output>(
+    w: usize,
+    d: &[f64],
+    cnt: &[f64],
+    n: usize,
+    a: f64,
+    c: &super::avx512::MaskedConsts,
+    s: Option<&mut [O]>,
+    m: Option<&mut [O]>,
+) -> Redo {
+    use super::avx512::masked;
+    macro_rules! by_w {
+        ($($k:literal)*) => {
+            match w {
+                // SAFETY: the caller guarantees the features.
+                $($k => unsafe { masked::<$k, O>(d, cnt, n, a, c, s, m) },)*
                 _ => Redo::MAX,
             }
         };
