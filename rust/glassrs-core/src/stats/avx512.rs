@@ -202,17 +202,27 @@ pub(super) fn dense<const W: usize, O: super::Output>(
 /// What the masked kernel needs of the call: the thresholds on the finite samples of a window.
 pub(super) struct MaskedConsts {
     pub min_std: f64,
-    pub min_mean: f64,
-    pub ddof: f64,
+    /// [`super::rows::Recips`] of the counts 0 ..= 15.
+    pub inv_var: [f64; 16],
+    pub inv_mean: [f64; 16],
     pub kappa: f64,
+}
+
+/// `t[c]` for each lane's count `c` (an integer in 0 ..= 15), from the table's two halves.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn lookup(lo: __m512d, hi: __m512d, c: __m512d) -> __m512d {
+    // c + 2^52 holds the integer c in its low mantissa bits
+    let idx = _mm512_castpd_si512(_mm512_add_pd(c, _mm512_set1_pd(4503599627370496.0)));
+    _mm512_permutex2var_pd(lo, idx, hi)
 }
 
 /// The `n ≤ 128` outputs of a chunk with missing samples, windows of `W` samples: `d` holds the
 /// deviations from the anchor `a` of the samples the windows read with 0 for a missing one, `cnt`
 /// 1 for a finite sample and 0 for a missing one (both as [`dense`] needs them, and more up to
 /// `8 · (⌈n/8⌉ + 3)` values). Three trees (Σd, Σd², the count) in registers; the variance
-/// `(cΣd² − (Σd)²) / (c(c − ddof))`, the mean `a + Σd / c` and the thresholds are formed with the
-/// same operations as the portable masked loops, so both give the same values. Returns the
+/// `(cΣd² − (Σd)²) · 1/(c(c − ddof))`, the mean `a + Σd · 1/c` (factors from tables of the counts,
+/// NaN below the thresholds) are formed with the same operations as the portable masked loops, so both give the same values. Returns the
 /// standard deviations to redo (bit `i`): a variance that may have cancelled.
 #[target_feature(enable = "avx512f,avx512vl")]
 pub(super) fn masked<const W: usize, O: super::Output>(
@@ -249,9 +259,11 @@ pub(super) fn masked<const W: usize, O: super::Output>(
     let x = [load(0), load(1), load(2), load(2)];
     let xc = [load_c(0), load_c(1), load_c(2), load_c(2)];
     let (mut s1t, mut s2t, mut cnt_t) = (mk(x), mk(x.map(sq)), mk(xc));
-    let (min_std, min_mean) = (_mm512_set1_pd(c.min_std), _mm512_set1_pd(c.min_mean));
-    let (ddof, kappa, zero) = (_mm512_set1_pd(c.ddof), _mm512_set1_pd(c.kappa), _mm512_setzero_pd());
-    let (one_half, nan) = (_mm512_set1_pd(1.5), _mm512_set1_pd(f64::NAN));
+    let (min_std, kappa, zero) = (_mm512_set1_pd(c.min_std), _mm512_set1_pd(c.kappa), _mm512_setzero_pd());
+    let one_half = _mm512_set1_pd(1.5);
+    // SAFETY: each table holds 16 values.
+    let table = |t: &[f64; 16]| unsafe { [_mm512_loadu_pd(t.as_ptr()), _mm512_loadu_pd(t.as_ptr().add(8))] };
+    let (inv_var, inv_mean) = (table(&c.inv_var), table(&c.inv_mean));
     let (std_p, mean_p) = (std.map(|s| s.as_mut_ptr()), mean.map(|m| m.as_mut_ptr()));
     let mut redo: super::rows::Redo = 0;
     let mut emit = |j: usize, s1: __m512d, s2: __m512d, k: __m512d| {
@@ -263,15 +275,13 @@ pub(super) fn masked<const W: usize, O: super::Output>(
             let nu = _mm512_mask_blend_pd(multi, zero, nu);
             let ok = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(k, min_std);
             let cond = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(nu, _mm512_mul_pd(_mm512_mul_pd(kappa, k), s2));
-            let var = _mm512_div_pd(_mm512_max_pd(nu, zero), _mm512_mul_pd(k, _mm512_sub_pd(k, ddof)));
-            let var = _mm512_mask_blend_pd(ok, nan, var);
+            let var = _mm512_mul_pd(_mm512_max_pd(nu, zero), lookup(inv_var[0], inv_var[1], k));
             // SAFETY: the output holds n values and the mask covers outputs 8j .. min(8j + 8, n).
             unsafe { O::store_root(p.add(8 * j), valid, var) };
             redo |= super::rows::Redo::from(multi & ok & cond & valid) << (8 * j);
         }
         if let Some(p) = mean_p {
-            let ok = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(k, min_mean);
-            let m = _mm512_mask_blend_pd(ok, nan, _mm512_add_pd(av, _mm512_div_pd(s1, k)));
+            let m = _mm512_add_pd(av, _mm512_mul_pd(s1, lookup(inv_mean[0], inv_mean[1], k)));
             // SAFETY: as above.
             unsafe { O::store(p.add(8 * j), valid, m) };
         }

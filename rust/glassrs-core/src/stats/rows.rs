@@ -195,6 +195,7 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
     let fast = AVX512 && (2..=15).contains(&w);
     // a window of one sample has exactly zero spread (Σd² − (Σd)² is exactly 0): nothing to redo
     let kappa = if w == 1 { 0.0 } else { KAPPA };
+    let rc = Recips::new(p);
     let cols = row.len();
     let after = w - 1 - p.before;
     let mut c0 = c_lo;
@@ -282,8 +283,8 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
                     let m = out_m.as_deref_mut().map(|o| &mut o[rg.clone()]);
                     let c = super::avx512::MaskedConsts {
                         min_std: p.min_std,
-                        min_mean: p.min_mean,
-                        ddof: p.ddof,
+                        inv_var: std::array::from_fn(|c| rc.var[c]),
+                        inv_mean: std::array::from_fn(|c| rc.mean[c]),
                         kappa: KAPPA,
                     };
                     let cnt = &sc.n[0][b * BUF..(b + 1) * BUF];
@@ -352,7 +353,7 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
             } else {
                 let m = out_m.as_deref_mut().map(|o| &mut o[rg.clone()]);
                 let s = out_s.as_deref_mut().map(|o| &mut o[rg.clone()]);
-                masked::<T, O>(src, p, rg.len(), anchors[b], t, one, m, s);
+                masked::<T, O>(src, p, &rc, rg.len(), anchors[b], t, one, m, s);
             }
         }
         c0 += total;
@@ -433,12 +434,45 @@ fn anchor<T: Sample>(src: &[T]) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// The factors of a window's finite-sample count `c` (0 ..= [`MAX_W`]) in the masked paths:
+/// `1 / (c (c − ddof))` for the variance and `1 / c` for the mean, NaN where `c` is below the
+/// threshold (a product with them is then NaN: no result). A product with a rounded reciprocal
+/// adds at most one rounding (2⁻⁵³ relative) against a division, and needs no divider.
+pub(super) struct Recips {
+    pub var: [f64; MAX_W + 1],
+    pub mean: [f64; MAX_W + 1],
+}
+
+impl Recips {
+    pub fn new(p: &Params) -> Recips {
+        Recips {
+            var: std::array::from_fn(|c| {
+                let c = c as f64;
+                if c >= p.min_std {
+                    1.0 / (c * (c - p.ddof))
+                } else {
+                    f64::NAN
+                }
+            }),
+            mean: std::array::from_fn(|c| {
+                let c = c as f64;
+                if c >= p.min_mean {
+                    1.0 / c
+                } else {
+                    f64::NAN
+                }
+            }),
+        }
+    }
+}
+
 /// The masked path of a chunk: missing samples count as absent.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn masked<T: Sample, O: Output>(
     src: &[T],
     p: &Params,
+    rc: &Recips,
     n: usize,
     a: f64,
     t: &[(usize, usize)],
@@ -471,7 +505,7 @@ fn masked<T: Sample, O: Output>(
             let nu = if c > 1.5 { c * s2 - s1 * s1 } else { 0.0 };
             let ok = c >= p.min_std;
             bad += u32::from(ok & (c > 1.5) & !(nu >= KAPPA * c * s2));
-            *o = if ok { O::root(nu.max(0.0) / (c * (c - p.ddof))) } else { O::NAN };
+            *o = O::root(nu.max(0.0) * rc.var[c as usize]);
         }
         if bad > 0 {
             let mut redo: Redo = 0;
@@ -484,7 +518,7 @@ fn masked<T: Sample, O: Output>(
     }
     if let Some(out) = out_m {
         for (o, (&s1, &c)) in out.iter_mut().zip(sc.s1.iter().zip(&sc.cn)) {
-            *o = if c >= p.min_mean { O::from_f64(a + s1 / c) } else { O::NAN };
+            *o = O::from_f64(a + s1 * rc.mean[c as usize]);
         }
     }
 }
