@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import platform
 import timeit
+import warnings
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -26,6 +27,16 @@ def reference_trailing(a, w):
     v = sliding_window_view(a.astype(np.float64), w, axis=-1)
     out = np.full(a.shape, np.nan)
     out[..., w - 1 :] = v.std(axis=-1)
+    return out
+
+
+def reference_trailing_nan(a, w):
+    """The same over the finite samples of each window (NaN where none is)."""
+    v = sliding_window_view(a.astype(np.float64), w, axis=-1)
+    out = np.full(a.shape, np.nan)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        out[..., w - 1 :] = np.nanstd(v, axis=-1)
     return out
 
 
@@ -58,6 +69,11 @@ def main() -> None:
     err_gl = float(np.nanmax(np.abs(rolling_std(offset, w - 1, 0, min_count=w) - ref)))
     err_gl32 = float(np.nanmax(np.abs(rolling_std(offset, w - 1, 0, min_count=w, dtype=np.float32) - ref)))
 
+    offset_holes = np.where(np.isnan(holes), np.float32(np.nan), offset)
+    ref = reference_trailing_nan(offset_holes, w)
+    err_bn_nan = float(np.nanmax(np.abs(bn.move_std(offset_holes, w, min_count=1, axis=-1) - ref)))
+    err_nan = float(np.nanmax(np.abs(rolling_std(offset_holes, w - 1, 0, min_count=1) - ref)))
+
     print(f"machine: {platform.processor() or platform.machine()}, RAYON_NUM_THREADS={threads}")
     print("rolling std, 16 x 1800 float32, window 11 (median us per call)")
     print(f"  bottleneck.move_std (float32 out)        {t_bn:8.1f}")
@@ -71,6 +87,7 @@ def main() -> None:
     print(f"  glassrs rolling_std centred 5+1+5, f32   {t_nan_centred:8.1f}")
     print("max abs error on data offset by +1000 (std ~1), vs float64 two-pass")
     print(f"  bottleneck {err_bn:.3g}   glassrs float64 {err_gl:.3g}   glassrs float32 out {err_gl32:.3g}")
+    print(f"  {share:.0f} % NaN, min_count 1: bottleneck {err_bn_nan:.3g}   glassrs float64 {err_nan:.3g}")
 
 
 if __name__ == "__main__":

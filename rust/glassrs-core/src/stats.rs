@@ -12,16 +12,21 @@
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
 //! - **Kernels.** Two kernels, picked per call; both give results within the accuracy below.
-//!   - *Row kernel* (windows of 2 ..= 15 samples on CPUs with AVX-512F/VL, when missing samples
-//!     look rare — judged from every 61st sample): rows are cut into chunks of 128 outputs, each
-//!     with its own anchor (a finite sample near the chunk's centre). The float64 window sums of
-//!     the deviations `d` from the anchor and of `d²` come from a sum tree along the row (level
-//!     `k` holds sums of `2^k` neighbours; a window adds one level per binary digit of its
-//!     length: 11 = 8 + 2 + 1), kept in AVX-512 registers, 8 outputs per step, with no sum
-//!     carried from one window to the next. Chunks with a missing sample, and the outputs whose
-//!     truncated windows reach past a row's ends, take a masked variant (portable loops that
-//!     also sum the counts). The portable loops of the same tree give the same values (tests
-//!     check that bit for bit); they serve the masked chunks and the tests.
+//!   - *Row kernel* (windows of 2 ..= 15 samples on CPUs with AVX-512F/VL, with or without
+//!     missing samples): rows are cut into chunks of 128 outputs, each with its own anchor (a
+//!     finite sample near the chunk's centre). The float64 window sums of the deviations `d`
+//!     from the anchor and of `d²` come from a sum tree along the row (level `k` holds sums of
+//!     `2^k` neighbours; a window adds one level per binary digit of its length: 11 = 8 + 2 + 1),
+//!     kept in AVX-512 registers, 8 outputs per step, with no sum carried from one window to the
+//!     next. Chunks without a missing sample take the dense register kernel (every window holds
+//!     `w` samples). Chunks with one, and the outputs whose truncated windows reach past a row's
+//!     ends, take the masked register kernel: a missing sample enters as `d = 0` and a third tree
+//!     sums the 0/1 counts, so each window has its finite count `c`, `Σd` and `Σd²` over its
+//!     finite samples; variance `(cΣd² − (Σd)²) · 1/(c(c − ddof))` and mean `a + Σd · 1/c`, the
+//!     factors from tables per count that are NaN below min_count (or not above ddof). The
+//!     portable loops of the same trees give the same values as both register kernels (tests
+//!     check that bit for bit); the library's calls take them nowhere (without AVX-512, or for
+//!     other windows, calls take the lane kernel), the tests pin them.
 //!   - *Lane kernel* (every other call): rows are cut into segments and 16 segments run at once,
 //!     one per SIMD lane (16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable path
 //!     elsewhere), with float64 running sums of deviations from an anchor restarted from a direct
@@ -32,7 +37,8 @@
 //!   ordinary data (the row kernel about 1e-15), also on data offset by +1000 (where float32
 //!   running sums lose the third digit). float32 output is the float32 root of the float64
 //!   variance rounded to float32.
-//! - **Cost.** Row kernel: O(n · log w) per row, branch-free. Lane kernel: O(n) per row for
+//! - **Cost.** Row kernel: O(n · log w) per row, branch-free; a masked chunk (three trees) costs
+//!   about 1.4 times a dense one. Lane kernel: O(n) per row for
 //!   windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs of a frame's size
 //!   (under 65,536 values) run on the calling thread; larger ones split pieces of rows (row
 //!   kernel) or groups of segments (lane kernel) over rayon.

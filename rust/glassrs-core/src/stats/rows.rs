@@ -9,13 +9,16 @@
 //! rounding accumulates along the row: every loop is a plain elementwise pass over short arrays,
 //! which the compiler vectorises for the instruction set the caller enables (AVX-512, AVX2 or
 //! none: the same operations in the same order, so the same values on every path). With AVX-512,
-//! dense chunks of windows of 2 ..= 15 samples run the register version of the same tree
-//! (`avx512.rs`), which gives the same values too.
+//! chunks of windows of 2 ..= 15 samples run the register versions of the same trees
+//! (`avx512.rs`), which give the same values too.
 //!
 //! A chunk without missing samples takes the dense path (every window holds `w` samples). A chunk
-//! with a missing sample (or one that reaches past a truncated row's end) takes the masked path,
-//! which also sums the counts. Windows where `Σd² − (Σd)²/n` could have cancelled (spread tiny
-//! against the distance from the anchor) are recomputed exactly with two passes.
+//! with a missing sample (or one that reaches past a truncated row's end) takes the masked path:
+//! missing samples enter the sums as 0 and a third tree sums the counts (with AVX-512 the chunk's
+//! samples are checked first, so it goes straight to the masked register kernel; elsewhere the
+//! dense pass runs first and its non-finite sums send the chunk to the masked loops). Windows
+//! where `Σd² − (Σd)²/n` could have cancelled (spread tiny against the distance from the anchor)
+//! are recomputed exactly with two passes.
 
 // `!(a >= b)` is meant: true where either side is NaN (a missing sample reached the sums).
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
