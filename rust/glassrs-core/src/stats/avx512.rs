@@ -218,16 +218,15 @@ fn lookup(lo: __m512d, hi: __m512d, c: __m512d) -> __m512d {
 }
 
 /// The `n ≤ 128` outputs of a chunk with missing samples, windows of `W` samples: `d` holds the
-/// deviations from the anchor `a` of the samples the windows read with 0 for a missing one, `cnt`
-/// 1 for a finite sample and 0 for a missing one (both as [`dense`] needs them, and more up to
-/// `8 · (⌈n/8⌉ + 3)` values). Three trees (Σd, Σd², the count) in registers; the variance
+/// deviations from the anchor `a` of the samples the windows read, NaN for a missing one (as
+/// [`dense`] needs them, and more up to `8 · (⌈n/8⌉ + 3)` values). A NaN enters the sums as 0 and
+/// the count as 0, any other value as itself and 1 (as in the portable masked loops). Three trees (Σd, Σd², the count) in registers; the variance
 /// `(cΣd² − (Σd)²) · 1/(c(c − ddof))`, the mean `a + Σd · 1/c` (factors from tables of the counts,
 /// NaN below the thresholds) are formed with the same operations as the portable masked loops, so both give the same values. Returns the
 /// standard deviations to redo (bit `i`): a variance that may have cancelled.
 #[target_feature(enable = "avx512f,avx512vl")]
 pub(super) fn masked<const W: usize, O: super::Output>(
     d: &[f64],
-    cnt: &[f64],
     n: usize,
     a: f64,
     c: &MaskedConsts,
@@ -238,17 +237,20 @@ pub(super) fn masked<const W: usize, O: super::Output>(
     assert!(
         n <= 128
             && d.len() >= 8 * (steps + 3)
-            && cnt.len() >= 8 * (steps + 3)
             && std.as_ref().is_none_or(|s| s.len() >= n)
             && mean.as_ref().is_none_or(|m| m.len() >= n)
     );
     let (t, nt) = super::rows::terms(W);
     let t = &t[..nt];
     let av = _mm512_set1_pd(a);
-    // SAFETY: `d` and `cnt` hold 8 · (steps + 3) values (checked above).
-    let load = |j: usize| unsafe { _mm512_loadu_pd(d.as_ptr().add(8 * j)) };
-    // SAFETY: as above.
-    let load_c = |j: usize| unsafe { _mm512_loadu_pd(cnt.as_ptr().add(8 * j)) };
+    let one = _mm512_set1_pd(1.0);
+    // the deviations of step j with NaN as 0, and the counts
+    let load = |j: usize| {
+        // SAFETY: `d` holds 8 · (steps + 3) values (checked above).
+        let v = unsafe { _mm512_loadu_pd(d.as_ptr().add(8 * j)) };
+        let f = _mm512_cmp_pd_mask::<_CMP_ORD_Q>(v, v);
+        (_mm512_maskz_mov_pd(f, v), _mm512_maskz_mov_pd(f, one))
+    };
     let sq = |v: __m512d| _mm512_mul_pd(v, v);
     let mk = |x: [__m512d; 4]| {
         let l1 = |i: usize| _mm512_add_pd(x[i], sh(x[i], x[i + 1], 1));
@@ -256,8 +258,9 @@ pub(super) fn masked<const W: usize, O: super::Output>(
         let l2 = [_mm512_add_pd(l1[0], sh(l1[0], l1[1], 2)); 2];
         Tree { l0: [x[0], x[0], x[1], x[2]], l1: [l1[0], l1[0], l1[1]], l2: [l2[0], l2[0]], l3: l2[0] }
     };
-    let x = [load(0), load(1), load(2), load(2)];
-    let xc = [load_c(0), load_c(1), load_c(2), load_c(2)];
+    let l = [load(0), load(1), load(2)];
+    let x = [l[0].0, l[1].0, l[2].0, l[2].0];
+    let xc = [l[0].1, l[1].1, l[2].1, l[2].1];
     let (mut s1t, mut s2t, mut cnt_t) = (mk(x), mk(x.map(sq)), mk(xc));
     let (min_std, kappa, zero) = (_mm512_set1_pd(c.min_std), _mm512_set1_pd(c.kappa), _mm512_setzero_pd());
     let one_half = _mm512_set1_pd(1.5);
@@ -287,10 +290,10 @@ pub(super) fn masked<const W: usize, O: super::Output>(
         }
     };
     let mut sums = |j: usize| {
-        let next = load(j + 3);
+        let (next, next_c) = load(j + 3);
         s1t.step(next);
         s2t.step(sq(next));
-        cnt_t.step(load_c(j + 3));
+        cnt_t.step(next_c);
         (s1t.window(t), s2t.window(t), cnt_t.window(t))
     };
     let mut prev = sums(0);

@@ -235,19 +235,14 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
             // dense (speculative: a missing sample turns its windows' sums non-finite, which the
             // conditioning test below flags)
             if fast {
-                // missing samples as 0 (and their counts, where there are any)
+                // missing samples as NaN (the masked register kernel counts the others)
                 let mut miss = 0u32;
                 for (d, v) in sc.d[0][at..at + src.len()].iter_mut().zip(src) {
                     let m = v.missing();
                     miss += u32::from(m);
-                    *d = if m { 0.0 } else { v.to_f64() - a };
+                    *d = if m { f64::NAN } else { v.to_f64() - a };
                 }
                 holey[b] = miss > 0 || edge[b];
-                if holey[b] {
-                    for (c, v) in sc.n[0][at..at + src.len()].iter_mut().zip(src) {
-                        *c = if v.missing() { 0.0 } else { 1.0 };
-                    }
-                }
             } else {
                 for ((d, q), v) in sc.d[0][at..at + src.len()].iter_mut().zip(&mut sc.q[0][at..]).zip(src) {
                     let x = v.to_f64() - a;
@@ -290,9 +285,8 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
                         inv_mean: std::array::from_fn(|c| rc.mean[c]),
                         kappa: KAPPA,
                     };
-                    let cnt = &sc.n[0][b * BUF..(b + 1) * BUF];
                     // SAFETY: `AVX512`: the caller runs with AVX-512F/VL.
-                    *r = unsafe { masked_avx512(w, d, cnt, rg.len(), anchors[b], &c, s, m) };
+                    *r = unsafe { masked_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
                 } else {
                     let s = out_s.as_deref_mut().filter(|_| want_s).map(|o| &mut o[rg.clone()]);
                     let m = out_m.as_deref_mut().filter(|_| want_m).map(|o| &mut o[rg.clone()]);
@@ -401,7 +395,6 @@ unsafe fn dense_avx512<O: Output>(
 unsafe fn masked_avx512<O: Output>(
     w: usize,
     d: &[f64],
-    cnt: &[f64],
     n: usize,
     a: f64,
     c: &super::avx512::MaskedConsts,
@@ -413,7 +406,7 @@ unsafe fn masked_avx512<O: Output>(
         ($($k:literal)*) => {
             match w {
                 // SAFETY: the caller guarantees the features.
-                $($k => unsafe { masked::<$k, O>(d, cnt, n, a, c, s, m) },)*
+                $($k => unsafe { masked::<$k, O>(d, n, a, c, s, m) },)*
                 _ => Redo::MAX,
             }
         };
