@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import platform
 import timeit
+import warnings
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -29,23 +30,49 @@ def reference_trailing(a, w):
     return out
 
 
+def reference_trailing_nan(a, w):
+    """The same over the finite samples of each window (NaN where none is)."""
+    v = sliding_window_view(a.astype(np.float64), w, axis=-1)
+    out = np.full(a.shape, np.nan)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        out[..., w - 1 :] = np.nanstd(v, axis=-1)
+    return out
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     w = 11
     ranges = rng.uniform(0.5, 30.0, (16, 1800)).astype(np.float32)
     offset = (1000.0 + rng.normal(0.0, 1.0, (16, 1800))).astype(np.float32)
     threads = os.environ.get("RAYON_NUM_THREADS", "all")
+    # 20 % missing (NaN = no return): half scattered, half in runs of 2 .. 40 samples
+    holes = ranges.copy()
+    holes[rng.random(holes.shape) < 0.1] = np.nan
+    flat = holes.reshape(-1)
+    while np.isnan(flat).mean() < 0.2:
+        start = int(rng.integers(0, flat.size))
+        flat[start : start + int(rng.integers(2, 41))] = np.nan
 
     # same alignment for both: trailing window of 11 (before=10, after=0), min_count = window
     t_bn = median_us(lambda: bn.move_std(ranges, w, axis=-1))
     t_f64 = median_us(lambda: rolling_std(ranges, w - 1, 0, min_count=w))
     t_f32 = median_us(lambda: rolling_std(ranges, w - 1, 0, min_count=w, dtype=np.float32))
     t_centred = median_us(lambda: rolling_std(ranges, 5, 5, dtype=np.float32))
+    # on 20 % NaN: bottleneck with min_count 1 against the same trailing window with min_count 1
+    t_bn_nan = median_us(lambda: bn.move_std(holes, w, min_count=1, axis=-1))
+    t_nan = median_us(lambda: rolling_std(holes, w - 1, 0, min_count=1, dtype=np.float32))
+    t_nan_centred = median_us(lambda: rolling_std(holes, 5, 5, dtype=np.float32))
 
     ref = reference_trailing(offset, w)
     err_bn = float(np.nanmax(np.abs(bn.move_std(offset, w, axis=-1).astype(np.float64) - ref)))
     err_gl = float(np.nanmax(np.abs(rolling_std(offset, w - 1, 0, min_count=w) - ref)))
     err_gl32 = float(np.nanmax(np.abs(rolling_std(offset, w - 1, 0, min_count=w, dtype=np.float32) - ref)))
+
+    offset_holes = np.where(np.isnan(holes), np.float32(np.nan), offset)
+    ref = reference_trailing_nan(offset_holes, w)
+    err_bn_nan = float(np.nanmax(np.abs(bn.move_std(offset_holes, w, min_count=1, axis=-1) - ref)))
+    err_nan = float(np.nanmax(np.abs(rolling_std(offset_holes, w - 1, 0, min_count=1) - ref)))
 
     print(f"machine: {platform.processor() or platform.machine()}, RAYON_NUM_THREADS={threads}")
     print("rolling std, 16 x 1800 float32, window 11 (median us per call)")
@@ -53,8 +80,14 @@ def main() -> None:
     print(f"  glassrs rolling_std float32 out          {t_f32:8.1f}   ratio {t_bn / t_f32:5.1f}x")
     print(f"  glassrs rolling_std float64 out          {t_f64:8.1f}   ratio {t_bn / t_f64:5.1f}x")
     print(f"  glassrs rolling_std centred 5+1+5, f32   {t_centred:8.1f}")
+    share = 100 * np.isnan(holes).mean()
+    print(f"rolling std, the same with {share:.0f} % NaN (scattered and in runs), min_count 1")
+    print(f"  bottleneck.move_std (float32 out)        {t_bn_nan:8.1f}")
+    print(f"  glassrs rolling_std float32 out          {t_nan:8.1f}   ratio {t_bn_nan / t_nan:5.1f}x")
+    print(f"  glassrs rolling_std centred 5+1+5, f32   {t_nan_centred:8.1f}")
     print("max abs error on data offset by +1000 (std ~1), vs float64 two-pass")
     print(f"  bottleneck {err_bn:.3g}   glassrs float64 {err_gl:.3g}   glassrs float32 out {err_gl32:.3g}")
+    print(f"  {share:.0f} % NaN, min_count 1: bottleneck {err_bn_nan:.3g}   glassrs float64 {err_nan:.3g}")
 
 
 if __name__ == "__main__":

@@ -9,13 +9,16 @@
 //! rounding accumulates along the row: every loop is a plain elementwise pass over short arrays,
 //! which the compiler vectorises for the instruction set the caller enables (AVX-512, AVX2 or
 //! none: the same operations in the same order, so the same values on every path). With AVX-512,
-//! dense chunks of windows of 2 ..= 15 samples run the register version of the same tree
-//! (`avx512.rs`), which gives the same values too.
+//! chunks of windows of 2 ..= 15 samples run the register versions of the same trees
+//! (`avx512.rs`), which give the same values too.
 //!
 //! A chunk without missing samples takes the dense path (every window holds `w` samples). A chunk
-//! with a missing sample (or one that reaches past a truncated row's end) takes the masked path,
-//! which also sums the counts. Windows where `Σd² − (Σd)²/n` could have cancelled (spread tiny
-//! against the distance from the anchor) are recomputed exactly with two passes.
+//! with a missing sample (or one that reaches past a truncated row's end) takes the masked path:
+//! missing samples enter the sums as 0 and a third tree sums the counts (with AVX-512 the chunk's
+//! samples are checked first, so it goes straight to the masked register kernel; elsewhere the
+//! dense pass runs first and its non-finite sums send the chunk to the masked loops). Windows
+//! where `Σd² − (Σd)²/n` could have cancelled (spread tiny against the distance from the anchor)
+//! are recomputed exactly with two passes.
 
 // `!(a >= b)` is meant: true where either side is NaN (a missing sample reached the sums).
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -195,6 +198,7 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
     let fast = AVX512 && (2..=15).contains(&w);
     // a window of one sample has exactly zero spread (Σd² − (Σd)² is exactly 0): nothing to redo
     let kappa = if w == 1 { 0.0 } else { KAPPA };
+    let rc = Recips::new(p);
     let cols = row.len();
     let after = w - 1 - p.before;
     let mut c0 = c_lo;
@@ -221,6 +225,8 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
         let total = offs[nb];
         let mut srcs: [&[T]; BATCH] = [&[]; BATCH];
         let mut anchors = [0f64; BATCH];
+        // chunks with a missing sample (register path: they take the masked register kernel)
+        let mut holey = [false; BATCH];
         for (b, pad) in pad.iter_mut().enumerate().take(nb) {
             let n = offs[b + 1] - offs[b];
             let src = chunk_src(row, p, c0 + offs[b], n, pad);
@@ -229,9 +235,14 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
             // dense (speculative: a missing sample turns its windows' sums non-finite, which the
             // conditioning test below flags)
             if fast {
+                // missing samples as NaN (the masked register kernel counts the others)
+                let mut miss = 0u32;
                 for (d, v) in sc.d[0][at..at + src.len()].iter_mut().zip(src) {
-                    *d = v.to_f64() - a;
+                    let m = v.missing();
+                    miss += u32::from(m);
+                    *d = if m { f64::NAN } else { v.to_f64() - a };
                 }
+                holey[b] = miss > 0 || edge[b];
             } else {
                 for ((d, q), v) in sc.d[0][at..at + src.len()].iter_mut().zip(&mut sc.q[0][at..]).zip(src) {
                     let x = v.to_f64() - a;
@@ -261,14 +272,28 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
         let want_m = out_m.is_some() && dense_mean;
         if fast {
             #[cfg(target_arch = "x86_64")]
-            for (b, r) in redo.iter_mut().enumerate().take(nb).filter(|(b, _)| !edge[*b]) {
+            for (b, r) in redo.iter_mut().enumerate().take(nb) {
                 let rg = offs[b]..offs[b + 1];
-                let s = out_s.as_deref_mut().filter(|_| want_s).map(|o| &mut o[rg.clone()]);
-                let m = out_m.as_deref_mut().filter(|_| want_m).map(|o| &mut o[rg.clone()]);
-                let c = super::avx512::Consts { inv_n, inv_den, kappa: KAPPA };
                 let d = &sc.d[0][b * BUF..(b + 1) * BUF];
-                // SAFETY: `AVX512`: the caller runs with AVX-512F/VL.
-                *r = unsafe { dense_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
+                if holey[b] {
+                    // every window may hold fewer than w samples: the thresholds apply per window
+                    let s = out_s.as_deref_mut().map(|o| &mut o[rg.clone()]);
+                    let m = out_m.as_deref_mut().map(|o| &mut o[rg.clone()]);
+                    let c = super::avx512::MaskedConsts {
+                        min_std: p.min_std,
+                        inv_var: std::array::from_fn(|c| rc.var[c]),
+                        inv_mean: std::array::from_fn(|c| rc.mean[c]),
+                        kappa: KAPPA,
+                    };
+                    // SAFETY: `AVX512`: the caller runs with AVX-512F/VL.
+                    *r = unsafe { masked_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
+                } else {
+                    let s = out_s.as_deref_mut().filter(|_| want_s).map(|o| &mut o[rg.clone()]);
+                    let m = out_m.as_deref_mut().filter(|_| want_m).map(|o| &mut o[rg.clone()]);
+                    let c = super::avx512::Consts { inv_n, inv_den, kappa: KAPPA };
+                    // SAFETY: as above.
+                    *r = unsafe { dense_avx512(w, d, rg.len(), anchors[b], &c, s, m) };
+                }
             }
         } else {
             let span = (nb - 1) * BUF + srcs[nb - 1].len();
@@ -316,15 +341,16 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
                 continue;
             }
             let rg = offs[b]..offs[b + 1];
-            if !edge[b] && src.iter().all(|v| v.to_f64().is_finite()) {
-                // ill-conditioned windows of a dense chunk
+            if holey[b] || (!edge[b] && src.iter().all(|v| v.to_f64().is_finite())) {
+                // ill-conditioned windows of a dense chunk, or of a chunk the masked register
+                // kernel took
                 if let Some(out) = out_s.as_deref_mut().filter(|_| want_s) {
                     exact(src, p, redo[b], &mut out[rg]);
                 }
             } else {
                 let m = out_m.as_deref_mut().map(|o| &mut o[rg.clone()]);
                 let s = out_s.as_deref_mut().map(|o| &mut o[rg.clone()]);
-                masked::<T, O>(src, p, rg.len(), anchors[b], t, one, m, s);
+                masked::<T, O>(src, p, &rc, rg.len(), anchors[b], t, one, m, s);
             }
         }
         c0 += total;
@@ -359,6 +385,35 @@ unsafe fn dense_avx512<O: Output>(
     by_w!(2 3 4 5 6 7 8 9 10 11 12 13 14 15)
 }
 
+/// [`super::avx512::masked`] for a window of `w` (2 ..= 15) samples.
+///
+/// # Safety
+/// AVX-512F/VL are available.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn masked_avx512<O: Output>(
+    w: usize,
+    d: &[f64],
+    n: usize,
+    a: f64,
+    c: &super::avx512::MaskedConsts,
+    s: Option<&mut [O]>,
+    m: Option<&mut [O]>,
+) -> Redo {
+    use super::avx512::masked;
+    macro_rules! by_w {
+        ($($k:literal)*) => {
+            match w {
+                // SAFETY: the caller guarantees the features.
+                $($k => unsafe { masked::<$k, O>(d, n, a, c, s, m) },)*
+                _ => Redo::MAX,
+            }
+        };
+    }
+    by_w!(2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+}
+
 /// A finite sample of the chunk, the one nearest its centre (0 when none is finite).
 #[inline(always)]
 fn anchor<T: Sample>(src: &[T]) -> f64 {
@@ -375,12 +430,45 @@ fn anchor<T: Sample>(src: &[T]) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// The factors of a window's finite-sample count `c` (0 ..= [`MAX_W`]) in the masked paths:
+/// `1 / (c (c − ddof))` for the variance and `1 / c` for the mean, NaN where `c` is below the
+/// threshold (a product with them is then NaN: no result). A product with a rounded reciprocal
+/// adds at most one rounding (2⁻⁵³ relative) against a division, and needs no divider.
+pub(super) struct Recips {
+    pub var: [f64; MAX_W + 1],
+    pub mean: [f64; MAX_W + 1],
+}
+
+impl Recips {
+    pub fn new(p: &Params) -> Recips {
+        Recips {
+            var: std::array::from_fn(|c| {
+                let c = c as f64;
+                if c >= p.min_std {
+                    1.0 / (c * (c - p.ddof))
+                } else {
+                    f64::NAN
+                }
+            }),
+            mean: std::array::from_fn(|c| {
+                let c = c as f64;
+                if c >= p.min_mean {
+                    1.0 / c
+                } else {
+                    f64::NAN
+                }
+            }),
+        }
+    }
+}
+
 /// The masked path of a chunk: missing samples count as absent.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn masked<T: Sample, O: Output>(
     src: &[T],
     p: &Params,
+    rc: &Recips,
     n: usize,
     a: f64,
     t: &[(usize, usize)],
@@ -413,7 +501,7 @@ fn masked<T: Sample, O: Output>(
             let nu = if c > 1.5 { c * s2 - s1 * s1 } else { 0.0 };
             let ok = c >= p.min_std;
             bad += u32::from(ok & (c > 1.5) & !(nu >= KAPPA * c * s2));
-            *o = if ok { O::root(nu.max(0.0) / (c * (c - p.ddof))) } else { O::NAN };
+            *o = O::root(nu.max(0.0) * rc.var[c as usize]);
         }
         if bad > 0 {
             let mut redo: Redo = 0;
@@ -426,7 +514,7 @@ fn masked<T: Sample, O: Output>(
     }
     if let Some(out) = out_m {
         for (o, (&s1, &c)) in out.iter_mut().zip(sc.s1.iter().zip(&sc.cn)) {
-            *o = if c >= p.min_mean { O::from_f64(a + s1 / c) } else { O::NAN };
+            *o = O::from_f64(a + s1 * rc.mean[c as usize]);
         }
     }
 }
