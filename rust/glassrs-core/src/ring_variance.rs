@@ -339,11 +339,24 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
         IntensityMode::Ignore => false,
         IntensityMode::Auto => has_intensity(frame),
     };
+    // Filter 1 and the default labels: every return opaque with p = f/2, no return NONE with 0
+    let inv_thr = 1.0 / cfg.threshold_m;
+    let (labels, glass_prob): (Vec<u8>, Vec<f32>) = frame.range[..n]
+        .iter()
+        .zip(&sigma)
+        .map(|(r, &s)| {
+            if r.is_finite() {
+                (Label::Opaque as u8, (0.5 * filter1(s, inv_thr)) as f32)
+            } else {
+                (Label::None as u8, 0.0)
+            }
+        })
+        .unzip();
     let mut det = Detection {
         rings,
         columns: cols,
-        labels: vec![Label::None as u8; n],
-        glass_prob: vec![0.0; n],
+        labels,
+        glass_prob,
         range: frame.range[..n].to_vec(),
         raw_range: frame.range[..n].to_vec(),
         x: frame.x[..n].to_vec(),
@@ -362,7 +375,8 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     let rho: Vec<f64> = frame.x[..n]
         .iter()
         .zip(&frame.y[..n])
-        .map(|(&x, &y)| (x as f64).mul_add(x as f64, y as f64 * y as f64).sqrt())
+        // (both products of f32 values are exact in f64: one rounding, as a fused multiply-add)
+        .map(|(&x, &y)| (x as f64 * x as f64 + y as f64 * y as f64).sqrt())
         .collect();
     let horiz = horizontal_surface(frame, &rho);
     let per_ring: Vec<RingOut> = (0..rings)
@@ -402,7 +416,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
         }
     }
     let mut kept_spans: Vec<(usize, SpanPoints)> = Vec::new();
-    for (r, mut ro) in per_ring.into_iter().enumerate() {
+    for (r, ro) in per_ring.into_iter().enumerate() {
         let o = r * cols;
         for sp in ro.points {
             // (frames with too few rings to confirm anything, e.g. 2-D scans, are exempt)
@@ -419,15 +433,13 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
                 if confirmed(&sp) { Some(sp) } else { sp.fallback.map(|b| *b).filter(|b| confirmed(b)) };
             if let Some(sp) = kept {
                 for ((&c, &p), &l) in sp.cols.iter().zip(&sp.prob).zip(&sp.labels) {
-                    ro.labels[c] = l;
-                    ro.prob[c] = p;
+                    det.labels[o + c] = l;
+                    det.glass_prob[o + c] = p;
                 }
                 det.spans.push(sp.span.clone());
                 kept_spans.push((o, sp));
             }
         }
-        det.labels[o..o + cols].copy_from_slice(&ro.labels);
-        det.glass_prob[o..o + cols].copy_from_slice(&ro.prob);
     }
     let (mut corr, behind) = recessed_corrections(frame, &rho, cols, &kept_spans, cfg);
     for (i, k, prob) in behind {
@@ -539,34 +551,33 @@ fn horizontal_surface(frame: &Frame, rho: &[f64]) -> Vec<bool> {
     if rings < 2 {
         return h;
     }
-    let ok = |i: usize| frame.range[i].is_finite();
+    let n = rings * cols;
+    let (range, z) = (&frame.range[..n], &frame.z[..n]);
     // `up[i]`: the return and the one of the next ring in its column lie on a flat surface (the
     // test is symmetric, so it serves both rings)
-    let mut up = vec![false; (rings - 1) * cols];
-    for (i, u) in up.iter_mut().enumerate() {
-        let j = i + cols;
-        if ok(i) && ok(j) {
-            let dz = (frame.z[j] as f64 - frame.z[i] as f64).abs();
-            *u = dz < 0.5 * (rho[j] - rho[i]).abs();
-        }
+    let m = (rings - 1) * cols;
+    let up: Vec<bool> = (range[..m].iter().zip(&range[cols..]))
+        .zip(z[..m].iter().zip(&z[cols..]))
+        .zip(rho[..m].iter().zip(&rho[cols..]))
+        .map(|(((ri, rj), (zi, zj)), (pi, pj))| {
+            let dz = (*zj as f64 - *zi as f64).abs();
+            ri.is_finite() & rj.is_finite() & (dz < 0.5 * (pj - pi).abs())
+        })
+        .collect();
+    // with the ring above, or the ring below
+    for (hr, u) in h[..m].iter_mut().zip(&up) {
+        *hr |= *u;
     }
-    let mut below: Vec<f32> = Vec::new();
-    for r in 0..rings {
-        for c in 0..cols {
-            let i = r * cols + c;
-            h[i] = (r + 1 < rings && up[i]) || (r > 0 && up[i - cols]);
-            if h[i] && frame.z[i] < 0.0 {
-                below.push(frame.z[i]);
-            }
-        }
+    for (hr, u) in h[cols..].iter_mut().zip(&up) {
+        *hr |= *u;
     }
+    let mut below: Vec<f32> =
+        h.iter().zip(z).filter(|&(&hr, &zi)| hr && zi < 0.0).map(|(_, &zi)| zi).collect();
     if below.len() >= 20 {
         let mid = below.len() / 2;
         let floor = *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-        for i in 0..rings * cols {
-            if ok(i) && (frame.z[i] - floor).abs() < 0.05 {
-                h[i] = true;
-            }
+        for ((hr, r), zi) in h.iter_mut().zip(range).zip(z) {
+            *hr |= r.is_finite() & ((zi - floor).abs() < 0.05);
         }
     }
     h
@@ -612,31 +623,26 @@ impl SpanPoints {
 struct RingOut {
     /// The accepted spans, before their confirmation across rings.
     points: Vec<SpanPoints>,
-    labels: Vec<u8>,
-    prob: Vec<f32>,
+}
+
+/// Filter 1's share f = z²/(1 + z²) with z = σ/threshold (`inv_thr` = 1/threshold); 0 without σ.
+fn filter1(s: f64, inv_thr: f64) -> f64 {
+    if s.is_finite() {
+        let z = s * inv_thr;
+        z * z / (1.0 + z * z)
+    } else {
+        0.0
+    }
 }
 
 fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> RingOut {
     let cols = inp.range.len();
     let thr = cfg.threshold_m;
     let inv_thr = 1.0 / thr;
-    let mut out =
-        RingOut { labels: vec![Label::None as u8; cols], prob: vec![0.0; cols], points: Vec::new() };
-    // Filter 1 and the default labels.
-    let f1 = |c: usize| -> f64 {
-        let s = inp.sigma[c];
-        if s.is_finite() {
-            let z = s * inv_thr;
-            z * z / (1.0 + z * z)
-        } else {
-            0.0
-        }
-    };
+    // (filter 1 and the default labels are set by `detect`)
+    let mut out = RingOut { points: Vec::new() };
+    let f1 = |c: usize| -> f64 { filter1(inp.sigma[c], inv_thr) };
     let valid: Vec<usize> = (0..cols).filter(|&c| inp.range[c].is_finite()).collect();
-    for &c in &valid {
-        out.labels[c] = Label::Opaque as u8;
-        out.prob[c] = (0.5 * f1(c)) as f32;
-    }
     let nv = valid.len();
     if nv < 3 {
         return out;
@@ -655,7 +661,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let ctx = 3 * cfg.before.max(cfg.after).max(1);
     let (mut first_event, mut last_event) = (1, nv - 1);
     let seq: Vec<usize> = match edge {
-        Edge::Truncate => valid.clone(),
+        Edge::Truncate => valid,
         Edge::Wrap => {
             let first_fall = if fall(valid[nv - 1], valid[0]) {
                 Some(0)
@@ -682,23 +688,27 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     };
     let m = seq.len();
     // prefix count of candidates along seq
-    let mut pref = vec![0u32; m + 1];
-    for k in 0..m {
-        let s = inp.sigma[seq[k]];
-        pref[k + 1] = pref[k] + u32::from(s.is_finite() && s > thr);
+    // (and of returns on horizontal surfaces, `hpref`; `rs`: ranges along the sequence, contiguous)
+    let mut pref = Vec::with_capacity(m + 1);
+    let mut hpref = Vec::with_capacity(m + 1);
+    let mut rs: Vec<f64> = Vec::with_capacity(m);
+    let (mut nc, mut nh) = (0u32, 0u32);
+    pref.push(0);
+    hpref.push(0);
+    for &c in &seq {
+        let s = inp.sigma[c];
+        nc += u32::from(s.is_finite() && s > thr);
+        nh += u32::from(inp.horiz[c]);
+        pref.push(nc);
+        hpref.push(nh);
+        rs.push(inp.range[c] as f64);
     }
     let is_cand = |k: usize| pref[k + 1] > pref[k];
-    let mut hpref = vec![0u32; m + 1];
-    for k in 0..m {
-        hpref[k + 1] = hpref[k] + u32::from(inp.horiz[seq[k]]);
-    }
     // open starts with their `before` median, computed once per start when first needed
     let mut starts: Vec<(usize, Option<f64>)> = Vec::with_capacity(MAX_OPEN_STARTS);
     let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
     let judge = JudgeCtx { inp: &inp, cfg, seq: &seq, pref: &pref, use_int };
     let last = last_event.min(m - 1);
-    // ranges along the sequence, contiguous
-    let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
     let jump_abs = cfg.jump_abs_m;
     // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
     // foot returns a range in between): a rise or fall over two steps counts when neither step
