@@ -713,12 +713,9 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
     // foot returns a range in between): a rise or fall over two steps counts when neither step
     // alone does; the return in between then belongs to the span.
+    // (the full tests, for a return whose range differs by more than `jump_abs_m` from one of the
+    // two before it)
     let event = |k: usize| -> Event {
-        // every jump exceeds `jump_abs_m`: most returns are settled without the full tests
-        let (r0, r1) = (rs[k], rs[k - 1]);
-        if (r0 - r1).abs() <= jump_abs && (k < 2 || (r0 - rs[k - 2]).abs() <= jump_abs) {
-            return Event::None;
-        }
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
             Event::Rise(k)
@@ -734,13 +731,26 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
             Event::None
         }
     };
-    // the events of the sequence, once (`events[k - first_event]`)
-    let events: Vec<Event> = (first_event..=last).map(event).collect();
-    let falls: Vec<usize> =
-        (first_event..=last).filter(|&k| events[k - first_event] == Event::Fall).collect();
-    let mut k = first_event;
-    while k <= last {
-        let ev = events[k - first_event];
+    // the events of the sequence, once, in order: (index, event); every jump exceeds
+    // `jump_abs_m`, so most returns are settled without the full tests
+    let mut events: Vec<(usize, Event)> = Vec::new();
+    for k in first_event..=last {
+        let (r0, r1) = (rs[k], rs[k - 1]);
+        if (r0 - r1).abs() <= jump_abs && (k < 2 || (r0 - rs[k - 2]).abs() <= jump_abs) {
+            continue;
+        }
+        let ev = event(k);
+        if ev != Event::None {
+            events.push((k, ev));
+        }
+    }
+    let falls: Vec<usize> = events.iter().filter(|&&(_, ev)| ev == Event::Fall).map(|&(k, _)| k).collect();
+    // the next index to look at: an accepted span skips the events up to its end
+    let mut resume = first_event;
+    for &(k, ev) in &events {
+        if k < resume {
+            continue;
+        }
         if let Event::Rise(start) = ev {
             // (a two-step rise right after a one-step one adds no start)
             if starts.last().is_none_or(|&(s, _)| s + 1 < start) {
@@ -801,11 +811,9 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     sp.fallback = Some(Box::new(first));
                 }
                 out.points.push(sp);
-                k = end + 1;
-                continue;
+                resume = end + 1;
             }
         }
-        k += 1;
     }
     out
 }
