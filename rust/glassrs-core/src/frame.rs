@@ -160,10 +160,12 @@ impl Frame {
             return Err(Error::input("returns", "1 or 2", self.returns));
         }
         let n = self.returns * self.layer_len();
-        let shape = format!(
-            "{}×{}×{} = {n} values (returns × rings × columns)",
-            self.returns, self.rings, self.columns
-        );
+        let shape = || {
+            format!(
+                "{}×{}×{} = {n} values (returns × rings × columns)",
+                self.returns, self.rings, self.columns
+            )
+        };
         for (name, len) in [
             ("range", self.range.len()),
             ("intensity", self.intensity.len()),
@@ -174,7 +176,7 @@ impl Frame {
             ("return_type", self.return_type.len()),
         ] {
             if len != n {
-                return Err(Error::input(name, &shape, format!("{len} values")));
+                return Err(Error::input(name, shape(), format!("{len} values")));
             }
         }
         if self.azimuth_deg.len() != self.columns {
@@ -206,7 +208,11 @@ impl Frame {
         if self.rings == 1 && !self.elevation_deg[0].is_finite() {
             return Err(Error::input("elevation_deg[0]", "a finite angle", self.elevation_deg[0]));
         }
-        if let Some(i) = self.range.iter().position(|&r| r < 0.0) {
+        // (whole chunks tested without a branch per value, the first negative one found after)
+        let negative = |ch: &[f32]| ch.iter().fold(false, |a, &r| a | (r < 0.0));
+        if let Some(i) =
+            self.range.chunks(64).any(negative).then(|| self.range.iter().position(|&r| r < 0.0)).flatten()
+        {
             return Err(Error::input(
                 &format!("range (flat index {i})"),
                 "≥ 0 m, NaN or ±Inf",

@@ -266,7 +266,11 @@ pub fn is_full_rotation(frame: &Frame) -> bool {
     let mut total = 0.0f64;
     let mut steps: Vec<f64> = Vec::with_capacity(az.len());
     for w in az.windows(2) {
-        let mut d = (w[1] as f64 - w[0] as f64).rem_euclid(360.0);
+        // `rem_euclid(360)`, whose remainder is the difference itself below 360° (the usual case,
+        // without the remainder's division)
+        let d = w[1] as f64 - w[0] as f64;
+        let r = if d.abs() < 360.0 { d } else { d % 360.0 };
+        let mut d = if r < 0.0 { r + 360.0 } else { r };
         if d > 180.0 {
             d -= 360.0;
         }
@@ -341,17 +345,16 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     };
     // Filter 1 and the default labels: every return opaque with p = f/2, no return NONE with 0
     let inv_thr = 1.0 / cfg.threshold_m;
-    let (labels, glass_prob): (Vec<u8>, Vec<f32>) = frame.range[..n]
+    // (branch-free, one array at a time: the loops vectorise)
+    let labels: Vec<u8> = frame.range[..n]
+        .iter()
+        .map(|r| if r.is_finite() { Label::Opaque as u8 } else { Label::None as u8 })
+        .collect();
+    let glass_prob: Vec<f32> = frame.range[..n]
         .iter()
         .zip(&sigma)
-        .map(|(r, &s)| {
-            if r.is_finite() {
-                (Label::Opaque as u8, (0.5 * filter1(s, inv_thr)) as f32)
-            } else {
-                (Label::None as u8, 0.0)
-            }
-        })
-        .unzip();
+        .map(|(r, &s)| if r.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 })
+        .collect();
     let mut det = Detection {
         rings,
         columns: cols,
@@ -627,9 +630,11 @@ struct RingOut {
 
 /// Filter 1's share f = z²/(1 + z²) with z = σ/threshold (`inv_thr` = 1/threshold); 0 without σ.
 fn filter1(s: f64, inv_thr: f64) -> f64 {
+    // (computed for every σ, then selected: no branch)
+    let z = s * inv_thr;
+    let f = z * z / (1.0 + z * z);
     if s.is_finite() {
-        let z = s * inv_thr;
-        z * z / (1.0 + z * z)
+        f
     } else {
         0.0
     }
