@@ -647,8 +647,14 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // (filter 1 and the default labels are set by `detect`)
     let mut out = RingOut { points: Vec::new() };
     let f1 = |c: usize| -> f64 { filter1(inp.sigma[c], inv_thr) };
-    let valid: Vec<usize> = (0..cols).filter(|&c| inp.range[c].is_finite()).collect();
-    let nv = valid.len();
+    // the columns with a return, in order (compacted without a branch per column)
+    let mut valid = vec![0usize; cols];
+    let mut nv = 0;
+    for (c, r) in inp.range.iter().enumerate() {
+        valid[nv] = c;
+        nv += usize::from(r.is_finite());
+    }
+    valid.truncate(nv);
     if nv < 3 {
         return out;
     }
@@ -694,19 +700,14 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let m = seq.len();
     // prefix count of candidates along seq
     // (and of returns on horizontal surfaces, `hpref`; `rs`: ranges along the sequence, contiguous)
-    let mut pref = Vec::with_capacity(m + 1);
-    let mut hpref = Vec::with_capacity(m + 1);
-    let mut rs: Vec<f64> = Vec::with_capacity(m);
+    let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
+    let (mut pref, mut hpref) = (vec![0u32; m + 1], vec![0u32; m + 1]);
     let (mut nc, mut nh) = (0u32, 0u32);
-    pref.push(0);
-    hpref.push(0);
-    for &c in &seq {
+    for ((&c, p), h) in seq.iter().zip(&mut pref[1..]).zip(&mut hpref[1..]) {
         let s = inp.sigma[c];
-        nc += u32::from(s.is_finite() && s > thr);
+        nc += u32::from(s.is_finite() & (s > thr));
         nh += u32::from(inp.horiz[c]);
-        pref.push(nc);
-        hpref.push(nh);
-        rs.push(inp.range[c] as f64);
+        (*p, *h) = (nc, nh);
     }
     let is_cand = |k: usize| pref[k + 1] > pref[k];
     // open starts with their `before` median, computed once per start when first needed
@@ -738,16 +739,33 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     };
     // the events of the sequence, once, in order: (index, event); every jump exceeds
     // `jump_abs_m`, so most returns are settled without the full tests
+    // (blocks of `QUIET_BLOCK` returns without such a step are passed over at once)
+    let quiet =
+        |k: usize| (rs[k] - rs[k - 1]).abs() <= jump_abs && (k < 2 || (rs[k] - rs[k - 2]).abs() <= jump_abs);
     let mut events: Vec<(usize, Event)> = Vec::new();
-    for k in first_event..=last {
-        let (r0, r1) = (rs[k], rs[k - 1]);
-        if (r0 - r1).abs() <= jump_abs && (k < 2 || (r0 - rs[k - 2]).abs() <= jump_abs) {
-            continue;
+    let mut k = first_event;
+    while k <= last {
+        let end = (k + QUIET_BLOCK).min(last + 1);
+        if k >= 2 && end == k + QUIET_BLOCK {
+            let (r0, r1, r2) = (&rs[k..end], &rs[k - 1..end - 1], &rs[k - 2..end - 2]);
+            let loud = r0.iter().zip(r1).zip(r2).fold(false, |a, ((r0, r1), r2)| {
+                // (the ranges of returns are finite: `>` is the negation of `quiet`'s `<=`)
+                a | ((r0 - r1).abs() > jump_abs) | ((r0 - r2).abs() > jump_abs)
+            });
+            if !loud {
+                k = end;
+                continue;
+            }
         }
-        let ev = event(k);
-        if ev != Event::None {
-            events.push((k, ev));
+        for k in k..end {
+            if !quiet(k) {
+                let ev = event(k);
+                if ev != Event::None {
+                    events.push((k, ev));
+                }
+            }
         }
+        k = end;
     }
     let falls: Vec<usize> = events.iter().filter(|&&(_, ev)| ev == Event::Fall).map(|&(k, _)| k).collect();
     // the next index to look at: an accepted span skips the events up to its end
@@ -833,6 +851,9 @@ enum Event {
     Fall,
     None,
 }
+
+/// Returns of a ring tested at once for a range step (see `ring_filter`).
+const QUIET_BLOCK: usize = 16;
 
 /// Later falls tried as the end of an accepted span.
 const MAX_EXTENSIONS: usize = 24;
