@@ -1047,20 +1047,10 @@ fn apply_span(
             }
         }
         if pts.len() >= 4 {
-            let nf = pts.len() as f64;
-            let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf));
-            let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-            for p in &pts {
-                let (dx, dy) = (p.0 - mx, p.1 - my);
-                sxx += dx * dx;
-                sxy += dx * dy;
-                syy += dy * dy;
-            }
-            let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-            let (ux, uy) = (ang.cos(), ang.sin());
-            let resid = pts.iter().map(|p| ((p.0 - mx) * uy - (p.1 - my) * ux).powi(2)).sum::<f64>() / nf;
-            if resid.sqrt() < 0.03 && width > 0.0 {
-                (px0, py0, ex, ey) = (mx, my, ux * width, uy * width);
+            if let Some(((mx, my), (ux, uy), rms)) = fit_line(pts.iter()) {
+                if rms < 0.03 && width > 0.0 {
+                    (px0, py0, ex, ey) = (mx, my, ux * width, uy * width);
+                }
             }
         }
     }
