@@ -357,6 +357,21 @@ pub(super) fn piece<T: Sample, O: Output, const AVX512: bool>(
     }
 }
 
+/// `$f::<W, O>(args)` with the window length `$w` (2 ..= 15) as the constant `W`; `Redo::MAX`
+/// for any other length.
+#[cfg(target_arch = "x86_64")]
+macro_rules! by_window {
+    ($w:expr, $f:ident $args:tt) => {
+        by_window!(@ $w, $f $args, 2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+    };
+    (@ $w:expr, $f:ident $args:tt, $($k:literal)*) => {
+        match $w {
+            $($k => $f::<$k, O> $args,)*
+            _ => Redo::MAX,
+        }
+    };
+}
+
 /// [`super::avx512::dense`] for a window of `w` (2 ..= 15) samples.
 ///
 /// # Safety
@@ -373,16 +388,8 @@ unsafe fn dense_avx512<O: Output>(
     m: Option<&mut [O]>,
 ) -> Redo {
     use super::avx512::dense;
-    macro_rules! by_w {
-        ($($k:literal)*) => {
-            match w {
-                // SAFETY: the caller guarantees the features.
-                $($k => unsafe { dense::<$k, O>(d, n, a, c, s, m) },)*
-                _ => Redo::MAX,
-            }
-        };
-    }
-    by_w!(2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+    // SAFETY: the caller guarantees the features.
+    unsafe { by_window!(w, dense(d, n, a, c, s, m)) }
 }
 
 /// [`super::avx512::masked`] for a window of `w` (2 ..= 15) samples.
@@ -402,16 +409,8 @@ unsafe fn masked_avx512<O: Output>(
     m: Option<&mut [O]>,
 ) -> Redo {
     use super::avx512::masked;
-    macro_rules! by_w {
-        ($($k:literal)*) => {
-            match w {
-                // SAFETY: the caller guarantees the features.
-                $($k => unsafe { masked::<$k, O>(d, n, a, c, s, m) },)*
-                _ => Redo::MAX,
-            }
-        };
-    }
-    by_w!(2 3 4 5 6 7 8 9 10 11 12 13 14 15)
+    // SAFETY: the caller guarantees the features.
+    unsafe { by_window!(w, masked(d, n, a, c, s, m)) }
 }
 
 /// A finite sample of the chunk, the one nearest its centre (0 when none is finite).
