@@ -123,6 +123,20 @@ impl Store for f64 {
     }
 }
 
+/// The 8-output steps of a chunk of `n` outputs, after checking what [`dense`] and [`masked`]
+/// rely on for their unchecked loads and stores: `n ≤ 128`, `d` holding `8 · (steps + 3)` values,
+/// the outputs at least `n` long.
+fn chunk_steps<O>(d: &[f64], n: usize, std: Option<&[O]>, mean: Option<&[O]>) -> usize {
+    let steps = n.div_ceil(8);
+    assert!(
+        n <= 128
+            && d.len() >= 8 * (steps + 3)
+            && std.is_none_or(|s| s.len() >= n)
+            && mean.is_none_or(|m| m.len() >= n)
+    );
+    steps
+}
+
 /// The `n ≤ 128` outputs of a dense chunk with windows of `W` samples: `d` holds the deviations
 /// from the anchor `a` of the samples the windows read, and more up to `8 · (⌈n/8⌉ + 3)` values
 /// (those only enter outputs past `n`). Returns the outputs to redo (bit `i`): a variance that
@@ -136,13 +150,7 @@ pub(super) fn dense<const W: usize, O: super::Output>(
     std: Option<&mut [O]>,
     mean: Option<&mut [O]>,
 ) -> super::rows::Redo {
-    let steps = n.div_ceil(8);
-    assert!(
-        n <= 128
-            && d.len() >= 8 * (steps + 3)
-            && std.as_ref().is_none_or(|s| s.len() >= n)
-            && mean.as_ref().is_none_or(|m| m.len() >= n)
-    );
+    let steps = chunk_steps(d, n, std.as_deref(), mean.as_deref());
     let (t, nt) = super::rows::terms(W);
     let t = &t[..nt];
     let av = _mm512_set1_pd(a);
@@ -220,9 +228,10 @@ fn lookup(lo: __m512d, hi: __m512d, c: __m512d) -> __m512d {
 /// The `n ≤ 128` outputs of a chunk with missing samples, windows of `W` samples: `d` holds the
 /// deviations from the anchor `a` of the samples the windows read, NaN for a missing one (as
 /// [`dense`] needs them, and more up to `8 · (⌈n/8⌉ + 3)` values). A NaN enters the sums as 0 and
-/// the count as 0, any other value as itself and 1 (as in the portable masked loops). Three trees (Σd, Σd², the count) in registers; the variance
-/// `(cΣd² − (Σd)²) · 1/(c(c − ddof))`, the mean `a + Σd · 1/c` (factors from tables of the counts,
-/// NaN below the thresholds) are formed with the same operations as the portable masked loops, so both give the same values. Returns the
+/// the count as 0, any other value as itself and 1 (as in the portable masked loops). Three trees
+/// (Σd, Σd², the count) in registers; the variance `(cΣd² − (Σd)²) · 1/(c(c − ddof))` and the mean
+/// `a + Σd · 1/c` (factors from tables of the counts, NaN below the thresholds) are formed with the
+/// same operations as the portable masked loops, so both give the same values. Returns the
 /// standard deviations to redo (bit `i`): a variance that may have cancelled.
 #[target_feature(enable = "avx512f,avx512vl")]
 pub(super) fn masked<const W: usize, O: super::Output>(
@@ -233,13 +242,7 @@ pub(super) fn masked<const W: usize, O: super::Output>(
     std: Option<&mut [O]>,
     mean: Option<&mut [O]>,
 ) -> super::rows::Redo {
-    let steps = n.div_ceil(8);
-    assert!(
-        n <= 128
-            && d.len() >= 8 * (steps + 3)
-            && std.as_ref().is_none_or(|s| s.len() >= n)
-            && mean.as_ref().is_none_or(|m| m.len() >= n)
-    );
+    let steps = chunk_steps(d, n, std.as_deref(), mean.as_deref());
     let (t, nt) = super::rows::terms(W);
     let t = &t[..nt];
     let av = _mm512_set1_pd(a);

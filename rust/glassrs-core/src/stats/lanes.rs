@@ -298,13 +298,7 @@ fn fill<T: Sample, O, const SIMD: bool>(
             } else {
                 for (i, v) in tile[l].iter_mut().enumerate().take(reach.saturating_sub(j)) {
                     let c = first + i as isize;
-                    *v = if (0..cols as isize).contains(&c) {
-                        row[c as usize]
-                    } else if p.edge == Edge::Wrap {
-                        row[c.rem_euclid(cols as isize) as usize]
-                    } else {
-                        T::NAN
-                    };
+                    *v = sample_at(row, c, p.edge);
                 }
             }
         }
@@ -323,4 +317,18 @@ fn fill<T: Sample, O, const SIMD: bool>(
         }
     }
     span
+}
+
+/// The sample of `row` at column `c`, which may lie outside it: the ring continued across the
+/// seam (`Edge::Wrap`) or missing (`Edge::Truncate`).
+#[inline(always)]
+pub(super) fn sample_at<T: Sample>(row: &[T], c: isize, edge: Edge) -> T {
+    let cols = row.len() as isize;
+    if (0..cols).contains(&c) {
+        row[c as usize]
+    } else if edge == Edge::Wrap && cols > 0 {
+        row[c.rem_euclid(cols) as usize]
+    } else {
+        T::NAN
+    }
 }

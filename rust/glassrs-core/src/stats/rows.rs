@@ -23,7 +23,7 @@
 // `!(a >= b)` is meant: true where either side is NaN (a missing sample reached the sums).
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use super::lanes::Params;
+use super::lanes::{sample_at, Params};
 use super::{Edge, Output, Sample};
 
 /// Longest window the row kernel takes (longer ones go to the lane kernel).
@@ -160,13 +160,7 @@ fn chunk_src<'a, T: Sample>(row: &'a [T], p: &Params, c0: usize, n: usize, pad: 
     }
     for (i, v) in pad[..len].iter_mut().enumerate() {
         let c = first + i as isize;
-        *v = if (0..cols as isize).contains(&c) {
-            row[c as usize]
-        } else if p.edge == Edge::Wrap {
-            row[c.rem_euclid(cols as isize) as usize]
-        } else {
-            T::NAN
-        };
+        *v = sample_at(row, c, p.edge);
     }
     &pad[..len]
 }
