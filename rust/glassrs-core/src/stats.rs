@@ -578,6 +578,64 @@ mod tests {
         (m, s)
     }
 
+    /// Mean and standard deviation (float64 out) of `data`, and the standard deviation of its
+    /// float32 rounding (float32 out), with one instruction set and kernel.
+    fn run_kernel(
+        data: &[f64],
+        rows: usize,
+        cols: usize,
+        win: &Window,
+        isa: Isa,
+        kernel: Kernel,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f32>) {
+        let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
+        rolling_with(data, rows, cols, win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
+        let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
+        let mut s32 = vec![0.0f32; data.len()];
+        rolling_with(&d32, rows, cols, win, None, Some(&mut s32), isa, kernel).unwrap();
+        (m, s, s32)
+    }
+
+    /// The row kernel's SIMD path gives its portable path's values bit for bit.
+    fn assert_row_kernel_simd_is_portable(data: &[f64], rows: usize, cols: usize, win: &Window) {
+        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+        let (pm, ps, ps32) = run_kernel(data, rows, cols, win, Isa::Portable, Kernel::Rows);
+        let (vm, vs, vs32) = run_kernel(data, rows, cols, win, Isa::detect(), Kernel::Rows);
+        for i in 0..data.len() {
+            assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "{win:?} at {i}: {} {}", ps[i], vs[i]);
+            assert!(same(ps32[i] as f64, vs32[i] as f64), "{win:?} f32 at {i}");
+        }
+    }
+
+    /// Mean `m` and standard deviation `s` of `data` against the two-pass reference: NaN in the
+    /// same places, the deviation within 1e-9 relative plus `abs_tol`, the mean within 1e-12
+    /// relative.
+    #[allow(clippy::too_many_arguments)]
+    fn assert_matches_reference(
+        data: &[f64],
+        rows: usize,
+        cols: usize,
+        win: &Window,
+        m: &[f64],
+        s: &[f64],
+        abs_tol: f64,
+        what: &str,
+    ) {
+        for r in 0..rows {
+            let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], win);
+            for c in 0..cols {
+                let (a, b) = (s[r * cols + c], rs[c]);
+                assert!(a.is_nan() == b.is_nan(), "{what} {win:?} nan at {r},{c}: {a} {b}");
+                if b.is_finite() {
+                    let tol = 1e-9 * b + abs_tol;
+                    assert!((a - b).abs() <= tol, "{what} {win:?} std at {r},{c}: {a} vs {b}");
+                    let (a, b) = (m[r * cols + c], rm[c]);
+                    assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{what} mean {a} vs {b}");
+                }
+            }
+        }
+    }
+
     /// Every kernel with the CPU's widest instruction set and the portable path.
     fn cases() -> [(Isa, Kernel); 4] {
         let isa = Isa::detect();
@@ -621,19 +679,8 @@ mod tests {
                 let mut m = vec![0.0f64; data.len()];
                 let mut s = vec![0.0f64; data.len()];
                 rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
-                for r in 0..rows {
-                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
-                    for c in 0..cols {
-                        let (a, b) = (s[r * cols + c], rs[c]);
-                        assert!(a.is_nan() == b.is_nan(), "nan mismatch at {r},{c}: {a} {b}");
-                        if b.is_finite() {
-                            let tol = 1e-9 * b.abs() + 1e-12 * (offset + 10.0);
-                            assert!((a - b).abs() <= tol, "std {isa:?} {cols} {r},{c}: {a} vs {b}");
-                            let (a, b) = (m[r * cols + c], rm[c]);
-                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
-                        }
-                    }
-                }
+                let what = format!("{isa:?} {kernel:?} {cols}");
+                assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
             }
         }
     }
@@ -704,35 +751,10 @@ mod tests {
                     .collect();
                 let before = w / 3;
                 let win = Window { before, after: w - 1 - before, min_count: 1 + w / 4, ddof: w % 2, edge };
-                let run = |isa: Isa| {
-                    let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
-                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, Kernel::Rows)
-                        .unwrap();
-                    let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
-                    let mut s32 = vec![0.0f32; data.len()];
-                    rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, Kernel::Rows).unwrap();
-                    (m, s, s32)
-                };
-                let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
-                let (pm, ps, ps32) = run(Isa::Portable);
-                let (vm, vs, vs32) = run(Isa::detect());
-                for i in 0..data.len() {
-                    assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "w {w} {edge:?} at {i}");
-                    assert!(same(ps32[i] as f64, vs32[i] as f64), "w {w} {edge:?} f32 at {i}");
-                }
-                for r in 0..rows {
-                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
-                    for c in 0..cols {
-                        let (a, b) = (ps[r * cols + c], rs[c]);
-                        assert!(a.is_nan() == b.is_nan(), "w {w} {edge:?} nan at {r},{c}: {a} {b}");
-                        if b.is_finite() {
-                            let tol = 1e-9 * b + 1e-12 * (offset + 510.0);
-                            assert!((a - b).abs() <= tol, "w {w} {edge:?} std at {r},{c}: {a} vs {b}");
-                            let (a, b) = (pm[r * cols + c], rm[c]);
-                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
-                        }
-                    }
-                }
+                assert_row_kernel_simd_is_portable(&data, rows, cols, &win);
+                let (pm, ps, _) = run_kernel(&data, rows, cols, &win, Isa::Portable, Kernel::Rows);
+                let what = format!("w {w} {edge:?}");
+                assert_matches_reference(&data, rows, cols, &win, &pm, &ps, 1e-12 * (offset + 510.0), &what);
             }
         }
     }
@@ -767,44 +789,19 @@ mod tests {
             data[4 * cols - 13..4 * cols].fill(f64::NAN);
             data[4 * cols + 200..4 * cols + 300].fill(offset + 3.0);
             let win = Window { before, after, min_count, ddof, edge };
+            assert_row_kernel_simd_is_portable(&data, rows, cols, &win);
             let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
-            let run = |isa: Isa, kernel: Kernel| {
-                let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
-                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
-                let mut s32 = vec![0.0f32; data.len()];
-                rolling_with(&d32, rows, cols, &win, None, Some(&mut s32), isa, kernel).unwrap();
-                (m, s, s32)
-            };
-            let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
-            let (pm, ps, ps32) = run(Isa::Portable, Kernel::Rows);
-            let (vm, vs, vs32) = run(Isa::detect(), Kernel::Rows);
-            for i in 0..data.len() {
-                assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "{win:?} at {i}: {} {}", ps[i], vs[i]);
-                assert!(same(ps32[i] as f64, vs32[i] as f64), "{win:?} f32 at {i}");
-            }
             let r32: Vec<f64> = d32.iter().map(|&v| v as f64).collect();
             for (isa, kernel) in cases() {
-                let (m, s, s32) = run(isa, kernel);
+                let (m, s, s32) = run_kernel(&data, rows, cols, &win, isa, kernel);
+                let what = format!("{isa:?} {kernel:?}");
+                assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
+                // float32 out: the float32 root of the float64 variance
                 for r in 0..rows {
-                    let (rm, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
                     let (_, rs32) = reference(&r32[r * cols..(r + 1) * cols], &win);
                     for c in 0..cols {
-                        let i = r * cols + c;
-                        let (a, b) = (s[i], rs[c]);
-                        assert!(
-                            a.is_nan() == b.is_nan(),
-                            "{isa:?} {kernel:?} {win:?} nan at {r},{c}: {a} {b}"
-                        );
-                        if b.is_finite() {
-                            let tol = 1e-9 * b + 1e-12 * (offset + 10.0);
-                            assert!(
-                                (a - b).abs() <= tol,
-                                "{isa:?} {kernel:?} {win:?} at {r},{c}: {a} vs {b}"
-                            );
-                            let (a, b) = (m[i], rm[c]);
-                            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "mean {a} vs {b}");
-                            // float32 out: the float32 root of the float64 variance
-                            let (a, b) = (s32[i] as f64, rs32[c]);
+                        let (a, b) = (s32[r * cols + c] as f64, rs32[c]);
+                        if s[r * cols + c].is_finite() {
                             assert!((a - b).abs() <= 1e-6 * b + 1e-9 * (offset + 10.0), "f32 {a} vs {b}");
                         }
                     }
