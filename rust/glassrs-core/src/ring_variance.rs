@@ -328,6 +328,45 @@ fn has_intensity(frame: &Frame) -> bool {
     false
 }
 
+/// Working arrays of [`detect`] (`rings × columns` each, only the first frame's worth used),
+/// kept per thread between frames: about 0.5 MB a VLP-16 frame, which fresh allocations would
+/// page-fault in again on every frame.
+#[derive(Default)]
+struct Work {
+    /// Horizontal distance of every return, m.
+    rho: Vec<f64>,
+    /// Rolling σ of range, m.
+    sigma: Vec<f64>,
+    /// Whether the return lies on a near-horizontal surface ([`horizontal_pairs`]).
+    horiz: Vec<bool>,
+}
+
+impl Work {
+    /// The three arrays, `n` values each (contents left from an earlier frame: every value is
+    /// written before it is read).
+    fn arrays(&mut self, n: usize) -> (&mut [f64], &mut [f64], &mut [bool]) {
+        if self.rho.len() < n {
+            self.rho.resize(n, 0.0);
+            self.sigma.resize(n, 0.0);
+            self.horiz.resize(n, false);
+        }
+        (&mut self.rho[..n], &mut self.sigma[..n], &mut self.horiz[..n])
+    }
+}
+
+thread_local! {
+    static WORK: std::cell::RefCell<Work> = std::cell::RefCell::new(Work::default());
+}
+
+/// Run `f` with this thread's [`Work`] (a fresh one where it is in use: a thread waiting inside
+/// one frame's parallel loop may run another frame's `detect` of `detect_many`).
+fn with_work<R>(f: impl FnOnce(&mut Work) -> R) -> R {
+    WORK.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut w) => f(&mut w),
+        Err(_) => f(&mut Work::default()),
+    })
+}
+
 /// Run the filter on one frame.
 pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     cfg.validate()?;
@@ -337,36 +376,24 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     let win_len = cfg.before + 1 + cfg.after;
     let edge = edge_for(frame, cfg.edge, win_len);
     let win = cfg.window(edge);
-    let sigma = stats::rolling_std(&frame.range[..n], rings, cols, &win)?;
+    win.validate(cols)?;
     let used_intensity = match cfg.intensity {
         IntensityMode::Use => true,
         IntensityMode::Ignore => false,
         IntensityMode::Auto => has_intensity(frame),
     };
-    // Filter 1 and the default labels: every return opaque with p = f/2, no return NONE with 0
-    let inv_thr = 1.0 / cfg.threshold_m;
-    // (branch-free, one array at a time: the loops vectorise)
-    let labels: Vec<u8> = frame.range[..n]
-        .iter()
-        .map(|r| if r.is_finite() { Label::Opaque as u8 } else { Label::None as u8 })
-        .collect();
-    let glass_prob: Vec<f32> = frame.range[..n]
-        .iter()
-        .zip(&sigma)
-        .map(|(r, &s)| if r.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 })
-        .collect();
-    let mut det = Detection {
+    let det = Detection {
         rings,
         columns: cols,
-        labels,
-        glass_prob,
+        labels: vec![0; n],
+        glass_prob: vec![0.0; n],
         range: frame.range[..n].to_vec(),
         raw_range: frame.range[..n].to_vec(),
         x: frame.x[..n].to_vec(),
         y: frame.y[..n].to_vec(),
         z: frame.z[..n].to_vec(),
         reconstructed: vec![0; n],
-        sigma: sigma.iter().map(|&s| s as f32).collect(),
+        sigma: vec![0.0; n],
         spans: Vec::new(),
         edge,
         used_intensity,
@@ -374,19 +401,86 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     if cols == 0 {
         return Ok(det);
     }
-    // horizontal distance of every return, once
-    let rho: Vec<f64> = frame.x[..n]
-        .iter()
-        .zip(&frame.y[..n])
-        // (both products of f32 values are exact in f64: one rounding, as a fused multiply-add)
-        .map(|(&x, &y)| (x as f64 * x as f64 + y as f64 * y as f64).sqrt())
+    // (one hand-over to the thread pool for the whole frame, not one per parallel loop)
+    rayon::scope(|_| with_work(|w| detect_with(frame, cfg, &win, det, w)))
+}
+
+/// One ring's part of the per-return arrays.
+struct RingArrays<'a> {
+    labels: &'a mut [u8],
+    prob: &'a mut [f32],
+    sigma32: &'a mut [f32],
+    rho: &'a mut [f64],
+    sigma: &'a mut [f64],
+    horiz: &'a mut [bool],
+}
+
+/// [`detect`] after the checks, with `det` holding the frame's copies.
+fn detect_with(frame: &Frame, cfg: &Config, win: &Window, mut det: Detection, w: &mut Work) -> Result<Detection> {
+    let (rings, cols) = (frame.rings, frame.columns);
+    let n = rings * cols;
+    let (edge, used_intensity) = (det.edge, det.used_intensity);
+    let (rho, sigma, horiz) = w.arrays(n);
+    let (range, z) = (&frame.range[..n], &frame.z[..n]);
+    let inv_thr = 1.0 / cfg.threshold_m;
+    // Per ring, in parallel: σ (filter 1) and the default labels (every return opaque with
+    // p = f/2, no return NONE with 0), ρ, and the horizontal-surface test with the ring above.
+    let parts: Vec<RingArrays<'_>> = det
+        .labels
+        .chunks_mut(cols)
+        .zip(det.glass_prob.chunks_mut(cols))
+        .zip(det.sigma.chunks_mut(cols))
+        .zip(rho.chunks_mut(cols).zip(sigma.chunks_mut(cols)).zip(horiz.chunks_mut(cols)))
+        .map(|(((labels, prob), sigma32), ((rho, sigma), horiz))| RingArrays {
+            labels,
+            prob,
+            sigma32,
+            rho,
+            sigma,
+            horiz,
+        })
         .collect();
-    let horiz = horizontal_surface(frame, &rho);
-    let per_ring: Vec<RingOut> = (0..rings)
+    parts
         .into_par_iter()
+        .enumerate()
         .with_min_len(4)
-        .map(|r| {
+        .map(|(r, a)| ring_prologue(frame, r, win, inv_thr, a))
+        .collect::<Result<()>>()?;
+    // Whether each return lies on a near-horizontal surface (floor, ceiling, table top), judged
+    // from the returns of the rings above and below in the same column: with either, the height
+    // differs by less than half the horizontal distance (slope below ~27°); a vertical surface
+    // (wall, pane, object) gives the opposite. Returns below the sensor within 5 cm of the floor
+    // height (the median height of the returns so found below the sensor) count as well, so the
+    // floor's edge at the foot of a wall is included. A frame of one ring has none.
+    // (`horiz` holds the test with the ring above; from the top ring down, each ring adds the test
+    // of the ring below, still unchanged)
+    for r in (1..rings).rev() {
+        let (lo, hi) = horiz.split_at_mut(r * cols);
+        for (h, u) in hi[..cols].iter_mut().zip(&lo[(r - 1) * cols..]) {
+            *h |= *u;
+        }
+    }
+    let mut below: Vec<f32> =
+        horiz.iter().zip(z).filter(|&(&hr, &zi)| hr && zi < 0.0).map(|(_, &zi)| zi).collect();
+    // the floor height: the median height of the returns so found below the sensor
+    let floor = (rings >= 2 && below.len() >= 20).then(|| {
+        let mid = below.len() / 2;
+        *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+    });
+    let (rho, sigma): (&[f64], &[f64]) = (rho, sigma);
+    let per_ring: Vec<RingOut> = horiz
+        .par_chunks_mut(cols)
+        .enumerate()
+        .with_min_len(4)
+        .map(|(r, horiz)| {
             let o = r * cols;
+            // returns within 5 cm of the floor's height count as horizontal too, so the floor's
+            // edge at the foot of a wall is included
+            if let Some(floor) = floor {
+                for ((h, rv), zi) in horiz.iter_mut().zip(&range[o..o + cols]).zip(&z[o..o + cols]) {
+                    *h |= rv.is_finite() & ((zi - floor).abs() < 0.05);
+                }
+            }
             ring_filter(
                 RingIn {
                     ring: r,
@@ -396,7 +490,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
                     y: &frame.y[o..o + cols],
                     rho: &rho[o..o + cols],
                     sigma: &sigma[o..o + cols],
-                    horiz: &horiz[o..o + cols],
+                    horiz,
                 },
                 cfg,
                 edge,
@@ -404,6 +498,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
             )
         })
         .collect();
+    let horiz: &[bool] = horiz;
     // Columns covered by spans that lie mostly on vertical surfaces. A span mostly on a horizontal
     // surface (floor or ceiling seen through a pane, but also floor between objects, dim and noisy
     // at grazing incidence) is kept only where such spans of other rings cover at least
@@ -456,14 +551,26 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     // at least `MIN_COLUMN_RINGS` rings corrected a return in a column, each is moved to the median
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
     // the pane or off it).
-    let mut per_col: Vec<Vec<f32>> = vec![Vec::new(); cols];
+    // (the corrected distances grouped by column in one array: a counting sort)
     let corr_rho: Vec<f32> = corr.iter().map(|&(i, _)| rho[i] as f32).collect();
-    for (&(i, k), &p) in corr.iter().zip(&corr_rho) {
-        per_col[i % cols].push(p * k);
+    let mut start = vec![0usize; cols + 1];
+    for &(i, _) in &corr {
+        start[i % cols + 1] += 1;
     }
-    let med: Vec<f32> = per_col
-        .iter_mut()
-        .map(|v| {
+    for c in 0..cols {
+        start[c + 1] += start[c];
+    }
+    let mut next = start.clone();
+    let mut by_col = vec![0f32; corr.len()];
+    for (&(i, k), &p) in corr.iter().zip(&corr_rho) {
+        let c = i % cols;
+        by_col[next[c]] = p * k;
+        next[c] += 1;
+    }
+    let med: Vec<f32> = start
+        .windows(2)
+        .map(|se| {
+            let v = &mut by_col[se[0]..se[1]];
             if v.len() >= MIN_COLUMN_RINGS {
                 let mid = v.len() / 2;
                 *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
@@ -542,48 +649,75 @@ struct RingIn<'a> {
     horiz: &'a [bool],
 }
 
-/// Per return of layer 0: whether it lies on a near-horizontal surface (floor, ceiling, table
-/// top), judged from the returns of the rings above and below in the same column: with either,
-/// the height differs by less than half the horizontal distance (slope below ~27°); a vertical
-/// surface (wall, pane, object) gives the opposite. Returns below the sensor within 5 cm of the
-/// floor height (the median height of the returns so found below the sensor) count as well, so
-/// the floor's edge at the foot of a wall is included.
-fn horizontal_surface(frame: &Frame, rho: &[f64]) -> Vec<bool> {
-    let (rings, cols) = (frame.rings, frame.columns);
-    let mut h = vec![false; rings * cols];
-    if rings < 2 {
-        return h;
+/// One ring's σ (filter 1) and default labels (every return opaque with p = f/2, no return NONE
+/// with 0), ρ, and the horizontal-surface test with the ring above; with AVX2 where the CPU has it
+/// (the same operations: the same values).
+fn ring_prologue(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: RingArrays<'_>) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        return unsafe { ring_prologue_avx2(frame, r, win, inv_thr, a) };
     }
-    let n = rings * cols;
-    let (range, z) = (&frame.range[..n], &frame.z[..n]);
-    // `up[i]`: the return and the one of the next ring in its column lie on a flat surface (the
-    // test is symmetric, so it serves both rings)
-    let m = (rings - 1) * cols;
-    let up: Vec<bool> = (range[..m].iter().zip(&range[cols..]))
-        .zip(z[..m].iter().zip(&z[cols..]))
-        .zip(rho[..m].iter().zip(&rho[cols..]))
-        .map(|(((ri, rj), (zi, zj)), (pi, pj))| {
-            let dz = (*zj as f64 - *zi as f64).abs();
-            ri.is_finite() & rj.is_finite() & (dz < 0.5 * (pj - pi).abs())
-        })
-        .collect();
-    // with the ring above, or the ring below
-    for (hr, u) in h[..m].iter_mut().zip(&up) {
-        *hr |= *u;
+    ring_prologue_body(frame, r, win, inv_thr, a)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn ring_prologue_avx2(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: RingArrays<'_>) -> Result<()> {
+    ring_prologue_body(frame, r, win, inv_thr, a)
+}
+
+#[inline(always)]
+fn ring_prologue_body(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: RingArrays<'_>) -> Result<()> {
+    let cols = frame.columns;
+    let o = r * cols;
+    let row = &frame.range[o..o + cols];
+    stats::rolling::<f32, f64>(row, 1, cols, win, None, Some(&mut *a.sigma))?;
+    // (branch-free, one array at a time: the loops vectorise)
+    for (l, rv) in a.labels.iter_mut().zip(row) {
+        *l = if rv.is_finite() { Label::Opaque as u8 } else { Label::None as u8 };
     }
-    for (hr, u) in h[cols..].iter_mut().zip(&up) {
-        *hr |= *u;
+    for ((p, rv), &s) in a.prob.iter_mut().zip(row).zip(&*a.sigma) {
+        *p = if rv.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 };
     }
-    let mut below: Vec<f32> =
-        h.iter().zip(z).filter(|&(&hr, &zi)| hr && zi < 0.0).map(|(_, &zi)| zi).collect();
-    if below.len() >= 20 {
-        let mid = below.len() / 2;
-        let floor = *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-        for ((hr, r), zi) in h.iter_mut().zip(range).zip(z) {
-            *hr |= r.is_finite() & ((zi - floor).abs() < 0.05);
-        }
+    for (s32, &s) in a.sigma32.iter_mut().zip(&*a.sigma) {
+        *s32 = s as f32;
     }
-    h
+    ring_rho(&frame.x[o..o + cols], &frame.y[o..o + cols], a.rho);
+    if r + 1 < frame.rings {
+        flat_above(frame, r, a.rho, a.horiz);
+    } else {
+        a.horiz.fill(false);
+    }
+    Ok(())
+}
+
+/// Horizontal distance of each return, m.
+#[inline(always)]
+fn ring_rho(x: &[f32], y: &[f32], rho: &mut [f64]) {
+    for ((p, &x), &y) in rho.iter_mut().zip(x).zip(y) {
+        // (both products of f32 values are exact in f64: one rounding, as a fused multiply-add)
+        *p = (x as f64 * x as f64 + y as f64 * y as f64).sqrt();
+    }
+}
+
+/// Whether each return of ring `r` (horizontal distances `rho`) and the one of ring `r + 1` in its
+/// column lie on a flat surface: their heights differ by less than half their horizontal
+/// distances (the test is symmetric, so it serves both rings).
+#[inline(always)]
+fn flat_above(frame: &Frame, r: usize, rho: &[f64], up: &mut [bool]) {
+    let cols = frame.columns;
+    let (o, a) = (r * cols, (r + 1) * cols);
+    let (ri, rj) = (&frame.range[o..o + cols], &frame.range[a..a + cols]);
+    let (zi, zj) = (&frame.z[o..o + cols], &frame.z[a..a + cols]);
+    let (xj, yj) = (&frame.x[a..a + cols], &frame.y[a..a + cols]);
+    for (((u, (ri, rj)), (zi, zj)), (pi, (xj, yj))) in
+        up.iter_mut().zip(ri.iter().zip(rj)).zip(zi.iter().zip(zj)).zip(rho.iter().zip(xj.iter().zip(yj)))
+    {
+        let pj = (*xj as f64 * *xj as f64 + *yj as f64 * *yj as f64).sqrt();
+        let dz = (*zj as f64 - *zi as f64).abs();
+        *u = ri.is_finite() & rj.is_finite() & (dz < 0.5 * (pj - pi).abs());
+    }
 }
 
 /// How a span was accepted.
@@ -629,6 +763,7 @@ struct RingOut {
 }
 
 /// Filter 1's share f = z²/(1 + z²) with z = σ/threshold (`inv_thr` = 1/threshold); 0 without σ.
+#[inline(always)]
 fn filter1(s: f64, inv_thr: f64) -> f64 {
     // (computed for every σ, then selected: no branch)
     let z = s * inv_thr;
