@@ -8,6 +8,11 @@ use glassrs_core::ring_variance::{detect, Config};
 use glassrs_core::stats::{rolling, Window};
 use glassrs_core::Frame;
 
+/// The allocator of the Python extension (see `rust/glassrs-py/src/lib.rs`): a frame's output arrays
+/// reuse freed pages instead of page-faulting fresh ones in, as in the Python benches.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn lcg(seed: &mut u64) -> f64 {
     *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64

@@ -59,6 +59,8 @@
 
 #![allow(clippy::needless_range_loop)]
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -382,18 +384,19 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
         IntensityMode::Ignore => false,
         IntensityMode::Auto => has_intensity(frame),
     };
+    // (filled ring by ring in `detect_with`: allocated, not zeroed)
     let det = Detection {
         rings,
         columns: cols,
-        labels: vec![0; n],
-        glass_prob: vec![0.0; n],
-        range: frame.range[..n].to_vec(),
-        raw_range: frame.range[..n].to_vec(),
-        x: frame.x[..n].to_vec(),
-        y: frame.y[..n].to_vec(),
-        z: frame.z[..n].to_vec(),
-        reconstructed: vec![0; n],
-        sigma: vec![0.0; n],
+        labels: Vec::with_capacity(n),
+        glass_prob: Vec::with_capacity(n),
+        range: Vec::with_capacity(n),
+        raw_range: Vec::with_capacity(n),
+        x: Vec::with_capacity(n),
+        y: Vec::with_capacity(n),
+        z: Vec::with_capacity(n),
+        reconstructed: Vec::with_capacity(n),
+        sigma: Vec::with_capacity(n),
         spans: Vec::new(),
         edge,
         used_intensity,
@@ -405,47 +408,118 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     rayon::scope(|_| with_work(|w| detect_with(frame, cfg, &win, det, w)))
 }
 
-/// One ring's part of the per-return arrays.
+/// One ring's part of the per-return arrays: the outputs, written once, and the working arrays.
 struct RingArrays<'a> {
-    labels: &'a mut [u8],
-    prob: &'a mut [f32],
-    sigma32: &'a mut [f32],
+    labels: &'a mut [MaybeUninit<u8>],
+    prob: &'a mut [MaybeUninit<f32>],
+    sigma32: &'a mut [MaybeUninit<f32>],
+    /// the copies of the frame's range (twice: corrected and raw) and coordinates
+    copies: [&'a mut [MaybeUninit<f32>]; 5],
+    reconstructed: &'a mut [MaybeUninit<u8>],
     rho: &'a mut [f64],
     sigma: &'a mut [f64],
     horiz: &'a mut [bool],
 }
 
-/// [`detect`] after the checks, with `det` holding the frame's copies.
-fn detect_with(frame: &Frame, cfg: &Config, win: &Window, mut det: Detection, w: &mut Work) -> Result<Detection> {
+/// The first `n` (unwritten) values of an empty vector's capacity.
+fn unwritten<T>(v: &mut Vec<T>, n: usize) -> &mut [MaybeUninit<T>] {
+    v.clear();
+    v.reserve(n);
+    &mut v.spare_capacity_mut()[..n]
+}
+
+/// [`detect`] after the checks, with `det` holding empty outputs of the frame's size.
+fn detect_with(
+    frame: &Frame,
+    cfg: &Config,
+    win: &Window,
+    mut det: Detection,
+    w: &mut Work,
+) -> Result<Detection> {
     let (rings, cols) = (frame.rings, frame.columns);
     let n = rings * cols;
     let (edge, used_intensity) = (det.edge, det.used_intensity);
     let (rho, sigma, horiz) = w.arrays(n);
     let (range, z) = (&frame.range[..n], &frame.z[..n]);
     let inv_thr = 1.0 / cfg.threshold_m;
-    // Per ring, in parallel: σ (filter 1) and the default labels (every return opaque with
-    // p = f/2, no return NONE with 0), ρ, and the horizontal-surface test with the ring above.
-    let parts: Vec<RingArrays<'_>> = det
-        .labels
-        .chunks_mut(cols)
-        .zip(det.glass_prob.chunks_mut(cols))
-        .zip(det.sigma.chunks_mut(cols))
-        .zip(rho.chunks_mut(cols).zip(sigma.chunks_mut(cols)).zip(horiz.chunks_mut(cols)))
-        .map(|(((labels, prob), sigma32), ((rho, sigma), horiz))| RingArrays {
-            labels,
-            prob,
-            sigma32,
-            rho,
-            sigma,
-            horiz,
-        })
-        .collect();
-    parts
-        .into_par_iter()
-        .enumerate()
-        .with_min_len(4)
-        .map(|(r, a)| ring_prologue(frame, r, win, inv_thr, a))
-        .collect::<Result<()>>()?;
+    // Per ring, in parallel: the outputs' copies of the frame, σ (filter 1) and the default labels
+    // (every return opaque with p = f/2, no return NONE with 0), ρ, and the horizontal-surface
+    // test with the ring above.
+    {
+        let d = &mut det;
+        let mut labels = unwritten(&mut d.labels, n).chunks_mut(cols);
+        let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(cols);
+        let mut sigma32 = unwritten(&mut d.sigma, n).chunks_mut(cols);
+        let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(cols);
+        let mut copies = [&mut d.range, &mut d.raw_range, &mut d.x, &mut d.y, &mut d.z]
+            .map(|v| unwritten(v, n).chunks_mut(cols));
+        let (mut rho, mut sigma, mut horiz) =
+            (rho.chunks_mut(cols), sigma.chunks_mut(cols), horiz.chunks_mut(cols));
+        let mut parts: Vec<RingArrays<'_>> = Vec::with_capacity(rings);
+        for _ in 0..rings {
+            let [c0, c1, c2, c3, c4] = &mut copies;
+            let (
+                Some(labels),
+                Some(prob),
+                Some(sigma32),
+                Some(reconstructed),
+                Some(x0),
+                Some(x1),
+                Some(x2),
+                Some(x3),
+                Some(x4),
+                Some(rho),
+                Some(sigma),
+                Some(horiz),
+            ) = (
+                labels.next(),
+                prob.next(),
+                sigma32.next(),
+                rec.next(),
+                c0.next(),
+                c1.next(),
+                c2.next(),
+                c3.next(),
+                c4.next(),
+                rho.next(),
+                sigma.next(),
+                horiz.next(),
+            )
+            else {
+                break; // (not reached: every array has `rings` rows)
+            };
+            parts.push(RingArrays {
+                labels,
+                prob,
+                sigma32,
+                copies: [x0, x1, x2, x3, x4],
+                reconstructed,
+                rho,
+                sigma,
+                horiz,
+            });
+        }
+        if parts.len() != rings {
+            return Err(Error::input("frame", format!("{rings} rings of {cols} columns"), "fewer"));
+        }
+        parts
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(4)
+            .map(|(r, a)| ring_prologue(frame, r, win, inv_thr, a))
+            .collect::<Result<()>>()?;
+    }
+    // SAFETY: each vector has capacity for `n` values (`unwritten`), and `ring_prologue` wrote all
+    // `cols` values of every ring's part of each, for all `rings` rings (it returned no error).
+    unsafe {
+        det.labels.set_len(n);
+        det.glass_prob.set_len(n);
+        det.sigma.set_len(n);
+        det.reconstructed.set_len(n);
+        for v in [&mut det.range, &mut det.raw_range, &mut det.x, &mut det.y, &mut det.z] {
+            v.set_len(n);
+        }
+    }
     // Whether each return lies on a near-horizontal surface (floor, ceiling, table top), judged
     // from the returns of the rings above and below in the same column: with either, the height
     // differs by less than half the horizontal distance (slope below ~27°); a vertical surface
@@ -553,17 +627,17 @@ fn detect_with(frame: &Frame, cfg: &Config, win: &Window, mut det: Detection, w:
     // the pane or off it).
     // (the corrected distances grouped by column in one array: a counting sort)
     let corr_rho: Vec<f32> = corr.iter().map(|&(i, _)| rho[i] as f32).collect();
+    let corr_col: Vec<usize> = corr.iter().map(|&(i, _)| i % cols).collect();
     let mut start = vec![0usize; cols + 1];
-    for &(i, _) in &corr {
-        start[i % cols + 1] += 1;
+    for &c in &corr_col {
+        start[c + 1] += 1;
     }
     for c in 0..cols {
         start[c + 1] += start[c];
     }
     let mut next = start.clone();
     let mut by_col = vec![0f32; corr.len()];
-    for (&(i, k), &p) in corr.iter().zip(&corr_rho) {
-        let c = i % cols;
+    for ((&(_, k), &p), &c) in corr.iter().zip(&corr_rho).zip(&corr_col) {
         by_col[next[c]] = p * k;
         next[c] += 1;
     }
@@ -579,8 +653,8 @@ fn detect_with(frame: &Frame, cfg: &Config, win: &Window, mut det: Detection, w:
             }
         })
         .collect();
-    for ((i, k), p) in corr.into_iter().zip(corr_rho) {
-        let m = med[i % cols];
+    for (((i, k), p), c) in corr.into_iter().zip(corr_rho).zip(corr_col) {
+        let m = med[c];
         let scale = if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k };
         det.reconstruct(i, scale);
     }
@@ -675,13 +749,22 @@ fn ring_prologue_body(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: Ri
     stats::rolling::<f32, f64>(row, 1, cols, win, None, Some(&mut *a.sigma))?;
     // (branch-free, one array at a time: the loops vectorise)
     for (l, rv) in a.labels.iter_mut().zip(row) {
-        *l = if rv.is_finite() { Label::Opaque as u8 } else { Label::None as u8 };
+        l.write(if rv.is_finite() { Label::Opaque as u8 } else { Label::None as u8 });
     }
     for ((p, rv), &s) in a.prob.iter_mut().zip(row).zip(&*a.sigma) {
-        *p = if rv.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 };
+        p.write(if rv.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 });
     }
     for (s32, &s) in a.sigma32.iter_mut().zip(&*a.sigma) {
-        *s32 = s as f32;
+        s32.write(s as f32);
+    }
+    for v in a.reconstructed.iter_mut() {
+        v.write(0);
+    }
+    let sources = [row, row, &frame.x[o..o + cols], &frame.y[o..o + cols], &frame.z[o..o + cols]];
+    for (dst, src) in a.copies.into_iter().zip(sources) {
+        for (d, &v) in dst.iter_mut().zip(src) {
+            d.write(v);
+        }
     }
     ring_rho(&frame.x[o..o + cols], &frame.y[o..o + cols], a.rho);
     if r + 1 < frame.rings {
