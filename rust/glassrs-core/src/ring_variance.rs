@@ -613,7 +613,7 @@ fn detect_with(
             }
         }
     }
-    let (mut corr, behind) = recessed_corrections(frame, &rho, cols, &kept_spans, cfg);
+    let (mut corr, behind) = recessed_corrections(frame, rho, cols, &kept_spans, cfg);
     for (i, k, prob) in behind {
         if det.labels[i] != Label::BehindGlass as u8 && det.labels[i] != Label::Glass as u8 {
             det.labels[i] = Label::BehindGlass as u8;
@@ -658,7 +658,7 @@ fn detect_with(
         let scale = if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k };
         det.reconstruct(i, scale);
     }
-    extend_down(&mut det, &rho, &horiz, &med, cfg.column_margin_m);
+    extend_down(&mut det, rho, horiz, &med, cfg.column_margin_m);
     Ok(det)
 }
 
