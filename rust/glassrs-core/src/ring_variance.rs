@@ -614,11 +614,11 @@ fn detect_with(
         }
     }
     let (mut corr, behind) = recessed_corrections(frame, rho, cols, &kept_spans, cfg);
-    for (i, k, prob) in behind {
+    for (i, c, k, prob) in behind {
         if det.labels[i] != Label::BehindGlass as u8 && det.labels[i] != Label::Glass as u8 {
             det.labels[i] = Label::BehindGlass as u8;
             det.glass_prob[i] = prob;
-            corr.push((i, k));
+            corr.push((i, c, k));
         }
     }
     // A pane is vertical: in one column its horizontal distance is the same on every ring. Where
@@ -626,10 +626,9 @@ fn detect_with(
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
     // the pane or off it).
     // (the corrected distances grouped by column in one array: a counting sort)
-    let corr_rho: Vec<f32> = corr.iter().map(|&(i, _)| rho[i] as f32).collect();
-    let corr_col: Vec<usize> = corr.iter().map(|&(i, _)| i % cols).collect();
+    let corr_rho: Vec<f32> = corr.iter().map(|&(i, _, _)| rho[i] as f32).collect();
     let mut start = vec![0usize; cols + 1];
-    for &c in &corr_col {
+    for &(_, c, _) in &corr {
         start[c + 1] += 1;
     }
     for c in 0..cols {
@@ -637,7 +636,7 @@ fn detect_with(
     }
     let mut next = start.clone();
     let mut by_col = vec![0f32; corr.len()];
-    for ((&(_, k), &p), &c) in corr.iter().zip(&corr_rho).zip(&corr_col) {
+    for (&(_, c, k), &p) in corr.iter().zip(&corr_rho) {
         by_col[next[c]] = p * k;
         next[c] += 1;
     }
@@ -653,7 +652,7 @@ fn detect_with(
             }
         })
         .collect();
-    for (((i, k), p), c) in corr.into_iter().zip(corr_rho).zip(corr_col) {
+    for ((i, c, k), p) in corr.into_iter().zip(corr_rho) {
         let m = med[c];
         let scale = if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k };
         det.reconstruct(i, scale);
@@ -1546,10 +1545,14 @@ fn pane_depth(rev: &mut [(f64, f64)], min_ratio: f64) -> Option<f64> {
     pane_depth(&mut rev[..j], min_ratio).or(Some(0.5 * (rev[j - 1].0 + rev[j].0)))
 }
 
-/// A return beside a span seen through its pane: (index, corrected/raw range ratio, probability).
-type Behind = (usize, f32, f32);
+/// A return beside a span seen through its pane: (index, column, corrected/raw range ratio,
+/// probability).
+type Behind = (usize, usize, f32, f32);
 
-/// The corrections (index, corrected/raw range ratio) of the kept spans. Spans that share
+/// A return moved onto a pane: (index, column, corrected/raw range ratio).
+type Moved = (usize, usize, f32);
+
+/// The corrections ([`Moved`]) of the kept spans. Spans that share
 /// columns see the same pane (in one vertical wall): the wall returns of all of them are fitted
 /// with one line ([`robust_line`], within [`WALL_RMS_M`]); the spans whose two sides both lie on
 /// it (within [`WALL_GAP_M`] on average) pool their reveal returns for the pane's depth behind the
@@ -1564,7 +1567,7 @@ fn recessed_corrections(
     cols: usize,
     spans: &[(usize, SpanPoints)],
     cfg: &Config,
-) -> (Vec<(usize, f32)>, Vec<Behind>) {
+) -> (Vec<Moved>, Vec<Behind>) {
     // union-find over spans sharing a column
     let mut parent: Vec<usize> = (0..spans.len()).collect();
     fn root(p: &mut [usize], mut i: usize) -> usize {
@@ -1690,7 +1693,7 @@ fn recessed_corrections(
                     (scale.is_finite() && scale > 0.0).then(|| scale.min(1.0) as f32)
                 };
                 for &(c, k0) in &sp.corrections {
-                    out.push((o + c, onto(o + c).unwrap_or(k0)));
+                    out.push((o + c, c, onto(o + c).unwrap_or(k0)));
                 }
                 // the reveal returns behind the pane's line were seen through it
                 let prob = sp.prob.iter().copied().fold(0.0f32, f32::max);
@@ -1698,12 +1701,12 @@ fn recessed_corrections(
                     let i = o + r.3;
                     if n.0 * r.0 + n.1 * r.1 > off {
                         if let Some(k) = onto(i) {
-                            added.push((i, k, prob));
+                            added.push((i, r.3, k, prob));
                         }
                     }
                 }
             }
-            None => out.extend(sp.corrections.iter().map(|&(c, k)| (o + c, k))),
+            None => out.extend(sp.corrections.iter().map(|&(c, k)| (o + c, c, k))),
         }
     }
     (out, added)
