@@ -408,8 +408,13 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     rayon::scope(|_| with_work(|w| detect_with(frame, cfg, &win, det, w)))
 }
 
-/// One ring's part of the per-return arrays: the outputs, written once, and the working arrays.
-struct RingArrays<'a> {
+/// Rings taken together by the first parallel loop of [`detect`] (σ of several rings in one call
+/// of the rolling statistics).
+const RING_GROUP: usize = 4;
+
+/// A group of consecutive rings' part of the per-return arrays: the outputs, written once, and
+/// the working arrays.
+struct RingGroup<'a> {
     labels: &'a mut [MaybeUninit<u8>],
     prob: &'a mut [MaybeUninit<f32>],
     sigma32: &'a mut [MaybeUninit<f32>],
@@ -442,21 +447,23 @@ fn detect_with(
     let (rho, sigma, horiz) = w.arrays(n);
     let (range, z) = (&frame.range[..n], &frame.z[..n]);
     let inv_thr = 1.0 / cfg.threshold_m;
-    // Per ring, in parallel: the outputs' copies of the frame, σ (filter 1) and the default labels
-    // (every return opaque with p = f/2, no return NONE with 0), ρ, and the horizontal-surface
-    // test with the ring above.
+    // Per group of rings, in parallel: the outputs' copies of the frame, σ (filter 1) and the
+    // default labels (every return opaque with p = f/2, no return NONE with 0), ρ, and the
+    // horizontal-surface test with the ring above.
     {
         let d = &mut det;
-        let mut labels = unwritten(&mut d.labels, n).chunks_mut(cols);
-        let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(cols);
-        let mut sigma32 = unwritten(&mut d.sigma, n).chunks_mut(cols);
-        let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(cols);
+        let gl = RING_GROUP * cols;
+        let groups = rings.div_ceil(RING_GROUP);
+        let mut labels = unwritten(&mut d.labels, n).chunks_mut(gl);
+        let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(gl);
+        let mut sigma32 = unwritten(&mut d.sigma, n).chunks_mut(gl);
+        let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(gl);
         let mut copies = [&mut d.range, &mut d.raw_range, &mut d.x, &mut d.y, &mut d.z]
-            .map(|v| unwritten(v, n).chunks_mut(cols));
+            .map(|v| unwritten(v, n).chunks_mut(gl));
         let (mut rho, mut sigma, mut horiz) =
-            (rho.chunks_mut(cols), sigma.chunks_mut(cols), horiz.chunks_mut(cols));
-        let mut parts: Vec<RingArrays<'_>> = Vec::with_capacity(rings);
-        for _ in 0..rings {
+            (rho.chunks_mut(gl), sigma.chunks_mut(gl), horiz.chunks_mut(gl));
+        let mut parts: Vec<RingGroup<'_>> = Vec::with_capacity(groups);
+        for _ in 0..groups {
             let [c0, c1, c2, c3, c4] = &mut copies;
             let (
                 Some(labels),
@@ -486,9 +493,9 @@ fn detect_with(
                 horiz.next(),
             )
             else {
-                break; // (not reached: every array has `rings` rows)
+                break; // (not reached: every array has `groups` groups)
             };
-            parts.push(RingArrays {
+            parts.push(RingGroup {
                 labels,
                 prob,
                 sigma32,
@@ -499,18 +506,17 @@ fn detect_with(
                 horiz,
             });
         }
-        if parts.len() != rings {
+        if parts.len() != groups {
             return Err(Error::input("frame", format!("{rings} rings of {cols} columns"), "fewer"));
         }
         parts
             .into_par_iter()
             .enumerate()
-            .with_min_len(4)
-            .map(|(r, a)| ring_prologue(frame, r, win, inv_thr, a))
+            .map(|(g, a)| ring_prologue(frame, g * RING_GROUP, win, inv_thr, a))
             .collect::<Result<()>>()?;
     }
     // SAFETY: each vector has capacity for `n` values (`unwritten`), and `ring_prologue` wrote all
-    // `cols` values of every ring's part of each, for all `rings` rings (it returned no error).
+    // values of every group's part of each, for all groups (it returned no error).
     unsafe {
         det.labels.set_len(n);
         det.glass_prob.set_len(n);
@@ -722,35 +728,35 @@ struct RingIn<'a> {
     horiz: &'a [bool],
 }
 
-/// One ring's σ (filter 1) and default labels (every return opaque with p = f/2, no return NONE
-/// with 0), ρ, and the horizontal-surface test with the ring above; with AVX2 where the CPU has it
-/// (the same operations: the same values).
-fn ring_prologue(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: RingArrays<'_>) -> Result<()> {
+/// The group of rings from `r0` on: copies of the frame, σ (filter 1), default labels (every
+/// return opaque with p = f/2, no return NONE with 0), ρ, and the horizontal-surface test with
+/// the ring above; with AVX2 where the CPU has it (the same operations: the same values).
+fn ring_prologue(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<()> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { ring_prologue_avx2(frame, r, win, inv_thr, a) };
+        return unsafe { ring_prologue_avx2(frame, r0, win, inv_thr, a) };
     }
-    ring_prologue_body(frame, r, win, inv_thr, a)
+    ring_prologue_body(frame, r0, win, inv_thr, a)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn ring_prologue_avx2(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: RingArrays<'_>) -> Result<()> {
-    ring_prologue_body(frame, r, win, inv_thr, a)
+fn ring_prologue_avx2(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<()> {
+    ring_prologue_body(frame, r0, win, inv_thr, a)
 }
 
 #[inline(always)]
-fn ring_prologue_body(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: RingArrays<'_>) -> Result<()> {
+fn ring_prologue_body(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<()> {
     let cols = frame.columns;
-    let o = r * cols;
-    let row = &frame.range[o..o + cols];
-    stats::rolling::<f32, f64>(row, 1, cols, win, None, Some(&mut *a.sigma))?;
+    let (o, m) = (r0 * cols, a.sigma.len());
+    let rows = &frame.range[o..o + m];
+    stats::rolling::<f32, f64>(rows, m / cols, cols, win, None, Some(&mut *a.sigma))?;
     // (branch-free, one array at a time: the loops vectorise)
-    for (l, rv) in a.labels.iter_mut().zip(row) {
+    for (l, rv) in a.labels.iter_mut().zip(rows) {
         l.write(if rv.is_finite() { Label::Opaque as u8 } else { Label::None as u8 });
     }
-    for ((p, rv), &s) in a.prob.iter_mut().zip(row).zip(&*a.sigma) {
+    for ((p, rv), &s) in a.prob.iter_mut().zip(rows).zip(&*a.sigma) {
         p.write(if rv.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 });
     }
     for (s32, &s) in a.sigma32.iter_mut().zip(&*a.sigma) {
@@ -759,17 +765,19 @@ fn ring_prologue_body(frame: &Frame, r: usize, win: &Window, inv_thr: f64, a: Ri
     for v in a.reconstructed.iter_mut() {
         v.write(0);
     }
-    let sources = [row, row, &frame.x[o..o + cols], &frame.y[o..o + cols], &frame.z[o..o + cols]];
+    let sources = [rows, rows, &frame.x[o..o + m], &frame.y[o..o + m], &frame.z[o..o + m]];
     for (dst, src) in a.copies.into_iter().zip(sources) {
         for (d, &v) in dst.iter_mut().zip(src) {
             d.write(v);
         }
     }
-    ring_rho(&frame.x[o..o + cols], &frame.y[o..o + cols], a.rho);
-    if r + 1 < frame.rings {
-        flat_above(frame, r, a.rho, a.horiz);
-    } else {
-        a.horiz.fill(false);
+    ring_rho(&frame.x[o..o + m], &frame.y[o..o + m], a.rho);
+    for (k, (rho, up)) in a.rho.chunks(cols).zip(a.horiz.chunks_mut(cols)).enumerate() {
+        if r0 + k + 1 < frame.rings {
+            flat_above(frame, r0 + k, rho, up);
+        } else {
+            up.fill(false);
+        }
     }
     Ok(())
 }
