@@ -926,13 +926,16 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // prefix count of candidates along seq
     // (and of returns on horizontal surfaces, `hpref`; `rs`: ranges along the sequence, contiguous)
     let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
-    let (mut pref, mut hpref) = (vec![0u32; m + 1], vec![0u32; m + 1]);
+    let (mut pref, mut hpref) = (Vec::with_capacity(m + 1), Vec::with_capacity(m + 1));
     let (mut nc, mut nh) = (0u32, 0u32);
-    for ((&c, p), h) in seq.iter().zip(&mut pref[1..]).zip(&mut hpref[1..]) {
+    pref.push(nc);
+    hpref.push(nh);
+    for &c in &seq {
         let s = inp.sigma[c];
         nc += u32::from(s.is_finite() & (s > thr));
         nh += u32::from(inp.horiz[c]);
-        (*p, *h) = (nc, nh);
+        pref.push(nc);
+        hpref.push(nh);
     }
     let is_cand = |k: usize| pref[k + 1] > pref[k];
     // open starts with their `before` median, computed once per start when first needed
