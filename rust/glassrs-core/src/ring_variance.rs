@@ -369,8 +369,13 @@ fn with_work<R>(f: impl FnOnce(&mut Work) -> R) -> R {
     })
 }
 
-/// Run the filter on one frame.
+/// Run the filter on one frame (its rings in parallel).
 pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
+    detect_one(frame, cfg, true)
+}
+
+/// [`detect`], its rings in parallel or not (frames already run in parallel).
+fn detect_one(frame: &Frame, cfg: &Config, parallel: bool) -> Result<Detection> {
     cfg.validate()?;
     frame.validate()?;
     let (rings, cols) = (frame.rings, frame.columns);
@@ -405,7 +410,7 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
         return Ok(det);
     }
     // (one hand-over to the thread pool for the whole frame, not one per parallel loop)
-    rayon::scope(|_| with_work(|w| detect_with(frame, cfg, &win, det, w)))
+    rayon::scope(|_| with_work(|w| detect_with(frame, cfg, &win, det, w, parallel)))
 }
 
 /// Rings taken together by the first parallel loop of [`detect`] (σ of several rings in one call
@@ -440,7 +445,10 @@ fn detect_with(
     win: &Window,
     mut det: Detection,
     w: &mut Work,
+    parallel: bool,
 ) -> Result<Detection> {
+    // (a task that is never split runs on this thread)
+    let min_len = if parallel { 1 } else { usize::MAX };
     let (rings, cols) = (frame.rings, frame.columns);
     let n = rings * cols;
     let (edge, used_intensity) = (det.edge, det.used_intensity);
@@ -512,6 +520,7 @@ fn detect_with(
         parts
             .into_par_iter()
             .enumerate()
+            .with_min_len(min_len)
             .map(|(g, a)| ring_prologue(frame, g * RING_GROUP, win, inv_thr, a))
             .collect::<Result<()>>()?;
     }
@@ -551,7 +560,7 @@ fn detect_with(
     let per_ring: Vec<RingOut> = horiz
         .par_chunks_mut(cols)
         .enumerate()
-        .with_min_len(4)
+        .with_min_len(if parallel { 4 } else { usize::MAX })
         .map(|(r, horiz)| {
             let o = r * cols;
             // returns within 5 cm of the floor's height count as horizontal too, so the floor's
@@ -713,7 +722,9 @@ fn extend_down(det: &mut Detection, rho: &[f64], horiz: &[bool], pane: &[f32], m
 
 /// Run the filter on many frames in parallel.
 pub fn detect_many(frames: &[&Frame], cfg: &Config) -> Result<Vec<Detection>> {
-    frames.par_iter().map(|f| detect(f, cfg)).collect()
+    // the rings of a frame in parallel too only where there are fewer frames than threads
+    let parallel = frames.len() < rayon::current_num_threads();
+    frames.par_iter().map(|f| detect_one(f, cfg, parallel)).collect()
 }
 
 struct RingIn<'a> {
