@@ -457,8 +457,8 @@ fn detect_with(
     let inv_thr = 1.0 / cfg.threshold_m;
     // Per group of rings, in parallel: the outputs' copies of the frame, σ (filter 1) and the
     // default labels (every return opaque with p = f/2, no return NONE with 0), ρ, and the
-    // horizontal-surface test with the ring above.
-    {
+    // horizontal-surface test; the heights of the horizontal returns below the sensor.
+    let below = {
         let d = &mut det;
         let gl = RING_GROUP * cols;
         let groups = rings.div_ceil(RING_GROUP);
@@ -522,8 +522,8 @@ fn detect_with(
             .enumerate()
             .with_min_len(min_len)
             .map(|(g, a)| ring_prologue(frame, g * RING_GROUP, win, inv_thr, a))
-            .collect::<Result<()>>()?;
-    }
+            .collect::<Result<Vec<Vec<f32>>>>()?
+    };
     // SAFETY: each vector has capacity for `n` values (`unwritten`), and `ring_prologue` wrote all
     // values of every group's part of each, for all groups (it returned no error).
     unsafe {
@@ -535,23 +535,8 @@ fn detect_with(
             v.set_len(n);
         }
     }
-    // Whether each return lies on a near-horizontal surface (floor, ceiling, table top), judged
-    // from the returns of the rings above and below in the same column: with either, the height
-    // differs by less than half the horizontal distance (slope below ~27°); a vertical surface
-    // (wall, pane, object) gives the opposite. Returns below the sensor within 5 cm of the floor
-    // height (the median height of the returns so found below the sensor) count as well, so the
-    // floor's edge at the foot of a wall is included. A frame of one ring has none.
-    // (`horiz` holds the test with the ring above; from the top ring down, each ring adds the test
-    // of the ring below, still unchanged)
-    for r in (1..rings).rev() {
-        let (lo, hi) = horiz.split_at_mut(r * cols);
-        for (h, u) in hi[..cols].iter_mut().zip(&lo[(r - 1) * cols..]) {
-            *h |= *u;
-        }
-    }
-    let mut below: Vec<f32> =
-        horiz.iter().zip(z).filter(|&(&hr, &zi)| hr && zi < 0.0).map(|(_, &zi)| zi).collect();
-    // the floor height: the median height of the returns so found below the sensor
+    // the floor height: the median height of the horizontal returns below the sensor
+    let mut below: Vec<f32> = below.concat();
     let floor = (rings >= 2 && below.len() >= 20).then(|| {
         let mid = below.len() / 2;
         *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
@@ -740,9 +725,10 @@ struct RingIn<'a> {
 }
 
 /// The group of rings from `r0` on: copies of the frame, σ (filter 1), default labels (every
-/// return opaque with p = f/2, no return NONE with 0), ρ, and the horizontal-surface test with
-/// the ring above; with AVX2 where the CPU has it (the same operations: the same values).
-fn ring_prologue(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<()> {
+/// return opaque with p = f/2, no return NONE with 0), ρ, and whether each return lies on a
+/// horizontal surface by its neighbours in the column; returns the heights of those below the
+/// sensor. With AVX2 where the CPU has it (the same operations: the same values).
+fn ring_prologue(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<Vec<f32>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
@@ -753,12 +739,24 @@ fn ring_prologue(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGr
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn ring_prologue_avx2(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<()> {
+fn ring_prologue_avx2(
+    frame: &Frame,
+    r0: usize,
+    win: &Window,
+    inv_thr: f64,
+    a: RingGroup<'_>,
+) -> Result<Vec<f32>> {
     ring_prologue_body(frame, r0, win, inv_thr, a)
 }
 
 #[inline(always)]
-fn ring_prologue_body(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<()> {
+fn ring_prologue_body(
+    frame: &Frame,
+    r0: usize,
+    win: &Window,
+    inv_thr: f64,
+    a: RingGroup<'_>,
+) -> Result<Vec<f32>> {
     let cols = frame.columns;
     let (o, m) = (r0 * cols, a.sigma.len());
     let rows = &frame.range[o..o + m];
@@ -783,6 +781,13 @@ fn ring_prologue_body(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: R
         }
     }
     ring_rho(&frame.x[o..o + m], &frame.y[o..o + m], a.rho);
+    // Whether each return lies on a near-horizontal surface (floor, ceiling, table top), judged
+    // from the returns of the rings above and below in the same column: with either, the height
+    // differs by less than half the horizontal distance (slope below ~27°); a vertical surface
+    // (wall, pane, object) gives the opposite. A frame of one ring has none.
+    // (first each ring's test with the ring above; then from the group's top ring down, each adds
+    // the test of the ring below, still unchanged; the group's first ring that with the ring
+    // below the group)
     for (k, (rho, up)) in a.rho.chunks(cols).zip(a.horiz.chunks_mut(cols)).enumerate() {
         if r0 + k + 1 < frame.rings {
             flat_above(frame, r0 + k, rho, up);
@@ -790,7 +795,29 @@ fn ring_prologue_body(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: R
             up.fill(false);
         }
     }
-    Ok(())
+    for k in (1..m / cols).rev() {
+        let (lo, hi) = a.horiz.split_at_mut(k * cols);
+        for (h, u) in hi[..cols].iter_mut().zip(&lo[(k - 1) * cols..]) {
+            *h |= *u;
+        }
+    }
+    if r0 > 0 {
+        let b = (r0 - 1) * cols;
+        let mut rho_below = vec![0.0; cols];
+        ring_rho(&frame.x[b..b + cols], &frame.y[b..b + cols], &mut rho_below);
+        let mut up = vec![false; cols];
+        flat_above(frame, r0 - 1, &rho_below, &mut up);
+        for (h, u) in a.horiz[..cols].iter_mut().zip(&up) {
+            *h |= *u;
+        }
+    }
+    // the heights of those below the sensor (the frame's floor is their median)
+    Ok(a.horiz
+        .iter()
+        .zip(&frame.z[o..o + m])
+        .filter(|&(&hr, &zi)| hr && zi < 0.0)
+        .map(|(_, &zi)| zi)
+        .collect())
 }
 
 /// Horizontal distance of each return, m.
