@@ -2125,6 +2125,48 @@ mod tests {
     }
 
     #[test]
+    fn frames_in_parallel_give_each_frame_its_own_result() {
+        // in a pool with more threads than frames a frame's rings run in parallel too, and a
+        // thread waiting inside one frame may take up another: each result is still its frame's
+        let el: Vec<f32> = (0..16).map(|r| -15.0 + 2.0 * r as f32).collect();
+        let frames = [
+            pane_room(&el, false).0,
+            pane_room(&el, true).0,
+            recessed_pane(&el).0,
+            wall_frame(0.3).0,
+            pane_room(&el[..5], true).0,
+        ];
+        let cfg = Config { threshold_m: 0.05, ..Config::default() };
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        // (most of them through a pane)
+        let with_spans = frames.iter().filter(|f| !detect(f, &cfg).unwrap().spans.is_empty()).count();
+        assert!(with_spans >= 3, "{with_spans}");
+        for n in 1..=frames.len() {
+            let refs: Vec<&Frame> = frames[..n].iter().collect();
+            let many = pool.install(|| detect_many(&refs, &cfg)).unwrap();
+            for (k, (f, m)) in refs.iter().zip(&many).enumerate() {
+                let one = detect(f, &cfg).unwrap();
+                assert_eq!(
+                    (&one.labels, &one.reconstructed, &one.spans),
+                    (&m.labels, &m.reconstructed, &m.spans)
+                );
+                for (a, b) in [
+                    (&one.glass_prob, &m.glass_prob),
+                    (&one.range, &m.range),
+                    (&one.raw_range, &m.raw_range),
+                    (&one.x, &m.x),
+                    (&one.y, &m.y),
+                    (&one.z, &m.z),
+                    (&one.sigma, &m.sigma),
+                ] {
+                    assert_eq!(bits(a), bits(b), "{n} frames, frame {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn calibration_separates_the_groups() {
         let (f, glass) = wall_frame(0.3);
         let labels: Vec<u8> =
