@@ -521,7 +521,7 @@ fn detect_with(
             .into_par_iter()
             .enumerate()
             .with_min_len(min_len)
-            .map(|(g, a)| ring_prologue(frame, g * RING_GROUP, win, inv_thr, a))
+            .map(|(g, a)| ring_prologue(&Prologue { frame, win, inv_thr }, g * RING_GROUP, a))
             .collect::<Result<Vec<Vec<f32>>>>()?
     };
     // SAFETY: each vector has capacity for `n` values (`unwritten`), and `ring_prologue` wrote all
@@ -728,35 +728,31 @@ struct RingIn<'a> {
 /// return opaque with p = f/2, no return NONE with 0), ρ, and whether each return lies on a
 /// horizontal surface by its neighbours in the column; returns the heights of those below the
 /// sensor. With AVX2 where the CPU has it (the same operations: the same values).
-fn ring_prologue(frame: &Frame, r0: usize, win: &Window, inv_thr: f64, a: RingGroup<'_>) -> Result<Vec<f32>> {
+fn ring_prologue(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2.
-        return unsafe { ring_prologue_avx2(frame, r0, win, inv_thr, a) };
+        return unsafe { ring_prologue_avx2(c, r0, a) };
     }
-    ring_prologue_body(frame, r0, win, inv_thr, a)
+    ring_prologue_body(c, r0, a)
+}
+
+/// What [`ring_prologue`] needs of the call: the frame, σ's window, 1/threshold.
+struct Prologue<'a> {
+    frame: &'a Frame,
+    win: &'a Window,
+    inv_thr: f64,
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn ring_prologue_avx2(
-    frame: &Frame,
-    r0: usize,
-    win: &Window,
-    inv_thr: f64,
-    a: RingGroup<'_>,
-) -> Result<Vec<f32>> {
-    ring_prologue_body(frame, r0, win, inv_thr, a)
+fn ring_prologue_avx2(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
+    ring_prologue_body(c, r0, a)
 }
 
 #[inline(always)]
-fn ring_prologue_body(
-    frame: &Frame,
-    r0: usize,
-    win: &Window,
-    inv_thr: f64,
-    a: RingGroup<'_>,
-) -> Result<Vec<f32>> {
+fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
+    let (frame, win, inv_thr) = (c.frame, c.win, c.inv_thr);
     let cols = frame.columns;
     let (o, m) = (r0 * cols, a.sigma.len());
     let rows = &frame.range[o..o + m];
