@@ -1624,12 +1624,16 @@ fn recessed_corrections(
     }
     let mut owner = vec![usize::MAX; cols];
     for (k, (_, sp)) in spans.iter().enumerate().filter(|(_, (_, sp))| sp.cue.is_some()) {
+        // (a run of columns of one earlier span joins it once)
+        let mut joined = usize::MAX;
         for &c in &sp.cols {
-            if owner[c] == usize::MAX {
+            let o = owner[c];
+            if o == usize::MAX {
                 owner[c] = k;
-            } else {
-                let (a, b) = (root(&mut parent, owner[c]), root(&mut parent, k));
+            } else if o != joined {
+                let (a, b) = (root(&mut parent, o), root(&mut parent, k));
                 parent[a.max(b)] = a.min(b);
+                joined = o;
             }
         }
     }
