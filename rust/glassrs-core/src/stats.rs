@@ -285,7 +285,7 @@ fn rows_all<T: Sample, O: Output>(
         }
     }
     let run = |sc: &mut rows::Scratch<'_, T>, (r, c0, c1, m, s): RowTask<'_, O>| {
-        row_piece(&data[r * cols..(r + 1) * cols], p, c0, c1, m, s, sc, isa)
+        row_piece(Piece { row: &data[r * cols..(r + 1) * cols], p, c0, c1, mean: m, std: s }, sc, isa)
     };
     if tasks.len() == 1 || rows * cols < 1 << 16 || rayon::current_num_threads() == 1 {
         rows::with_scratch(|sc| tasks.into_iter().for_each(|t| run(sc, t)));
@@ -297,55 +297,47 @@ fn rows_all<T: Sample, O: Output>(
 /// A row, its columns `c0 .. c1`, its parts of the outputs.
 type RowTask<'a, O> = (usize, usize, usize, Option<&'a mut [O]>, Option<&'a mut [O]>);
 
-/// A piece of a row with the widest instruction set of the CPU (picked at run time).
-#[allow(clippy::too_many_arguments)]
-fn row_piece<T: Sample, O: Output>(
-    row: &[T],
-    p: &lanes::Params,
+/// A piece of a row: the row, the call's window, its columns `c0 .. c1`, its parts of the outputs.
+struct Piece<'a, T, O> {
+    row: &'a [T],
+    p: &'a lanes::Params,
     c0: usize,
     c1: usize,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut rows::Scratch<'_, T>,
-    isa: Isa,
-) {
+    mean: Option<&'a mut [O]>,
+    std: Option<&'a mut [O]>,
+}
+
+impl<T: Sample, O: Output> Piece<'_, T, O> {
+    /// The row kernel on this piece (`AVX512`: its register kernels).
+    #[inline(always)]
+    fn run<const AVX512: bool>(self, sc: &mut rows::Scratch<'_, T>) {
+        rows::piece::<T, O, AVX512>(self.row, self.p, self.c0, self.c1, self.mean, self.std, sc)
+    }
+}
+
+/// A piece of a row with the widest instruction set of the CPU (picked at run time).
+fn row_piece<T: Sample, O: Output>(t: Piece<'_, T, O>, sc: &mut rows::Scratch<'_, T>, isa: Isa) {
     match isa {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `Isa::detect` found the features the function is compiled for.
-        Isa::Avx512 => unsafe { row_piece_avx512(row, p, c0, c1, mean, std, sc) },
+        Isa::Avx512 => unsafe { row_piece_avx512(t, sc) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
-        Isa::Avx2 => unsafe { row_piece_avx2(row, p, c0, c1, mean, std, sc) },
-        _ => rows::piece::<T, O, false>(row, p, c0, c1, mean, std, sc),
+        Isa::Avx2 => unsafe { row_piece_avx2(t, sc) },
+        _ => t.run::<false>(sc),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn row_piece_avx512<T: Sample, O: Output>(
-    row: &[T],
-    p: &lanes::Params,
-    c0: usize,
-    c1: usize,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut rows::Scratch<'_, T>,
-) {
-    rows::piece::<T, O, true>(row, p, c0, c1, mean, std, sc)
+fn row_piece_avx512<T: Sample, O: Output>(t: Piece<'_, T, O>, sc: &mut rows::Scratch<'_, T>) {
+    t.run::<true>(sc)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn row_piece_avx2<T: Sample, O: Output>(
-    row: &[T],
-    p: &lanes::Params,
-    c0: usize,
-    c1: usize,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut rows::Scratch<'_, T>,
-) {
-    rows::piece::<T, O, false>(row, p, c0, c1, mean, std, sc)
+fn row_piece_avx2<T: Sample, O: Output>(t: Piece<'_, T, O>, sc: &mut rows::Scratch<'_, T>) {
+    t.run::<false>(sc)
 }
 
 #[allow(clippy::too_many_arguments)]
