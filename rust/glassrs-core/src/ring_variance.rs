@@ -339,7 +339,7 @@ struct Work {
     rho: Vec<f64>,
     /// Rolling σ of range, m.
     sigma: Vec<f64>,
-    /// Whether the return lies on a near-horizontal surface ([`horizontal_pairs`]).
+    /// Whether the return lies on a near-horizontal surface.
     horiz: Vec<bool>,
 }
 
@@ -461,7 +461,6 @@ fn detect_with(
     let below = {
         let d = &mut det;
         let gl = RING_GROUP * cols;
-        let groups = rings.div_ceil(RING_GROUP);
         let mut labels = unwritten(&mut d.labels, n).chunks_mut(gl);
         let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(gl);
         let mut sigma32 = unwritten(&mut d.sigma, n).chunks_mut(gl);
@@ -470,53 +469,21 @@ fn detect_with(
             .map(|v| unwritten(v, n).chunks_mut(gl));
         let (mut rho, mut sigma, mut horiz) =
             (rho.chunks_mut(gl), sigma.chunks_mut(gl), horiz.chunks_mut(gl));
-        let mut parts: Vec<RingGroup<'_>> = Vec::with_capacity(groups);
-        for _ in 0..groups {
-            let [c0, c1, c2, c3, c4] = &mut copies;
-            let (
-                Some(labels),
-                Some(prob),
-                Some(sigma32),
-                Some(reconstructed),
-                Some(x0),
-                Some(x1),
-                Some(x2),
-                Some(x3),
-                Some(x4),
-                Some(rho),
-                Some(sigma),
-                Some(horiz),
-            ) = (
-                labels.next(),
-                prob.next(),
-                sigma32.next(),
-                rec.next(),
-                c0.next(),
-                c1.next(),
-                c2.next(),
-                c3.next(),
-                c4.next(),
-                rho.next(),
-                sigma.next(),
-                horiz.next(),
-            )
-            else {
-                break; // (not reached: every array has `groups` groups)
-            };
-            parts.push(RingGroup {
-                labels,
-                prob,
-                sigma32,
-                copies: [x0, x1, x2, x3, x4],
-                reconstructed,
-                rho,
-                sigma,
-                horiz,
-            });
-        }
-        if parts.len() != groups {
-            return Err(Error::input("frame", format!("{rings} rings of {cols} columns"), "fewer"));
-        }
+        // (every array has the same number of groups: the groups end together)
+        let [c0, c1, c2, c3, c4] = &mut copies;
+        let parts: Vec<RingGroup<'_>> = std::iter::from_fn(|| {
+            Some(RingGroup {
+                labels: labels.next()?,
+                prob: prob.next()?,
+                sigma32: sigma32.next()?,
+                copies: [c0.next()?, c1.next()?, c2.next()?, c3.next()?, c4.next()?],
+                reconstructed: rec.next()?,
+                rho: rho.next()?,
+                sigma: sigma.next()?,
+                horiz: horiz.next()?,
+            })
+        })
+        .collect();
         parts
             .into_par_iter()
             .enumerate()
@@ -545,7 +512,7 @@ fn detect_with(
     let per_ring: Vec<RingOut> = horiz
         .par_chunks_mut(cols)
         .enumerate()
-        .with_min_len(if parallel { 4 } else { usize::MAX })
+        .with_min_len(min_len.max(4))
         .map(|(r, horiz)| {
             let o = r * cols;
             // returns within 5 cm of the floor's height count as horizontal too, so the floor's
