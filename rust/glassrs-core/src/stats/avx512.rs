@@ -36,6 +36,17 @@ struct Tree {
 }
 
 impl Tree {
+    /// The tree at step 0, from level 0 at steps 0, 1, 2 (`x[0..3]`; `x[3]` is not read): `step`
+    /// brings in step 3.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn start(x: [__m512d; 4]) -> Tree {
+        let l1 = |i: usize| _mm512_add_pd(x[i], sh(x[i], x[i + 1], 1));
+        let l1 = [l1(0), l1(1), l1(1)];
+        let l2 = [_mm512_add_pd(l1[0], sh(l1[0], l1[1], 2)); 2];
+        Tree { l0: [x[0], x[0], x[1], x[2]], l1: [l1[0], l1[0], l1[1]], l2: [l2[0], l2[0]], l3: l2[0] }
+    }
+
     /// Level `k` at step `j + m` (`m` within what the tree keeps for that level).
     #[inline]
     #[target_feature(enable = "avx512f")]
@@ -159,13 +170,7 @@ pub(super) fn dense<const W: usize, O: super::Output>(
     let sq = |v: __m512d| _mm512_mul_pd(v, v);
     // the trees at step 0 with level 0 up to step 2; `step` brings in step 3
     let x = [load(0), load(1), load(2), load(2)];
-    let mk = |x: [__m512d; 4]| {
-        let l1 = |i: usize| _mm512_add_pd(x[i], sh(x[i], x[i + 1], 1));
-        let l1 = [l1(0), l1(1), l1(1)];
-        let l2 = [_mm512_add_pd(l1[0], sh(l1[0], l1[1], 2)); 2];
-        Tree { l0: [x[0], x[0], x[1], x[2]], l1: [l1[0], l1[0], l1[1]], l2: [l2[0], l2[0]], l3: l2[0] }
-    };
-    let (mut s1t, mut s2t) = (mk(x), mk(x.map(sq)));
+    let (mut s1t, mut s2t) = (Tree::start(x), Tree::start(x.map(sq)));
     let (inv_n, inv_den) = (_mm512_set1_pd(c.inv_n), _mm512_set1_pd(c.inv_den));
     let (kappa, zero) = (_mm512_set1_pd(c.kappa), _mm512_setzero_pd());
     let (std_p, mean_p) = (std.map(|s| s.as_mut_ptr()), mean.map(|m| m.as_mut_ptr()));
@@ -255,16 +260,10 @@ pub(super) fn masked<const W: usize, O: super::Output>(
         (_mm512_maskz_mov_pd(f, v), _mm512_maskz_mov_pd(f, one))
     };
     let sq = |v: __m512d| _mm512_mul_pd(v, v);
-    let mk = |x: [__m512d; 4]| {
-        let l1 = |i: usize| _mm512_add_pd(x[i], sh(x[i], x[i + 1], 1));
-        let l1 = [l1(0), l1(1), l1(1)];
-        let l2 = [_mm512_add_pd(l1[0], sh(l1[0], l1[1], 2)); 2];
-        Tree { l0: [x[0], x[0], x[1], x[2]], l1: [l1[0], l1[0], l1[1]], l2: [l2[0], l2[0]], l3: l2[0] }
-    };
     let l = [load(0), load(1), load(2)];
     let x = [l[0].0, l[1].0, l[2].0, l[2].0];
     let xc = [l[0].1, l[1].1, l[2].1, l[2].1];
-    let (mut s1t, mut s2t, mut cnt_t) = (mk(x), mk(x.map(sq)), mk(xc));
+    let (mut s1t, mut s2t, mut cnt_t) = (Tree::start(x), Tree::start(x.map(sq)), Tree::start(xc));
     let (min_std, kappa, zero) = (_mm512_set1_pd(c.min_std), _mm512_set1_pd(c.kappa), _mm512_setzero_pd());
     let one_half = _mm512_set1_pd(1.5);
     // SAFETY: each table holds 16 values.
