@@ -248,7 +248,9 @@ pub struct Detection {
     pub z: Vec<f32>,
     /// 1 where the range was corrected onto the pane.
     pub reconstructed: Vec<u8>,
-    /// Rolling σ of range, m (NaN where the window has too few returns).
+    /// Rolling σ of range, m (NaN where the window has too few returns): the float32 root of the
+    /// float64 variance rounded to float32, as [`stats::rolling`] gives it; filters 1 and 2 read
+    /// these values.
     pub sigma: Vec<f32>,
     /// Accepted spans.
     pub spans: Vec<Span>,
@@ -331,28 +333,25 @@ fn has_intensity(frame: &Frame) -> bool {
 }
 
 /// Working arrays of [`detect`] (`rings × columns` each, only the first frame's worth used),
-/// kept per thread between frames: about 0.5 MB a VLP-16 frame, which fresh allocations would
+/// kept per thread between frames: about 0.25 MB a VLP-16 frame, which fresh allocations would
 /// page-fault in again on every frame.
 #[derive(Default)]
 struct Work {
     /// Horizontal distance of every return, m.
     rho: Vec<f64>,
-    /// Rolling σ of range, m.
-    sigma: Vec<f64>,
     /// Whether the return lies on a near-horizontal surface.
     horiz: Vec<bool>,
 }
 
 impl Work {
-    /// The three arrays, `n` values each (contents left from an earlier frame: every value is
+    /// The two arrays, `n` values each (contents left from an earlier frame: every value is
     /// written before it is read).
-    fn arrays(&mut self, n: usize) -> (&mut [f64], &mut [f64], &mut [bool]) {
+    fn arrays(&mut self, n: usize) -> (&mut [f64], &mut [bool]) {
         if self.rho.len() < n {
             self.rho.resize(n, 0.0);
-            self.sigma.resize(n, 0.0);
             self.horiz.resize(n, false);
         }
-        (&mut self.rho[..n], &mut self.sigma[..n], &mut self.horiz[..n])
+        (&mut self.rho[..n], &mut self.horiz[..n])
     }
 }
 
@@ -422,12 +421,11 @@ const RING_GROUP: usize = 4;
 struct RingGroup<'a> {
     labels: &'a mut [MaybeUninit<u8>],
     prob: &'a mut [MaybeUninit<f32>],
-    sigma32: &'a mut [MaybeUninit<f32>],
+    sigma: &'a mut [MaybeUninit<f32>],
     /// the copies of the frame's range (twice: corrected and raw) and coordinates
     copies: [&'a mut [MaybeUninit<f32>]; 5],
     reconstructed: &'a mut [MaybeUninit<u8>],
     rho: &'a mut [f64],
-    sigma: &'a mut [f64],
     horiz: &'a mut [bool],
 }
 
@@ -452,7 +450,7 @@ fn detect_with(
     let (rings, cols) = (frame.rings, frame.columns);
     let n = rings * cols;
     let (edge, used_intensity) = (det.edge, det.used_intensity);
-    let (rho, sigma, horiz) = w.arrays(n);
+    let (rho, horiz) = w.arrays(n);
     let (range, z) = (&frame.range[..n], &frame.z[..n]);
     let inv_thr = 1.0 / cfg.threshold_m;
     // Per group of rings, in parallel: the outputs' copies of the frame, σ (filter 1) and the
@@ -463,23 +461,21 @@ fn detect_with(
         let gl = RING_GROUP * cols;
         let mut labels = unwritten(&mut d.labels, n).chunks_mut(gl);
         let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(gl);
-        let mut sigma32 = unwritten(&mut d.sigma, n).chunks_mut(gl);
+        let mut sigma = unwritten(&mut d.sigma, n).chunks_mut(gl);
         let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(gl);
         let mut copies = [&mut d.range, &mut d.raw_range, &mut d.x, &mut d.y, &mut d.z]
             .map(|v| unwritten(v, n).chunks_mut(gl));
-        let (mut rho, mut sigma, mut horiz) =
-            (rho.chunks_mut(gl), sigma.chunks_mut(gl), horiz.chunks_mut(gl));
+        let (mut rho, mut horiz) = (rho.chunks_mut(gl), horiz.chunks_mut(gl));
         // (every array has the same number of groups: the groups end together)
         let [c0, c1, c2, c3, c4] = &mut copies;
         let parts: Vec<RingGroup<'_>> = std::iter::from_fn(|| {
             Some(RingGroup {
                 labels: labels.next()?,
                 prob: prob.next()?,
-                sigma32: sigma32.next()?,
+                sigma: sigma.next()?,
                 copies: [c0.next()?, c1.next()?, c2.next()?, c3.next()?, c4.next()?],
                 reconstructed: rec.next()?,
                 rho: rho.next()?,
-                sigma: sigma.next()?,
                 horiz: horiz.next()?,
             })
         })
@@ -508,7 +504,7 @@ fn detect_with(
         let mid = below.len() / 2;
         *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
     });
-    let (rho, sigma): (&[f64], &[f64]) = (rho, sigma);
+    let (rho, sigma): (&[f64], &[f32]) = (rho, &det.sigma);
     let per_ring: Vec<RingOut> = horiz
         .par_chunks_mut(cols)
         .enumerate()
@@ -687,7 +683,7 @@ struct RingIn<'a> {
     y: &'a [f32],
     /// Horizontal distance of each return, m.
     rho: &'a [f64],
-    sigma: &'a [f64],
+    sigma: &'a [f32],
     horiz: &'a [bool],
 }
 
@@ -721,18 +717,21 @@ fn ring_prologue_avx2(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
 fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
     let (frame, win, inv_thr) = (c.frame, c.win, c.inv_thr);
     let cols = frame.columns;
-    let (o, m) = (r0 * cols, a.sigma.len());
+    let (o, m) = (r0 * cols, a.rho.len());
     let rows = &frame.range[o..o + m];
-    stats::rolling::<f32, f64>(rows, m / cols, cols, win, None, Some(&mut *a.sigma))?;
+    // (σ is computed in float64 and rounded once to float32, the output's type)
+    for s in a.sigma.iter_mut() {
+        s.write(0.0);
+    }
+    // SAFETY: every value of the slice was just written (`MaybeUninit<f32>` has the layout of f32).
+    let sigma = unsafe { &mut *(a.sigma as *mut [MaybeUninit<f32>] as *mut [f32]) };
+    stats::rolling::<f32, f32>(rows, m / cols, cols, win, None, Some(&mut *sigma))?;
     // (branch-free, one array at a time: the loops vectorise)
     for (l, rv) in a.labels.iter_mut().zip(rows) {
         l.write(if rv.is_finite() { Label::Opaque as u8 } else { Label::None as u8 });
     }
-    for ((p, rv), &s) in a.prob.iter_mut().zip(rows).zip(&*a.sigma) {
-        p.write(if rv.is_finite() { (0.5 * filter1(s, inv_thr)) as f32 } else { 0.0 });
-    }
-    for (s32, &s) in a.sigma32.iter_mut().zip(&*a.sigma) {
-        s32.write(s as f32);
+    for ((p, rv), &s) in a.prob.iter_mut().zip(rows).zip(&*sigma) {
+        p.write(if rv.is_finite() { (0.5 * filter1(s.into(), inv_thr)) as f32 } else { 0.0 });
     }
     for v in a.reconstructed.iter_mut() {
         v.write(0);
@@ -751,9 +750,24 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     // (first each ring's test with the ring above; then from the group's top ring down, each adds
     // the test of the ring below, still unchanged; the group's first ring that with the ring
     // below the group)
-    for (k, (rho, up)) in a.rho.chunks(cols).zip(a.horiz.chunks_mut(cols)).enumerate() {
-        if r0 + k + 1 < frame.rings {
-            flat_above(frame, r0 + k, rho, up);
+    // (ρ of the ring above the group, for its top ring's test; the others' is in `a.rho`)
+    let g = m / cols;
+    let top = r0 + g;
+    let mut rho_top = Vec::new();
+    if top < frame.rings {
+        rho_top = vec![0.0; cols];
+        ring_rho(
+            &frame.x[top * cols..(top + 1) * cols],
+            &frame.y[top * cols..(top + 1) * cols],
+            &mut rho_top,
+        );
+    }
+    for (k, up) in a.horiz.chunks_mut(cols).enumerate() {
+        let rho = &a.rho[k * cols..(k + 1) * cols];
+        if k + 1 < g {
+            flat_above(frame, r0 + k, rho, &a.rho[(k + 1) * cols..(k + 2) * cols], up);
+        } else if top < frame.rings {
+            flat_above(frame, r0 + k, rho, &rho_top, up);
         } else {
             up.fill(false);
         }
@@ -769,7 +783,7 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
         let mut rho_below = vec![0.0; cols];
         ring_rho(&frame.x[b..b + cols], &frame.y[b..b + cols], &mut rho_below);
         let mut up = vec![false; cols];
-        flat_above(frame, r0 - 1, &rho_below, &mut up);
+        flat_above(frame, r0 - 1, &rho_below, &a.rho[..cols], &mut up);
         for (h, u) in a.horiz[..cols].iter_mut().zip(&up) {
             *h |= *u;
         }
@@ -793,21 +807,18 @@ fn ring_rho(x: &[f32], y: &[f32], rho: &mut [f64]) {
 }
 
 /// Whether each return of ring `r` (horizontal distances `rho`) and the one of ring `r + 1` in its
-/// column lie on a flat surface: their heights differ by less than half their horizontal
-/// distances (the test is symmetric, so it serves both rings).
+/// column (`rho_up`) lie on a flat surface: their heights differ by less than half their
+/// horizontal distances (the test is symmetric, so it serves both rings).
 #[inline(always)]
-fn flat_above(frame: &Frame, r: usize, rho: &[f64], up: &mut [bool]) {
+fn flat_above(frame: &Frame, r: usize, rho: &[f64], rho_up: &[f64], up: &mut [bool]) {
     let cols = frame.columns;
     let (o, a) = (r * cols, (r + 1) * cols);
     let (ri, rj) = (&frame.range[o..o + cols], &frame.range[a..a + cols]);
     let (zi, zj) = (&frame.z[o..o + cols], &frame.z[a..a + cols]);
-    let (xj, yj) = (&frame.x[a..a + cols], &frame.y[a..a + cols]);
-    for (((u, (ri, rj)), (zi, zj)), (pi, (xj, yj))) in
-        up.iter_mut().zip(ri.iter().zip(rj)).zip(zi.iter().zip(zj)).zip(rho.iter().zip(xj.iter().zip(yj)))
-    {
-        let pj = (*xj as f64 * *xj as f64 + *yj as f64 * *yj as f64).sqrt();
-        let dz = (*zj as f64 - *zi as f64).abs();
-        *u = ri.is_finite() & rj.is_finite() & (dz < 0.5 * (pj - pi).abs());
+    let (pi, pj, up) = (&rho[..cols], &rho_up[..cols], &mut up[..cols]);
+    for c in 0..cols {
+        let dz = (zj[c] as f64 - zi[c] as f64).abs();
+        up[c] = ri[c].is_finite() & rj[c].is_finite() & (dz < 0.5 * (pj[c] - pi[c]).abs());
     }
 }
 
@@ -872,7 +883,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     let inv_thr = 1.0 / thr;
     // (filter 1 and the default labels are set by `detect`)
     let mut out = RingOut { points: Vec::new() };
-    let f1 = |c: usize| -> f64 { filter1(inp.sigma[c], inv_thr) };
+    let f1 = |c: usize| -> f64 { filter1(inp.sigma[c].into(), inv_thr) };
     // the columns with a return, in order (compacted without a branch per column)
     let mut valid = vec![0usize; cols];
     let mut nv = 0;
@@ -932,7 +943,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     pref.push(nc);
     hpref.push(nh);
     for &c in &seq {
-        let s = inp.sigma[c];
+        let s = f64::from(inp.sigma[c]);
         nc += u32::from(s.is_finite() & (s > thr));
         nh += u32::from(inp.horiz[c]);
         pref.push(nc);
