@@ -20,8 +20,9 @@ The window of sample ``c`` holds samples ``c - before ... c + after`` (the paper
   the window's own standard deviation, also on data offset by +1000 or after large jumps.
 - The kernel releases the GIL. Windows of 2 to 15 samples on CPUs with AVX-512 (when missing samples
   are rare) run the row kernel: sum trees along each row, 8 outputs per SIMD step. Other calls run the
-  lane kernel: rows cut into segments processed 16 at a time (one per SIMD lane). Inputs of 65,536
-  values or more run in parallel (rayon; ``RAYON_NUM_THREADS`` caps threads), smaller ones on the
+  lane kernel: rows cut into segments processed 16 at a time (one per SIMD lane). Inputs of 16,384
+  values or more (a VLP-16 frame among them) run in parallel, one run of rows per thread with the
+  calling thread taking the first (rayon; ``RAYON_NUM_THREADS`` caps threads), smaller ones on the
   calling thread.
 """
 

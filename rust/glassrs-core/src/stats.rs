@@ -39,17 +39,16 @@
 //!   variance rounded to float32.
 //! - **Cost.** Row kernel: O(n · log w) per row, branch-free; a masked chunk (three trees) costs
 //!   about 1.4 times a dense one. Lane kernel: O(n) per row for
-//!   windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs of a frame's size
-//!   (under 65,536 values) run on the calling thread; larger ones split pieces of rows (row
-//!   kernel) or groups of segments (lane kernel) over rayon.
+//!   windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs under 16,384 values run on
+//!   the calling thread; larger ones (a VLP-16 frame's 28,800 values among them) split pieces
+//!   of rows (row kernel) or groups of segments (lane kernel) into one run per thread of the
+//!   rayon pool, the calling thread taking the first.
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 mod lanes;
 mod rows;
 mod simd;
-
-use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 
@@ -266,8 +265,12 @@ enum Kernel {
 /// Outputs per task of the row kernel.
 const PIECE: usize = 1 << 13;
 
+/// Inputs of at least this many values (a VLP-16 frame's 28,800 among them) are split over the
+/// thread pool.
+const PAR_MIN: usize = 1 << 14;
+
 /// Every row with the row kernel: pieces of rows (in flat order, so each covers a contiguous range
-/// of the outputs), on the calling thread for a frame's size, over rayon for larger inputs.
+/// of the outputs), over the thread pool from [`PAR_MIN`] values on ([`in_runs`]).
 fn rows_all<T: Sample, O: Output>(
     data: &[T],
     rows: usize,
@@ -287,11 +290,42 @@ fn rows_all<T: Sample, O: Output>(
     let run = |sc: &mut rows::Scratch<'_, T>, (r, c0, c1, m, s): RowTask<'_, O>| {
         row_piece(Piece { row: &data[r * cols..(r + 1) * cols], p, c0, c1, mean: m, std: s }, sc, isa)
     };
-    if tasks.len() == 1 || rows * cols < 1 << 16 || rayon::current_num_threads() == 1 {
-        rows::with_scratch(|sc| tasks.into_iter().for_each(|t| run(sc, t)));
-    } else {
-        tasks.into_par_iter().for_each(|t| rows::with_scratch(|sc| run(sc, t)));
+    in_runs(tasks, rows * cols, |run_tasks| {
+        rows::with_scratch(|sc| run_tasks.into_iter().for_each(|t| run(sc, t)))
+    });
+}
+
+/// Run `tasks` with `work`: on the calling thread for inputs under [`PAR_MIN`] values (handing a
+/// few thousand samples to the pool costs more than it saves), else as one run of consecutive
+/// tasks per thread of the pool, the first on the calling thread (it works while the pool's
+/// threads wake up).
+fn in_runs<J: Send>(tasks: Vec<J>, values: usize, work: impl Fn(Vec<J>) + Sync) {
+    let threads = rayon::current_num_threads();
+    if tasks.len() == 1 || values < PAR_MIN || threads == 1 {
+        work(tasks);
+        return;
     }
+    let per = tasks.len().div_ceil(threads);
+    let mut runs = vec![];
+    let mut it = tasks.into_iter();
+    loop {
+        let r: Vec<J> = it.by_ref().take(per).collect();
+        if r.is_empty() {
+            break;
+        }
+        runs.push(r);
+    }
+    let work = &work;
+    rayon::in_place_scope(|s| {
+        let mut runs = runs.into_iter();
+        let first = runs.next();
+        for r in runs {
+            s.spawn(move |_| work(r));
+        }
+        if let Some(r) = first {
+            work(r);
+        }
+    });
 }
 
 /// A row, its columns `c0 .. c1`, its parts of the outputs.
@@ -389,15 +423,12 @@ fn rolling_with<T: Sample, O: Output>(
     let run = |sc: &mut lanes::Scratch<T, O>, (g, lo, m, s): Task<'_, O>| {
         group(data, cols, &p, g, lo, m, s, sc, isa)
     };
-    // A frame runs on the calling thread: handing ~30k samples to the pool costs more than it saves.
-    if tasks.len() == 1 || n < 1 << 16 || rayon::current_num_threads() == 1 {
+    in_runs(tasks, n, |run_tasks| {
         let mut sc = lanes::Scratch::default();
-        for t in tasks {
+        for t in run_tasks {
             run(&mut sc, t);
         }
-    } else {
-        tasks.into_par_iter().for_each_init(lanes::Scratch::default, run);
-    }
+    });
     Ok(())
 }
 
@@ -673,6 +704,30 @@ mod tests {
                 rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
                 let what = format!("{isa:?} {kernel:?} {cols}");
                 assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
+            }
+        }
+    }
+
+    /// A frame large enough to split its rows over the thread pool (16 × 1800, 10 % missing) gives,
+    /// in a pool of 4 threads, what the two-pass reference gives.
+    #[test]
+    fn split_over_threads_matches_two_pass_reference() {
+        let (rows, cols) = (16, 1800);
+        assert!(rows * cols >= PAR_MIN);
+        let mut seed = 11;
+        let data: Vec<f64> = (0..rows * cols)
+            .map(|_| if lcg(&mut seed) < 0.1 { f64::NAN } else { 1000.0 + 10.0 * lcg(&mut seed) })
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        for win in [Window::default(), Window { before: 10, after: 0, min_count: 11, ..Window::default() }] {
+            for (isa, kernel) in cases() {
+                let mut m = vec![0.0f64; data.len()];
+                let mut s = vec![0.0f64; data.len()];
+                pool.install(|| {
+                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap()
+                });
+                let what = format!("{isa:?} {kernel:?} 4 threads");
+                assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * 1010.0, &what);
             }
         }
     }
