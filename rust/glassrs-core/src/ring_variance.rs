@@ -938,17 +938,22 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // prefix count of candidates along seq
     // (and of returns on horizontal surfaces, `hpref`; `rs`: ranges along the sequence, contiguous)
     let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
-    let (mut pref, mut hpref) = (Vec::with_capacity(m + 1), Vec::with_capacity(m + 1));
-    let (mut nc, mut nh) = (0u32, 0u32);
-    pref.push(nc);
-    hpref.push(nh);
-    for &c in &seq {
+    // (each filled by one `extend` of an exact-size iterator: no capacity check per value)
+    let prefix = |count: &dyn Fn(usize) -> bool| -> Vec<u32> {
+        let mut v = Vec::with_capacity(m + 1);
+        v.push(0);
+        let mut n = 0u32;
+        v.extend(seq.iter().map(|&c| {
+            n += u32::from(count(c));
+            n
+        }));
+        v
+    };
+    let pref = prefix(&|c| {
         let s = f64::from(inp.sigma[c]);
-        nc += u32::from(s.is_finite() & (s > thr));
-        nh += u32::from(inp.horiz[c]);
-        pref.push(nc);
-        hpref.push(nh);
-    }
+        s.is_finite() & (s > thr)
+    });
+    let hpref = prefix(&|c| inp.horiz[c]);
     let is_cand = |k: usize| pref[k + 1] > pref[k];
     // open starts with their `before` median, computed once per start when first needed
     let mut starts: Vec<(usize, Option<f64>)> = Vec::with_capacity(MAX_OPEN_STARTS);
