@@ -1,4 +1,4 @@
-"""The whole ring-variance filter on one VLP-16 frame (16 × 1800), median per frame.
+"""The whole ring-variance filter on one VLP-16 frame (16 × 1800), median and best per frame.
 Run: ``RAYON_NUM_THREADS=1 python benches/ring_variance.py`` (and ``=2``)."""
 
 from __future__ import annotations
@@ -16,8 +16,11 @@ from test_ring_variance import room  # noqa: E402  (the analytic glass-wall room
 
 
 def median_us(fn, number=100, repeat=15):
+    """(median, best) µs per call over `repeat` runs of `number` calls (the best is the steadier
+    figure on a shared machine: interference only adds time)."""
     fn()
-    return 1e6 * float(np.median(timeit.repeat(fn, number=number, repeat=repeat))) / number
+    t = 1e6 * np.array(timeit.repeat(fn, number=number, repeat=repeat)) / number
+    return float(np.median(t)), float(t.min())
 
 
 def main() -> None:
@@ -27,11 +30,12 @@ def main() -> None:
     share = float((det["labels"] == 3).mean())
     frames = [room(s)[0] for s in range(8)]
     t_one = median_us(lambda: _core.ring_variance_detect(frame, cfg))
-    t_many = median_us(lambda: _core.ring_variance_detect_many(frames, cfg), number=20) / len(frames)
+    many = median_us(lambda: _core.ring_variance_detect_many(frames, cfg), number=20)
+    t_many = [t / len(frames) for t in many]
     print(f"RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}")
     print(f"ring-variance filter, one VLP-16 frame 16 x 1800 ({100 * share:.1f} % through glass)")
-    print(f"  detect(frame)              {t_one:8.1f} us per frame")
-    print(f"  detect_many(8 frames)      {t_many:8.1f} us per frame")
+    print(f"  detect(frame)              {t_one[0]:8.1f} us per frame (best {t_one[1]:.1f})")
+    print(f"  detect_many(8 frames)      {t_many[0]:8.1f} us per frame (best {t_many[1]:.1f})")
 
 
 if __name__ == "__main__":

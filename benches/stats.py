@@ -1,6 +1,7 @@
 """Rolling std on one VLP-16 frame of ranges (16 × 1800 float32, window 11) against
-bottleneck.move_std, in the same run; accuracies on data offset by +1000 against a float64 two-pass
-reference. Run: ``RAYON_NUM_THREADS=1 python benches/stats.py`` (and ``=2``)."""
+bottleneck.move_std, in the same run (median and best of 15 repeats); accuracies on data offset by
++1000 against a float64 two-pass reference.
+Run: ``RAYON_NUM_THREADS=1 python benches/stats.py`` (and ``=2``)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,19 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 
 def median_us(fn, number=200, repeat=15):
+    """(median, best) µs per call over `repeat` runs of `number` calls (the best is the steadier
+    figure on a shared machine: interference only adds time)."""
     fn()
-    return 1e6 * float(np.median(timeit.repeat(fn, number=number, repeat=repeat))) / number
+    t = 1e6 * np.array(timeit.repeat(fn, number=number, repeat=repeat)) / number
+    return float(np.median(t)), float(t.min())
+
+
+def line(name, t, ref=None):
+    """One printed line: median and best, and the ratios to `ref` (the peer's timing)."""
+    text = f"  {name:<40} {t[0]:8.1f}  best {t[1]:7.1f}"
+    if ref is not None:
+        text += f"   ratio {ref[0] / t[0]:5.1f}x  best {ref[1] / t[1]:5.1f}x"
+    print(text)
 
 
 def reference_trailing(a, w):
@@ -75,16 +87,16 @@ def main() -> None:
     err_nan = float(np.nanmax(np.abs(rolling_std(offset_holes, w - 1, 0, min_count=1) - ref)))
 
     print(f"machine: {platform.processor() or platform.machine()}, RAYON_NUM_THREADS={threads}")
-    print("rolling std, 16 x 1800 float32, window 11 (median us per call)")
-    print(f"  bottleneck.move_std (float32 out)        {t_bn:8.1f}")
-    print(f"  glassrs rolling_std float32 out          {t_f32:8.1f}   ratio {t_bn / t_f32:5.1f}x")
-    print(f"  glassrs rolling_std float64 out          {t_f64:8.1f}   ratio {t_bn / t_f64:5.1f}x")
-    print(f"  glassrs rolling_std centred 5+1+5, f32   {t_centred:8.1f}")
+    print("rolling std, 16 x 1800 float32, window 11 (median and best us per call)")
+    line("bottleneck.move_std (float32 out)", t_bn)
+    line("glassrs rolling_std float32 out", t_f32, t_bn)
+    line("glassrs rolling_std float64 out", t_f64, t_bn)
+    line("glassrs rolling_std centred 5+1+5, f32", t_centred)
     share = 100 * np.isnan(holes).mean()
     print(f"rolling std, the same with {share:.0f} % NaN (scattered and in runs), min_count 1")
-    print(f"  bottleneck.move_std (float32 out)        {t_bn_nan:8.1f}")
-    print(f"  glassrs rolling_std float32 out          {t_nan:8.1f}   ratio {t_bn_nan / t_nan:5.1f}x")
-    print(f"  glassrs rolling_std centred 5+1+5, f32   {t_nan_centred:8.1f}")
+    line("bottleneck.move_std (float32 out)", t_bn_nan)
+    line("glassrs rolling_std float32 out", t_nan, t_bn_nan)
+    line("glassrs rolling_std centred 5+1+5, f32", t_nan_centred)
     print("max abs error on data offset by +1000 (std ~1), vs float64 two-pass")
     print(f"  bottleneck {err_bn:.3g}   glassrs float64 {err_gl:.3g}   glassrs float32 out {err_gl32:.3g}")
     print(f"  {share:.0f} % NaN, min_count 1: bottleneck {err_bn_nan:.3g}   glassrs float64 {err_nan:.3g}")
