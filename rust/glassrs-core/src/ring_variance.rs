@@ -608,8 +608,7 @@ fn detect_with(
         .map(|se| {
             let v = &mut by_col[se[0]..se[1]];
             if v.len() >= MIN_COLUMN_RINGS {
-                let mid = v.len() / 2;
-                *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+                mid_value(v)
             } else {
                 f32::NAN
             }
@@ -645,24 +644,27 @@ impl Detection {
 /// pane.
 fn extend_down(det: &mut Detection, rho: &[f64], horiz: &[bool], pane: &[f32], margin: f64) {
     let (rings, cols) = (det.rings, det.columns);
-    for c in (0..cols).filter(|&c| pane[c].is_finite()) {
-        let p = f64::from(pane[c]);
-        // the probability of the through-glass return above, once one is met
-        let mut donor: Option<f32> = None;
-        for r in (0..rings).rev() {
+    // (the columns walked together ring by ring, from the top: each column's walk only reads and
+    // writes its own returns, and the rings are read in order rather than down the columns)
+    let walked: Vec<usize> = (0..cols).filter(|&c| pane[c].is_finite()).collect();
+    // per walked column, the probability of the through-glass return above, once one is met
+    let mut donor: Vec<Option<f32>> = vec![None; walked.len()];
+    for r in (0..rings).rev() {
+        for (donor, &c) in donor.iter_mut().zip(&walked) {
             let i = r * cols + c;
             if !det.raw_range[i].is_finite() || rho[i] <= 0.0 {
                 continue;
             }
+            let p = f64::from(pane[c]);
             let label = det.labels[i];
             if label == Label::BehindGlass as u8 || label == Label::Glass as u8 {
-                donor = Some(det.glass_prob[i]);
+                *donor = Some(det.glass_prob[i]);
             } else if let Some(prob) = donor.filter(|_| horiz[i] && rho[i] > p + margin) {
                 det.labels[i] = Label::BehindGlass as u8;
                 det.glass_prob[i] = prob;
                 det.reconstruct(i, (p / rho[i]) as f32);
             } else {
-                donor = None;
+                *donor = None;
             }
         }
     }
@@ -1222,8 +1224,82 @@ fn median(buf: &mut Vec<f32>, it: impl Iterator<Item = f32>) -> f64 {
         // as the empty slice's selection would panic; never reached (a start has returns before it)
         return f64::NAN;
     }
-    let mid = buf.len() / 2;
-    *buf.select_nth_unstable_by(mid, |x, y| x.total_cmp(y)).1 as f64
+    mid_value(buf) as f64
+}
+
+/// The value at position `len / 2` of `v` ordered by `total_cmp` (`v` may be reordered; not
+/// empty). With AVX-512, up to 16 values without a sign bit (the common case: a column's rings, an
+/// intensity sample) are sorted in one register as their bit patterns, which order as the values
+/// do; others go through `select_nth_unstable_by`.
+fn mid_value(v: &mut [f32]) -> f32 {
+    let mid = v.len() / 2;
+    #[cfg(target_arch = "x86_64")]
+    if v.len() <= 16 && std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F; `v` holds at most 16 values.
+        if let Some(m) = unsafe { mid_value16(v) } {
+            return m;
+        }
+    }
+    *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+}
+
+/// The stages of a bitonic sort of 16 lanes: (partner distance j, the lanes that keep the larger
+/// value of their pair: the upper lane in an ascending block, bit k of the lane clear, or the
+/// lower lane in a descending one).
+#[cfg(target_arch = "x86_64")]
+const BITONIC16: [(i32, u16); 10] = {
+    let mut out = [(0, 0); 10];
+    let (mut n, mut s) = (0, 1);
+    while s <= 4 {
+        let k = 1 << s;
+        let mut t = s;
+        while t > 0 {
+            t -= 1;
+            let j = 1 << t;
+            let mut upper = 0u16;
+            let mut i = 0;
+            while i < 16 {
+                if ((i & j) != 0) != (k < 16 && (i & k) != 0) {
+                    upper |= 1 << i;
+                }
+                i += 1;
+            }
+            out[n] = (j, upper);
+            n += 1;
+        }
+        s += 1;
+    }
+    out
+};
+
+/// [`mid_value`] of up to 16 values by a bitonic sort in one AVX-512 register (10 stages of a
+/// permute, a min, a max and a blend); `None` where a value has its sign bit set.
+///
+/// # Safety
+/// The CPU has AVX-512F and `v.len() <= 16`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn mid_value16(v: &[f32]) -> Option<f32> {
+    use std::arch::x86_64::*;
+    let n = v.len();
+    let live: __mmask16 = ((1u32 << n) - 1) as __mmask16;
+    // SAFETY: the mask covers the first `n` lanes, all within `v`; the others are not read.
+    let x = unsafe { _mm512_maskz_loadu_epi32(live, v.as_ptr().cast()) };
+    if _mm512_mask_test_epi32_mask(live, x, _mm512_set1_epi32(i32::MIN)) != 0 {
+        return None;
+    }
+    // the lanes past `n` hold the largest pattern: they sort after every value
+    let mut x = _mm512_mask_mov_epi32(_mm512_set1_epi32(-1), live, x);
+    let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    for &(j, upper) in &BITONIC16 {
+        let partner = _mm512_permutexvar_epi32(_mm512_xor_si512(lane, _mm512_set1_epi32(j)), x);
+        let (lo, hi) = (_mm512_min_epu32(x, partner), _mm512_max_epu32(x, partner));
+        x = _mm512_mask_blend_epi32(upper, lo, hi);
+    }
+    let mut out = [0u32; 16];
+    // SAFETY: `out` holds 16 values.
+    unsafe { _mm512_storeu_si512(out.as_mut_ptr().cast(), x) };
+    Some(f32::from_bits(out[n / 2]))
 }
 
 /// Median intensity of the `3 · before` returns ahead of a span starting at `s`.
@@ -2145,6 +2221,41 @@ mod tests {
                 ] {
                     assert_eq!(bits(a), bits(b), "{n} frames, frame {k}");
                 }
+            }
+        }
+    }
+
+    /// `mid_value` gives the element a full `total_cmp` sort puts at `len / 2`, on both of its
+    /// paths: 1 to 20 values, with duplicates, zeros of both signs, negatives, infinities, NaN.
+    #[test]
+    fn mid_value_is_the_middle_of_the_sorted_values() {
+        let mut seed = 5u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        // (the first 7 without a sign bit)
+        let pick = [0.0, 1.0, 2.5, f32::INFINITY, f32::NAN, 1e-30, 7.0, -0.0, -3.0];
+        for n in 1..=20 {
+            for trial in 0..300 {
+                let v: Vec<f32> = (0..n)
+                    .map(|_| {
+                        let u = next();
+                        // every third trial draws from the special values (only positive ones
+                        // half the time), the others from 64 positive levels (many duplicates)
+                        if trial % 3 == 0 {
+                            let k = (u as usize) % if trial % 2 == 0 { 7 } else { pick.len() };
+                            pick[k]
+                        } else {
+                            (u % 64) as f32 * 0.25
+                        }
+                    })
+                    .collect();
+                let mut sorted = v.clone();
+                sorted.sort_by(|a, b| a.total_cmp(b));
+                let want = sorted[n / 2];
+                let got = mid_value(&mut v.clone());
+                assert_eq!(got.to_bits(), want.to_bits(), "{v:?}");
             }
         }
     }
