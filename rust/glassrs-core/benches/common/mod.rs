@@ -20,20 +20,17 @@ pub fn glass_room() -> Frame {
         for c in 0..cols {
             let a = (az[c] as f64).to_radians();
             let (s, co) = a.sin_cos();
-            let tx = if co > 0.0 {
-                3.0 / co
-            } else if co < 0.0 {
-                -4.0 / co
-            } else {
-                f64::INFINITY
+            // distance along the beam's horizontal direction to the walls at +pos and −neg
+            let wall = |v: f64, pos: f64, neg: f64| {
+                if v > 0.0 {
+                    pos / v
+                } else if v < 0.0 {
+                    -neg / v
+                } else {
+                    f64::INFINITY
+                }
             };
-            let ty = if s > 0.0 {
-                3.0 / s
-            } else if s < 0.0 {
-                -3.0 / s
-            } else {
-                f64::INFINITY
-            };
+            let (tx, ty) = (wall(co, 3.0, 4.0), wall(s, 3.0, 3.0));
             let through = co > 0.0 && tx <= ty && (3.0 * a.tan()).abs() < 1.2;
             let rho = if through { 7.0 / co } else { tx.min(ty) };
             let noise = if through { 0.05 } else { 0.005 };
