@@ -721,7 +721,7 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     let cols = frame.columns;
     let (o, m) = (r0 * cols, a.rho.len());
     let rows = &frame.range[o..o + m];
-    // (σ is computed in float64 and rounded once to float32, the output's type)
+    // (σ: the float32 root of the float64 variance, in the output's type)
     for s in a.sigma.iter_mut() {
         s.write(0.0);
     }
