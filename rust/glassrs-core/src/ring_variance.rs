@@ -754,24 +754,17 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     // below the group)
     // (ρ of the ring above the group, for its top ring's test; the others' is in `a.rho`)
     let g = m / cols;
-    let top = r0 + g;
-    let mut rho_top = Vec::new();
-    if top < frame.rings {
-        rho_top = vec![0.0; cols];
-        ring_rho(
-            &frame.x[top * cols..(top + 1) * cols],
-            &frame.y[top * cols..(top + 1) * cols],
-            &mut rho_top,
-        );
-    }
+    let rho_top = (r0 + g < frame.rings).then(|| {
+        let t = (r0 + g) * cols;
+        let mut v = vec![0.0; cols];
+        ring_rho(&frame.x[t..t + cols], &frame.y[t..t + cols], &mut v);
+        v
+    });
     for (k, up) in a.horiz.chunks_mut(cols).enumerate() {
-        let rho = &a.rho[k * cols..(k + 1) * cols];
-        if k + 1 < g {
-            flat_above(frame, r0 + k, rho, &a.rho[(k + 1) * cols..(k + 2) * cols], up);
-        } else if top < frame.rings {
-            flat_above(frame, r0 + k, rho, &rho_top, up);
-        } else {
-            up.fill(false);
+        let above = if k + 1 < g { Some(&a.rho[(k + 1) * cols..(k + 2) * cols]) } else { rho_top.as_deref() };
+        match above {
+            Some(above) => flat_above(frame, r0 + k, &a.rho[k * cols..(k + 1) * cols], above, up),
+            None => up.fill(false),
         }
     }
     for k in (1..m / cols).rev() {
