@@ -751,15 +751,15 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     // (wall, pane, object) gives the opposite. A frame of one ring has none.
     // (first each ring's test with the ring above; then from the group's top ring down, each adds
     // the test of the ring below, still unchanged; the group's first ring that with the ring
-    // below the group)
-    // (ρ of the ring above the group, for its top ring's test; the others' is in `a.rho`)
+    // below the group. The rings' ρ is in `a.rho`, that of the rings just outside the group is
+    // computed here.)
     let g = m / cols;
-    let rho_top = (r0 + g < frame.rings).then(|| {
-        let t = (r0 + g) * cols;
+    let rho_of = |r: usize| {
         let mut v = vec![0.0; cols];
-        ring_rho(&frame.x[t..t + cols], &frame.y[t..t + cols], &mut v);
+        ring_rho(&frame.x[r * cols..(r + 1) * cols], &frame.y[r * cols..(r + 1) * cols], &mut v);
         v
-    });
+    };
+    let rho_top = (r0 + g < frame.rings).then(|| rho_of(r0 + g));
     for (k, up) in a.horiz.chunks_mut(cols).enumerate() {
         let above = if k + 1 < g { Some(&a.rho[(k + 1) * cols..(k + 2) * cols]) } else { rho_top.as_deref() };
         match above {
@@ -767,18 +767,15 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
             None => up.fill(false),
         }
     }
-    for k in (1..m / cols).rev() {
+    for k in (1..g).rev() {
         let (lo, hi) = a.horiz.split_at_mut(k * cols);
         for (h, u) in hi[..cols].iter_mut().zip(&lo[(k - 1) * cols..]) {
             *h |= *u;
         }
     }
     if r0 > 0 {
-        let b = (r0 - 1) * cols;
-        let mut rho_below = vec![0.0; cols];
-        ring_rho(&frame.x[b..b + cols], &frame.y[b..b + cols], &mut rho_below);
         let mut up = vec![false; cols];
-        flat_above(frame, r0 - 1, &rho_below, &a.rho[..cols], &mut up);
+        flat_above(frame, r0 - 1, &rho_of(r0 - 1), &a.rho[..cols], &mut up);
         for (h, u) in a.horiz[..cols].iter_mut().zip(&up) {
             *h |= *u;
         }

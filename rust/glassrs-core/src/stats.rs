@@ -306,25 +306,18 @@ fn in_runs<J: Send>(tasks: Vec<J>, values: usize, work: impl Fn(Vec<J>) + Sync) 
         return;
     }
     let per = tasks.len().div_ceil(threads);
-    let mut runs = vec![];
-    let mut it = tasks.into_iter();
-    loop {
-        let r: Vec<J> = it.by_ref().take(per).collect();
-        if r.is_empty() {
-            break;
-        }
-        runs.push(r);
-    }
+    let mut tasks = tasks.into_iter();
+    let first: Vec<J> = tasks.by_ref().take(per).collect();
     let work = &work;
     rayon::in_place_scope(|s| {
-        let mut runs = runs.into_iter();
-        let first = runs.next();
-        for r in runs {
-            s.spawn(move |_| work(r));
+        loop {
+            let run: Vec<J> = tasks.by_ref().take(per).collect();
+            if run.is_empty() {
+                break;
+            }
+            s.spawn(move |_| work(run));
         }
-        if let Some(r) = first {
-            work(r);
-        }
+        work(first);
     });
 }
 
