@@ -869,6 +869,13 @@ fn filter1(s: f64, inv_thr: f64) -> f64 {
     }
 }
 
+/// Filter 1: whether a return's window σ exceeds the threshold.
+#[inline(always)]
+fn candidate(sigma: f32, thr: f64) -> bool {
+    let s = f64::from(sigma);
+    s.is_finite() & (s > thr)
+}
+
 fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> RingOut {
     let cols = inp.range.len();
     let thr = cfg.threshold_m;
@@ -895,13 +902,16 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         let (rp, rc) = (inp.range[p] as f64, inp.range[c] as f64);
         rp - rc > cfg.jump_abs_m + cfg.jump_rel * rc
     };
-    // The sequence of returns scanned: linear, or for a closed ring rotated to start at the first
-    // return after a fall, with that return repeated at the end, and `ctx` returns of context on
-    // both sides (events are taken only inside).
+    // The sequence of returns scanned: linear (the returns themselves), or for a closed ring
+    // rotated to start at the first return after a fall, with that return repeated at the end,
+    // and `ctx` returns of context on both sides (events are taken only inside). Either way
+    // `seq[k]` is `valid[(rot + k) mod nv]`, and the indices where events are taken hold every
+    // return once (`event_index`).
     let ctx = 3 * cfg.before.max(cfg.after).max(1);
     let (mut first_event, mut last_event) = (1, nv - 1);
-    let seq: Vec<usize> = match edge {
-        Edge::Truncate => valid,
+    let mut rot = 0;
+    let rotated: Option<Vec<usize>> = match edge {
+        Edge::Truncate => None,
         Edge::Wrap => {
             let first_fall = if fall(valid[nv - 1], valid[0]) {
                 Some(0)
@@ -921,43 +931,29 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     v.extend((1..=ctx).map(|k| valid[(f + k) % nv]));
                     first_event = ctx + 1;
                     last_event = ctx + nv;
-                    v
+                    rot = f + nv - ctx;
+                    Some(v)
                 }
             }
         }
     };
+    let seq: &[usize] = rotated.as_deref().unwrap_or(&valid);
     let m = seq.len();
-    // prefix count of candidates along seq
-    // (and of returns on horizontal surfaces, `hpref`; `rs`: ranges along the sequence, contiguous)
-    let rs: Vec<f64> = seq.iter().map(|&c| inp.range[c] as f64).collect();
-    // (each filled by one `extend` of an exact-size iterator: no capacity check per value)
-    let prefix = |count: &dyn Fn(usize) -> bool| -> Vec<u32> {
-        let mut v = Vec::with_capacity(m + 1);
-        v.push(0);
-        let mut n = 0u32;
-        v.extend(seq.iter().map(|&c| {
-            n += u32::from(count(c));
-            n
-        }));
-        v
+    let last = last_event.min(m - 1);
+    // the index of the sequence where events of return `valid[j]` are taken (None: none are)
+    let event_index = |j: usize| -> Option<usize> {
+        let k = first_event + (j + 2 * nv - rot - first_event) % nv;
+        (k <= last).then_some(k)
     };
-    let pref = prefix(&|c| {
-        let s = f64::from(inp.sigma[c]);
-        s.is_finite() & (s > thr)
-    });
-    let hpref = prefix(&|c| inp.horiz[c]);
-    let is_cand = |k: usize| pref[k + 1] > pref[k];
+    let is_cand = |k: usize| candidate(inp.sigma[seq[k]], thr);
     // open starts with their `before` median, computed once per start when first needed
     let mut starts: Vec<(usize, Option<f64>)> = Vec::with_capacity(MAX_OPEN_STARTS);
     let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
-    let judge = JudgeCtx { inp: &inp, cfg, seq: &seq, pref: &pref, use_int };
-    let last = last_event.min(m - 1);
+    let judge = JudgeCtx { inp: &inp, cfg, seq, use_int };
     let jump_abs = cfg.jump_abs_m;
     // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
     // foot returns a range in between): a rise or fall over two steps counts when neither step
     // alone does; the return in between then belongs to the span.
-    // (the full tests, for a return whose range differs by more than `jump_abs_m` from one of the
-    // two before it)
     let event = |k: usize| -> Event {
         let (p, c) = (seq[k - 1], seq[k]);
         if rise(p, c) {
@@ -974,36 +970,30 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
             Event::None
         }
     };
-    // the events of the sequence, once, in order: (index, event); every jump exceeds
-    // `jump_abs_m`, so most returns are settled without the full tests
-    // (blocks of `QUIET_BLOCK` returns without such a step are passed over at once)
-    let quiet =
-        |k: usize| (rs[k] - rs[k - 1]).abs() <= jump_abs && (k < 2 || (rs[k] - rs[k - 2]).abs() <= jump_abs);
+    // The events of the sequence, once, in order: (index, event). Every jump exceeds
+    // `jump_abs_m`, so a return is settled without the full tests where its range differs by no
+    // more from those of the two columns before it, both with a return (they are then the two
+    // returns before it in the sequence). That is tested along the ring's columns, contiguous
+    // (a missing return makes the difference NaN: tested in full).
+    let r = inp.range;
+    let steady = |c: usize| {
+        let r0 = r[c] as f64;
+        (r0 - r[c - 1] as f64).abs() <= jump_abs && (r0 - r[c - 2] as f64).abs() <= jump_abs
+    };
     let mut events: Vec<(usize, Event)> = Vec::new();
-    let mut k = first_event;
-    while k <= last {
-        let end = (k + QUIET_BLOCK).min(last + 1);
-        if k >= 2 && end == k + QUIET_BLOCK {
-            let (r0, r1, r2) = (&rs[k..end], &rs[k - 1..end - 1], &rs[k - 2..end - 2]);
-            let loud = r0.iter().zip(r1).zip(r2).fold(false, |a, ((r0, r1), r2)| {
-                // (the ranges of returns are finite: `>` is the negation of `quiet`'s `<=`)
-                a | ((r0 - r1).abs() > jump_abs) | ((r0 - r2).abs() > jump_abs)
-            });
-            if !loud {
-                k = end;
-                continue;
-            }
-        }
-        for k in k..end {
-            if !quiet(k) {
+    for c in 0..cols {
+        if r[c].is_finite() && (c < 2 || !steady(c)) {
+            let j = valid.partition_point(|&v| v < c);
+            if let Some(k) = event_index(j) {
                 let ev = event(k);
                 if ev != Event::None {
                     events.push((k, ev));
                 }
             }
         }
-        k = end;
     }
+    // (a rotated ring's events were met from its column 0, not from its first fall)
+    events.sort_unstable_by_key(|&(k, _)| k);
     let falls: Vec<usize> = events.iter().filter(|&&(_, ev)| ev == Event::Fall).map(|&(k, _)| k).collect();
     // the next index to look at: an accepted span skips the events up to its end
     let mut resume = first_event;
@@ -1051,12 +1041,13 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     }
                 }
                 starts.clear();
-                let on_floor = |s: usize, e: usize| 2 * (hpref[e] - hpref[s]) as usize > e - s;
+                let on_floor =
+                    |s: usize, e: usize| 2 * seq[s..e].iter().filter(|&&c| inp.horiz[c]).count() > e - s;
                 let extended = end > k || s < s_first;
                 let kind = SpanKind { on_floor: on_floor(s, end), by_intensity: ev.1, extended };
-                let mut sp = apply_span(&inp, cfg, &seq, s, end, ev.0, kind, &is_cand, f1);
+                let mut sp = apply_span(&inp, cfg, seq, s, end, ev.0, kind, &is_cand, f1);
                 if use_int {
-                    sp.cue = pane_cue(&inp, cfg, &seq, s, end);
+                    sp.cue = pane_cue(&inp, cfg, seq, s, end);
                 }
                 if extended {
                     let kind = SpanKind {
@@ -1064,9 +1055,9 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                         by_intensity: ev_first.1,
                         extended: false,
                     };
-                    let mut first = apply_span(&inp, cfg, &seq, s_first, k, ev_first.0, kind, &is_cand, f1);
+                    let mut first = apply_span(&inp, cfg, seq, s_first, k, ev_first.0, kind, &is_cand, f1);
                     if use_int {
-                        first.cue = pane_cue(&inp, cfg, &seq, s_first, k);
+                        first.cue = pane_cue(&inp, cfg, seq, s_first, k);
                     }
                     sp.fallback = Some(Box::new(first));
                 }
@@ -1089,9 +1080,6 @@ enum Event {
     None,
 }
 
-/// Returns of a ring tested at once for a range step (see `ring_filter`).
-const QUIET_BLOCK: usize = 16;
-
 /// Later falls tried as the end of an accepted span.
 const MAX_EXTENSIONS: usize = 24;
 
@@ -1100,8 +1088,6 @@ struct JudgeCtx<'a> {
     inp: &'a RingIn<'a>,
     cfg: &'a Config,
     seq: &'a [usize],
-    /// prefix count of σ candidates along `seq`
-    pref: &'a [u32],
     use_int: bool,
 }
 
@@ -1118,12 +1104,6 @@ impl JudgeCtx<'_> {
         buf: &mut Vec<f32>,
     ) -> Option<(f64, bool)> {
         let (inp, cfg, seq) = (self.inp, self.cfg, self.seq);
-        let (mut a, mut b) = (s + cfg.after, k.saturating_sub(cfg.before));
-        if b < a + 3 {
-            a = s;
-            b = k;
-        }
-        let q = (self.pref[b] - self.pref[a]) as f64 / (b - a) as f64;
         let (dips, ratio) = if self.use_int {
             let before = *before_med.get_or_insert_with(|| before_median(inp, cfg, seq, s, buf));
             let after = *after_med.get_or_insert_with(|| after_median(inp, cfg, seq, k, buf));
@@ -1134,6 +1114,15 @@ impl JudgeCtx<'_> {
         if !dips || !lies_behind(inp, cfg, seq, s, k) {
             return None;
         }
+        // the share of σ candidates, inside the window's reach of the ends where the span is long
+        // enough
+        let (mut a, mut b) = (s + cfg.after, k.saturating_sub(cfg.before));
+        if b < a + 3 {
+            a = s;
+            b = k;
+        }
+        let thr = cfg.threshold_m;
+        let q = seq[a..b].iter().filter(|&&c| candidate(inp.sigma[c], thr)).count() as f64 / (b - a) as f64;
         let tr = cfg.transmission_ratio;
         // σ evidence counts with at least part of the pane's transmission loss
         let by_sigma =
