@@ -975,22 +975,33 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
     // more from those of the two columns before it, both with a return (they are then the two
     // returns before it in the sequence). That is tested along the ring's columns, contiguous
     // (a missing return makes the difference NaN: tested in full).
+    // (blocks of `STEADY_BLOCK` columns are tested at once, without a branch)
     let r = inp.range;
-    let steady = |c: usize| {
-        let r0 = r[c] as f64;
-        (r0 - r[c - 1] as f64).abs() <= jump_abs && (r0 - r[c - 2] as f64).abs() <= jump_abs
+    let steady = |c: usize, end: usize| {
+        let (r0, r1, r2) = (&r[c..end], &r[c - 1..end - 1], &r[c - 2..end - 2]);
+        r0.iter().zip(r1).zip(r2).fold(true, |a, ((&r0, &r1), &r2)| {
+            let r0 = r0 as f64;
+            a & ((r0 - r1 as f64).abs() <= jump_abs) & ((r0 - r2 as f64).abs() <= jump_abs)
+        })
     };
     let mut events: Vec<(usize, Event)> = Vec::new();
-    for c in 0..cols {
-        if r[c].is_finite() && (c < 2 || !steady(c)) {
-            let j = valid.partition_point(|&v| v < c);
-            if let Some(k) = event_index(j) {
-                let ev = event(k);
-                if ev != Event::None {
-                    events.push((k, ev));
+    let mut c0 = 0;
+    while c0 < cols {
+        let end = (c0 + STEADY_BLOCK).min(cols);
+        if c0 < 2 || !steady(c0, end) {
+            for c in c0..end {
+                if r[c].is_finite() && (c < 2 || !steady(c, c + 1)) {
+                    let j = valid.partition_point(|&v| v < c);
+                    if let Some(k) = event_index(j) {
+                        let ev = event(k);
+                        if ev != Event::None {
+                            events.push((k, ev));
+                        }
+                    }
                 }
             }
         }
+        c0 = end;
     }
     // (a rotated ring's events were met from its column 0, not from its first fall)
     events.sort_unstable_by_key(|&(k, _)| k);
@@ -1079,6 +1090,9 @@ enum Event {
     Fall,
     None,
 }
+
+/// Columns of a ring tested at once for a range step (see `ring_filter`).
+const STEADY_BLOCK: usize = 16;
 
 /// Later falls tried as the end of an accepted span.
 const MAX_EXTENSIONS: usize = 24;
