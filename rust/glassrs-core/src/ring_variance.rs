@@ -422,11 +422,27 @@ struct RingGroup<'a> {
     labels: &'a mut [MaybeUninit<u8>],
     prob: &'a mut [MaybeUninit<f32>],
     sigma: &'a mut [MaybeUninit<f32>],
-    /// the copies of the frame's range (twice: corrected and raw) and coordinates
-    copies: [&'a mut [MaybeUninit<f32>]; 5],
-    reconstructed: &'a mut [MaybeUninit<u8>],
     rho: &'a mut [f64],
     horiz: &'a mut [bool],
+}
+
+/// `src` written into `dst` (as long); the values written.
+fn copy_into<'a, T: Copy>(dst: &'a mut [MaybeUninit<T>], src: &[T]) -> &'a mut [T] {
+    assert_eq!(dst.len(), src.len());
+    for (d, &v) in dst.iter_mut().zip(src) {
+        d.write(v);
+    }
+    // SAFETY: every value was just written (`MaybeUninit<T>` has the layout of T).
+    unsafe { &mut *(dst as *mut [MaybeUninit<T>] as *mut [T]) }
+}
+
+/// `dst` filled with `v`; the values written.
+fn filled<T: Copy>(dst: &mut [MaybeUninit<T>], v: T) -> &mut [T] {
+    for d in dst.iter_mut() {
+        d.write(v);
+    }
+    // SAFETY: every value was just written (`MaybeUninit<T>` has the layout of T).
+    unsafe { &mut *(dst as *mut [MaybeUninit<T>] as *mut [T]) }
 }
 
 /// The first `n` (unwritten) values of an empty vector's capacity.
@@ -453,28 +469,22 @@ fn detect_with(
     let (rho, horiz) = w.arrays(n);
     let (range, z) = (&frame.range[..n], &frame.z[..n]);
     let inv_thr = 1.0 / cfg.threshold_m;
-    // Per group of rings, in parallel: the outputs' copies of the frame, σ (filter 1) and the
-    // default labels (every return opaque with p = f/2, no return NONE with 0), ρ, and the
-    // horizontal-surface test; the heights of the horizontal returns below the sensor.
+    // Per group of rings, in parallel: σ (filter 1) and the default labels (every return opaque
+    // with p = f/2, no return NONE with 0), ρ, and the horizontal-surface test; the heights of the
+    // horizontal returns below the sensor.
     let below = {
         let d = &mut det;
         let gl = RING_GROUP * cols;
         let mut labels = unwritten(&mut d.labels, n).chunks_mut(gl);
         let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(gl);
         let mut sigma = unwritten(&mut d.sigma, n).chunks_mut(gl);
-        let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(gl);
-        let mut copies = [&mut d.range, &mut d.raw_range, &mut d.x, &mut d.y, &mut d.z]
-            .map(|v| unwritten(v, n).chunks_mut(gl));
         let (mut rho, mut horiz) = (rho.chunks_mut(gl), horiz.chunks_mut(gl));
         // (every array has the same number of groups: the groups end together)
-        let [c0, c1, c2, c3, c4] = &mut copies;
         let parts: Vec<RingGroup<'_>> = std::iter::from_fn(|| {
             Some(RingGroup {
                 labels: labels.next()?,
                 prob: prob.next()?,
                 sigma: sigma.next()?,
-                copies: [c0.next()?, c1.next()?, c2.next()?, c3.next()?, c4.next()?],
-                reconstructed: rec.next()?,
                 rho: rho.next()?,
                 horiz: horiz.next()?,
             })
@@ -493,10 +503,6 @@ fn detect_with(
         det.labels.set_len(n);
         det.glass_prob.set_len(n);
         det.sigma.set_len(n);
-        det.reconstructed.set_len(n);
-        for v in [&mut det.range, &mut det.raw_range, &mut det.x, &mut det.y, &mut det.z] {
-            v.set_len(n);
-        }
     }
     // the floor height: the median height of the horizontal returns below the sensor
     let mut below: Vec<f32> = below.concat();
@@ -614,23 +620,62 @@ fn detect_with(
             }
         })
         .collect();
-    for ((i, c, k), p) in corr.into_iter().zip(corr_rho) {
-        let m = med[c];
-        let scale = if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k };
-        det.reconstruct(i, scale);
-    }
-    extend_down(&mut det, rho, horiz, &med, cfg.column_margin_m);
+    // the moves of returns along their beams, (return, scale of its range), in the order made
+    let mut moves: Vec<(usize, f32)> = corr
+        .into_iter()
+        .zip(corr_rho)
+        .map(|((i, c, k), p)| {
+            let m = med[c];
+            (i, if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k })
+        })
+        .collect();
+    extend_down(&mut det, &frame.range, rho, horiz, &med, cfg.column_margin_m, &mut moves);
+    write_moved(frame, &mut det, moves, min_len);
     Ok(det)
 }
 
-impl Detection {
-    /// Move return `i` along its beam to `scale` times its range and mark it reconstructed.
-    fn reconstruct(&mut self, i: usize, scale: f32) {
-        self.range[i] *= scale;
-        self.x[i] *= scale;
-        self.y[i] *= scale;
-        self.z[i] *= scale;
-        self.reconstructed[i] = 1;
+/// The outputs' copies of the frame's range (twice: corrected and raw) and coordinates, with the
+/// `moves` applied to the corrected ones (each return moved to `scale` times its range, in the
+/// order of the list, and marked reconstructed): per group of rings, in parallel, each group's
+/// copies written and moved at once.
+fn write_moved(frame: &Frame, det: &mut Detection, moves: Vec<(usize, f32)>, min_len: usize) {
+    let (n, gl) = (det.rings * det.columns, RING_GROUP * det.columns);
+    let d = &mut *det;
+    let mut outs = [&mut d.range, &mut d.raw_range, &mut d.x, &mut d.y, &mut d.z]
+        .map(|v| unwritten(v, n).chunks_mut(gl));
+    let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(gl);
+    let [o0, o1, o2, o3, o4] = &mut outs;
+    // (every array has the same number of groups: the groups end together)
+    let parts: Vec<_> =
+        std::iter::from_fn(|| Some([o0.next()?, o1.next()?, o2.next()?, o3.next()?, o4.next()?]))
+            .zip(rec.by_ref())
+            .enumerate()
+            .collect();
+    parts.into_par_iter().with_min_len(min_len).for_each(|(g, ([range, raw, x, y, z], rec))| {
+        let (o, m) = (g * gl, rec.len());
+        let range = copy_into(range, &frame.range[o..o + m]);
+        copy_into(raw, &frame.range[o..o + m]);
+        let x = copy_into(x, &frame.x[o..o + m]);
+        let y = copy_into(y, &frame.y[o..o + m]);
+        let z = copy_into(z, &frame.z[o..o + m]);
+        let rec = filled(rec, 0);
+        // (each group takes its moves from the whole list, in order; the four values are read
+        // before any is written: the arrays lie at the same offset from a 4 KiB boundary, and a
+        // read behind a write to such an address waits for the write)
+        for &(i, scale) in moves.iter().filter(|&&(i, _)| (o..o + m).contains(&i)) {
+            let j = i - o;
+            let v = [range[j], x[j], y[j], z[j]].map(|v| v * scale);
+            [range[j], x[j], y[j], z[j]] = v;
+            rec[j] = 1;
+        }
+    });
+    // SAFETY: each vector has capacity for `n` values (`unwritten`), and every group's part of
+    // each was written above.
+    unsafe {
+        det.reconstructed.set_len(n);
+        for v in [&mut det.range, &mut det.raw_range, &mut det.x, &mut det.y, &mut det.z] {
+            v.set_len(n);
+        }
     }
 }
 
@@ -640,9 +685,16 @@ impl Detection {
 /// continues the floor before it without a range jump, so these rings show no span. Only columns
 /// where at least `MIN_COLUMN_RINGS` rings saw the pane (`pane[c]`, their median horizontal
 /// distance) are walked; any other return ends the walk until the next through-glass one. The
-/// returns are moved onto the
-/// pane.
-fn extend_down(det: &mut Detection, rho: &[f64], horiz: &[bool], pane: &[f32], margin: f64) {
+/// returns are moved onto the pane (added to `moves`).
+fn extend_down(
+    det: &mut Detection,
+    range: &[f32],
+    rho: &[f64],
+    horiz: &[bool],
+    pane: &[f32],
+    margin: f64,
+    moves: &mut Vec<(usize, f32)>,
+) {
     let (rings, cols) = (det.rings, det.columns);
     // (the columns walked together ring by ring, from the top: each column's walk only reads and
     // writes its own returns, and the rings are read in order rather than down the columns)
@@ -652,7 +704,7 @@ fn extend_down(det: &mut Detection, rho: &[f64], horiz: &[bool], pane: &[f32], m
     for r in (0..rings).rev() {
         for (donor, &c) in donor.iter_mut().zip(&walked) {
             let i = r * cols + c;
-            if !det.raw_range[i].is_finite() || rho[i] <= 0.0 {
+            if !range[i].is_finite() || rho[i] <= 0.0 {
                 continue;
             }
             let p = f64::from(pane[c]);
@@ -662,7 +714,7 @@ fn extend_down(det: &mut Detection, rho: &[f64], horiz: &[bool], pane: &[f32], m
             } else if let Some(prob) = donor.filter(|_| horiz[i] && rho[i] > p + margin) {
                 det.labels[i] = Label::BehindGlass as u8;
                 det.glass_prob[i] = prob;
-                det.reconstruct(i, (p / rho[i]) as f32);
+                moves.push((i, (p / rho[i]) as f32));
             } else {
                 *donor = None;
             }
@@ -689,7 +741,7 @@ struct RingIn<'a> {
     horiz: &'a [bool],
 }
 
-/// The group of rings from `r0` on: copies of the frame, σ (filter 1), default labels (every
+/// The group of rings from `r0` on: σ (filter 1), default labels (every
 /// return opaque with p = f/2, no return NONE with 0), ρ, and whether each return lies on a
 /// horizontal surface by its neighbours in the column; returns the heights of those below the
 /// sensor. With AVX2 where the CPU has it (the same operations: the same values).
@@ -722,11 +774,7 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     let (o, m) = (r0 * cols, a.rho.len());
     let rows = &frame.range[o..o + m];
     // (σ: the float32 root of the float64 variance, in the output's type)
-    for s in a.sigma.iter_mut() {
-        s.write(0.0);
-    }
-    // SAFETY: every value of the slice was just written (`MaybeUninit<f32>` has the layout of f32).
-    let sigma = unsafe { &mut *(a.sigma as *mut [MaybeUninit<f32>] as *mut [f32]) };
+    let sigma = filled(a.sigma, 0.0);
     stats::rolling::<f32, f32>(rows, m / cols, cols, win, None, Some(&mut *sigma))?;
     // (branch-free, one array at a time: the loops vectorise)
     for (l, rv) in a.labels.iter_mut().zip(rows) {
@@ -734,15 +782,6 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     }
     for ((p, rv), &s) in a.prob.iter_mut().zip(rows).zip(&*sigma) {
         p.write(if rv.is_finite() { (0.5 * filter1(s.into(), inv_thr)) as f32 } else { 0.0 });
-    }
-    for v in a.reconstructed.iter_mut() {
-        v.write(0);
-    }
-    let sources = [rows, rows, &frame.x[o..o + m], &frame.y[o..o + m], &frame.z[o..o + m]];
-    for (dst, src) in a.copies.into_iter().zip(sources) {
-        for (d, &v) in dst.iter_mut().zip(src) {
-            d.write(v);
-        }
     }
     ring_rho(&frame.x[o..o + m], &frame.y[o..o + m], a.rho);
     // Whether each return lies on a near-horizontal surface (floor, ceiling, table top), judged
