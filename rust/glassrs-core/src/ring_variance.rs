@@ -429,11 +429,12 @@ struct RingGroup<'a> {
 /// `src` written into `dst` (as long); the values written.
 fn copy_into<'a, T: Copy>(dst: &'a mut [MaybeUninit<T>], src: &[T]) -> &'a mut [T] {
     assert_eq!(dst.len(), src.len());
-    for (d, &v) in dst.iter_mut().zip(src) {
-        d.write(v);
+    // SAFETY: `dst` and `src` hold as many values and do not overlap (`dst` is exclusive);
+    // every value of `dst` is then written (`MaybeUninit<T>` has the layout of T).
+    unsafe {
+        std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast::<T>(), src.len());
+        &mut *(dst as *mut [MaybeUninit<T>] as *mut [T])
     }
-    // SAFETY: every value was just written (`MaybeUninit<T>` has the layout of T).
-    unsafe { &mut *(dst as *mut [MaybeUninit<T>] as *mut [T]) }
 }
 
 /// `dst` filled with `v`; the values written.
