@@ -1408,8 +1408,9 @@ fn apply_span(
             }
         }
     }
-    let (x1, y1) = (px0, py0);
     let elen = ex.hypot(ey);
+    let ae = px0 * ey - py0 * ex;
+    let beam = cfg.correction == Correction::Beam && elen > 0.0;
     let nspan = (e - (s - 1)) as f64;
     let mut rec = SpanPoints {
         span: Span {
@@ -1438,24 +1439,25 @@ fn apply_span(
         }
         let c = seq[k];
         let raw = inp.range[c] as f64;
-        let index_range = d1 + (d2 - d1) * (k - (s - 1)) as f64 / nspan;
-        let mut corrected = index_range;
-        if cfg.correction == Correction::Beam {
-            let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
+        // The beam through the return (horizontal point p) meets the pane line where t·p lies on
+        // it: t = (a × e) / (p × e), a the line's point and e its direction. Only where the beam
+        // is not within ~3° of the line's direction; elsewhere the range is interpolated along
+        // the span's indices.
+        let t = if beam {
             let rho = inp.rho[c];
-            if rho > 0.0 && elen > 0.0 {
-                let (dx, dy) = (px / rho, py / rho);
-                let den = dx * ey - dy * ex;
-                // beam not within ~3° of the segment's direction
-                if den.abs() > 0.05 * elen {
-                    let t = (x1 * ey - y1 * ex) / den;
-                    if t > 0.0 {
-                        corrected = raw * t / rho;
-                    }
-                }
+            let pe = inp.x[c] as f64 * ey - inp.y[c] as f64 * ex;
+            (rho > 0.0 && pe.abs() > 0.05 * elen * rho).then(|| ae / pe).filter(|&t| t > 0.0)
+        } else {
+            None
+        };
+        // (the corrected range, never beyond the raw one, and its ratio to the raw one)
+        let (corrected, scale) = match t {
+            Some(t) => (raw * t.min(1.0), t.min(1.0)),
+            None => {
+                let corrected = (d1 + (d2 - d1) * (k - (s - 1)) as f64 / nspan).min(raw);
+                (corrected, corrected / raw)
             }
-        }
-        let corrected = corrected.min(raw);
+        };
         // a return on the pane line (within half the jump threshold) is the pane itself, seen
         // near normal incidence (or what touches it from behind): GLASS, left where it is
         let on_pane = raw - corrected <= 0.5 * (cfg.jump_abs_m + cfg.jump_rel * corrected);
@@ -1464,7 +1466,7 @@ fn apply_span(
         } else {
             rec.labels.push(Label::BehindGlass as u8);
             if raw > 0.0 && corrected > 0.0 {
-                rec.corrections.push((c, (corrected / raw) as f32));
+                rec.corrections.push((c, scale as f32));
             }
         }
         rec.cols.push(c);
