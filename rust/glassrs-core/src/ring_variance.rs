@@ -543,6 +543,39 @@ fn detect_with(
         })
         .collect();
     let horiz: &[bool] = horiz;
+    // The spans confirmed across rings and their returns moved onto the panes; meanwhile, on
+    // another thread, the outputs' copies of the frame's range (twice: corrected and raw) and
+    // coordinates, to which the moves are applied last.
+    let Detection { labels, glass_prob, spans, range: out_range, raw_range, x, y, z, reconstructed, .. } =
+        &mut det;
+    let confirm = || confirm_and_move(frame, cfg, rho, horiz, per_ring, labels, glass_prob, spans);
+    let mut copy = || copy_frame(frame, [out_range, raw_range, x, y, z], reconstructed);
+    let (moves, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
+    // (the four values of a return are read before any is written: the arrays lie at the same
+    // offset from a 4 KiB boundary, and a read behind a write to such an address waits for it)
+    for (i, scale) in moves {
+        let v = [det.range[i], det.x[i], det.y[i], det.z[i]].map(|v| v * scale);
+        [det.range[i], det.x[i], det.y[i], det.z[i]] = v;
+        det.reconstructed[i] = 1;
+    }
+    Ok(det)
+}
+
+/// The accepted spans of `per_ring` confirmed across rings (labels and probabilities written into
+/// `labels` and `prob`, the spans kept added to `spans`), and the moves of their through-glass
+/// returns onto the panes: (return, scale of its range), in the order made.
+#[allow(clippy::too_many_arguments)]
+fn confirm_and_move(
+    frame: &Frame,
+    cfg: &Config,
+    rho: &[f64],
+    horiz: &[bool],
+    per_ring: Vec<RingOut>,
+    labels: &mut [u8],
+    prob: &mut [f32],
+    spans: &mut Vec<Span>,
+) -> Vec<(usize, f32)> {
+    let (rings, cols) = (frame.rings, frame.columns);
     // Columns covered by spans that lie mostly on vertical surfaces. A span mostly on a horizontal
     // surface (floor or ceiling seen through a pane, but also floor between objects, dim and noisy
     // at grazing incidence) is kept only where such spans of other rings cover at least
@@ -575,19 +608,19 @@ fn detect_with(
                 if confirmed(&sp) { Some(sp) } else { sp.fallback.map(|b| *b).filter(|b| confirmed(b)) };
             if let Some(sp) = kept {
                 for ((&c, &p), &l) in sp.cols.iter().zip(&sp.prob).zip(&sp.labels) {
-                    det.labels[o + c] = l;
-                    det.glass_prob[o + c] = p;
+                    labels[o + c] = l;
+                    prob[o + c] = p;
                 }
-                det.spans.push(sp.span.clone());
+                spans.push(sp.span.clone());
                 kept_spans.push((o, sp));
             }
         }
     }
     let (mut corr, behind) = recessed_corrections(frame, rho, cols, &kept_spans, cfg);
-    for (i, c, k, prob) in behind {
-        if det.labels[i] != Label::BehindGlass as u8 && det.labels[i] != Label::Glass as u8 {
-            det.labels[i] = Label::BehindGlass as u8;
-            det.glass_prob[i] = prob;
+    for (i, c, k, p) in behind {
+        if labels[i] != Label::BehindGlass as u8 && labels[i] != Label::Glass as u8 {
+            labels[i] = Label::BehindGlass as u8;
+            prob[i] = p;
             corr.push((i, c, k));
         }
     }
@@ -630,54 +663,23 @@ fn detect_with(
             (i, if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k })
         })
         .collect();
-    extend_down(&mut det, &frame.range, rho, horiz, &med, cfg.column_margin_m, &mut moves);
-    write_moved(frame, &mut det, moves, min_len);
-    Ok(det)
+    extend_down(frame, rho, horiz, &med, cfg.column_margin_m, labels, prob, &mut moves);
+    moves
 }
 
-/// The outputs' copies of the frame's range (twice: corrected and raw) and coordinates, with the
-/// `moves` applied to the corrected ones (each return moved to `scale` times its range, in the
-/// order of the list, and marked reconstructed): per group of rings, in parallel, each group's
-/// copies written and moved at once.
-fn write_moved(frame: &Frame, det: &mut Detection, moves: Vec<(usize, f32)>, min_len: usize) {
-    let (n, gl) = (det.rings * det.columns, RING_GROUP * det.columns);
-    let d = &mut *det;
-    let mut outs = [&mut d.range, &mut d.raw_range, &mut d.x, &mut d.y, &mut d.z]
-        .map(|v| unwritten(v, n).chunks_mut(gl));
-    let mut rec = unwritten(&mut d.reconstructed, n).chunks_mut(gl);
-    let [o0, o1, o2, o3, o4] = &mut outs;
-    // (every array has the same number of groups: the groups end together)
-    let parts: Vec<_> =
-        std::iter::from_fn(|| Some([o0.next()?, o1.next()?, o2.next()?, o3.next()?, o4.next()?]))
-            .zip(rec.by_ref())
-            .enumerate()
-            .collect();
-    parts.into_par_iter().with_min_len(min_len).for_each(|(g, ([range, raw, x, y, z], rec))| {
-        let (o, m) = (g * gl, rec.len());
-        let range = copy_into(range, &frame.range[o..o + m]);
-        copy_into(raw, &frame.range[o..o + m]);
-        let x = copy_into(x, &frame.x[o..o + m]);
-        let y = copy_into(y, &frame.y[o..o + m]);
-        let z = copy_into(z, &frame.z[o..o + m]);
-        let rec = filled(rec, 0);
-        // (each group takes its moves from the whole list, in order; the four values are read
-        // before any is written: the arrays lie at the same offset from a 4 KiB boundary, and a
-        // read behind a write to such an address waits for the write)
-        for &(i, scale) in moves.iter().filter(|&&(i, _)| (o..o + m).contains(&i)) {
-            let j = i - o;
-            let v = [range[j], x[j], y[j], z[j]].map(|v| v * scale);
-            [range[j], x[j], y[j], z[j]] = v;
-            rec[j] = 1;
-        }
-    });
-    // SAFETY: each vector has capacity for `n` values (`unwritten`), and every group's part of
-    // each was written above.
-    unsafe {
-        det.reconstructed.set_len(n);
-        for v in [&mut det.range, &mut det.raw_range, &mut det.x, &mut det.y, &mut det.z] {
-            v.set_len(n);
-        }
+/// The outputs' copies of the frame's range (twice: corrected and raw) and coordinates, and the
+/// reconstructed flags (all 0).
+fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec<u8>) {
+    let n = frame.rings * frame.columns;
+    let sources = [&frame.range, &frame.range, &frame.x, &frame.y, &frame.z];
+    for (dst, src) in copies.into_iter().zip(sources) {
+        copy_into(unwritten(dst, n), &src[..n]);
+        // SAFETY: the vector has capacity for `n` values (`unwritten`), all just written.
+        unsafe { dst.set_len(n) };
     }
+    filled(unwritten(reconstructed, n), 0);
+    // SAFETY: as above.
+    unsafe { reconstructed.set_len(n) };
 }
 
 /// A pane stands on the floor: going down a column from its through-glass returns, each floor
@@ -687,16 +689,18 @@ fn write_moved(frame: &Frame, det: &mut Detection, moves: Vec<(usize, f32)>, min
 /// where at least `MIN_COLUMN_RINGS` rings saw the pane (`pane[c]`, their median horizontal
 /// distance) are walked; any other return ends the walk until the next through-glass one. The
 /// returns are moved onto the pane (added to `moves`).
+#[allow(clippy::too_many_arguments)]
 fn extend_down(
-    det: &mut Detection,
-    range: &[f32],
+    frame: &Frame,
     rho: &[f64],
     horiz: &[bool],
     pane: &[f32],
     margin: f64,
+    labels: &mut [u8],
+    prob: &mut [f32],
     moves: &mut Vec<(usize, f32)>,
 ) {
-    let (rings, cols) = (det.rings, det.columns);
+    let (rings, cols, range) = (frame.rings, frame.columns, &frame.range);
     // (the columns walked together ring by ring, from the top: each column's walk only reads and
     // writes its own returns, and the rings are read in order rather than down the columns)
     let walked: Vec<usize> = (0..cols).filter(|&c| pane[c].is_finite()).collect();
@@ -709,12 +713,12 @@ fn extend_down(
                 continue;
             }
             let p = f64::from(pane[c]);
-            let label = det.labels[i];
+            let label = labels[i];
             if label == Label::BehindGlass as u8 || label == Label::Glass as u8 {
-                *donor = Some(det.glass_prob[i]);
-            } else if let Some(prob) = donor.filter(|_| horiz[i] && rho[i] > p + margin) {
-                det.labels[i] = Label::BehindGlass as u8;
-                det.glass_prob[i] = prob;
+                *donor = Some(prob[i]);
+            } else if let Some(donated) = donor.filter(|_| horiz[i] && rho[i] > p + margin) {
+                labels[i] = Label::BehindGlass as u8;
+                prob[i] = donated;
                 moves.push((i, (p / rho[i]) as f32));
             } else {
                 *donor = None;
