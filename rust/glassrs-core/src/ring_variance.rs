@@ -338,7 +338,7 @@ fn has_intensity(frame: &Frame) -> bool {
 #[derive(Default)]
 struct Work {
     /// Horizontal distance of every return, m.
-    rho: Vec<f64>,
+    rho: Vec<f32>,
     /// Whether the return lies on a near-horizontal surface.
     horiz: Vec<bool>,
 }
@@ -346,7 +346,7 @@ struct Work {
 impl Work {
     /// The two arrays, `n` values each (contents left from an earlier frame: every value is
     /// written before it is read).
-    fn arrays(&mut self, n: usize) -> (&mut [f64], &mut [bool]) {
+    fn arrays(&mut self, n: usize) -> (&mut [f32], &mut [bool]) {
         if self.rho.len() < n {
             self.rho.resize(n, 0.0);
             self.horiz.resize(n, false);
@@ -422,7 +422,7 @@ struct RingGroup<'a> {
     labels: &'a mut [MaybeUninit<u8>],
     prob: &'a mut [MaybeUninit<f32>],
     sigma: &'a mut [MaybeUninit<f32>],
-    rho: &'a mut [f64],
+    rho: &'a mut [f32],
     horiz: &'a mut [bool],
 }
 
@@ -511,7 +511,7 @@ fn detect_with(
         let mid = below.len() / 2;
         *below.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
     });
-    let (rho, sigma): (&[f64], &[f32]) = (rho, &det.sigma);
+    let (rho, sigma): (&[f32], &[f32]) = (rho, &det.sigma);
     let per_ring: Vec<RingOut> = horiz
         .par_chunks_mut(cols)
         .enumerate()
@@ -568,7 +568,7 @@ fn detect_with(
 fn confirm_and_move(
     frame: &Frame,
     cfg: &Config,
-    rho: &[f64],
+    rho: &[f32],
     horiz: &[bool],
     per_ring: Vec<RingOut>,
     labels: &mut [u8],
@@ -629,7 +629,7 @@ fn confirm_and_move(
     // of their corrected horizontal distances (robust against a ring whose span ends lie behind
     // the pane or off it).
     // (the corrected distances grouped by column in one array: a counting sort)
-    let corr_rho: Vec<f32> = corr.iter().map(|&(i, _, _)| rho[i] as f32).collect();
+    let corr_rho: Vec<f32> = corr.iter().map(|&(i, _, _)| rho[i]).collect();
     let mut start = vec![0usize; cols + 1];
     for &(_, c, _) in &corr {
         start[c + 1] += 1;
@@ -692,7 +692,7 @@ fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec
 #[allow(clippy::too_many_arguments)]
 fn extend_down(
     frame: &Frame,
-    rho: &[f64],
+    rho: &[f32],
     horiz: &[bool],
     pane: &[f32],
     margin: f64,
@@ -716,10 +716,10 @@ fn extend_down(
             let label = labels[i];
             if label == Label::BehindGlass as u8 || label == Label::Glass as u8 {
                 *donor = Some(prob[i]);
-            } else if let Some(donated) = donor.filter(|_| horiz[i] && rho[i] > p + margin) {
+            } else if let Some(donated) = donor.filter(|_| horiz[i] && f64::from(rho[i]) > p + margin) {
                 labels[i] = Label::BehindGlass as u8;
                 prob[i] = donated;
-                moves.push((i, (p / rho[i]) as f32));
+                moves.push((i, (p / f64::from(rho[i])) as f32));
             } else {
                 *donor = None;
             }
@@ -741,7 +741,7 @@ struct RingIn<'a> {
     x: &'a [f32],
     y: &'a [f32],
     /// Horizontal distance of each return, m.
-    rho: &'a [f64],
+    rho: &'a [f32],
     sigma: &'a [f32],
     horiz: &'a [bool],
 }
@@ -799,7 +799,7 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
     // computed here.)
     let g = m / cols;
     let rho_of = |r: usize| {
-        let mut v = vec![0.0; cols];
+        let mut v = vec![0f32; cols];
         ring_rho(&frame.x[r * cols..(r + 1) * cols], &frame.y[r * cols..(r + 1) * cols], &mut v);
         v
     };
@@ -835,10 +835,11 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
 
 /// Horizontal distance of each return, m.
 #[inline(always)]
-fn ring_rho(x: &[f32], y: &[f32], rho: &mut [f64]) {
+fn ring_rho(x: &[f32], y: &[f32], rho: &mut [f32]) {
     for ((p, &x), &y) in rho.iter_mut().zip(x).zip(y) {
-        // (both products of f32 values are exact in f64: one rounding, as a fused multiply-add)
-        *p = (x as f64 * x as f64 + y as f64 * y as f64).sqrt();
+        // (both products of f32 values are exact in f64, their sum rounded once to f32, then the
+        // float32 root: within one float32 ulp of the exact distance, the precision of x and y)
+        *p = ((x as f64 * x as f64 + y as f64 * y as f64) as f32).sqrt();
     }
 }
 
@@ -846,7 +847,7 @@ fn ring_rho(x: &[f32], y: &[f32], rho: &mut [f64]) {
 /// column (`rho_up`) lie on a flat surface: their heights differ by less than half their
 /// horizontal distances (the test is symmetric, so it serves both rings).
 #[inline(always)]
-fn flat_above(frame: &Frame, r: usize, rho: &[f64], rho_up: &[f64], up: &mut [bool]) {
+fn flat_above(frame: &Frame, r: usize, rho: &[f32], rho_up: &[f32], up: &mut [bool]) {
     let cols = frame.columns;
     let (o, a) = (r * cols, (r + 1) * cols);
     let (ri, rj) = (&frame.range[o..o + cols], &frame.range[a..a + cols]);
@@ -854,7 +855,8 @@ fn flat_above(frame: &Frame, r: usize, rho: &[f64], rho_up: &[f64], up: &mut [bo
     let (pi, pj, up) = (&rho[..cols], &rho_up[..cols], &mut up[..cols]);
     for c in 0..cols {
         let dz = (zj[c] as f64 - zi[c] as f64).abs();
-        up[c] = ri[c].is_finite() & rj[c].is_finite() & (dz < 0.5 * (pj[c] - pi[c]).abs());
+        up[c] =
+            ri[c].is_finite() & rj[c].is_finite() & (dz < 0.5 * (f64::from(pj[c]) - f64::from(pi[c])).abs());
     }
 }
 
@@ -1226,7 +1228,7 @@ fn lies_behind(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize
     let (mut behind, mut run, mut tried) = (0usize, 0usize, 0usize);
     for &c in &seq[s..e] {
         let (px, py) = (inp.x[c] as f64, inp.y[c] as f64);
-        let rho = inp.rho[c];
+        let rho = f64::from(inp.rho[c]);
         let den = px * ey - py * ex;
         if rho <= 0.0 || den.abs() < 1e-12 {
             continue;
@@ -1448,7 +1450,7 @@ fn apply_span(
         // is not within ~3° of the line's direction; elsewhere the range is interpolated along
         // the span's indices.
         let t = if beam {
-            let rho = inp.rho[c];
+            let rho = f64::from(inp.rho[c]);
             let pe = inp.x[c] as f64 * ey - inp.y[c] as f64 * ex;
             (rho > 0.0 && pe.abs() > 0.05 * elen * rho).then(|| ae / pe).filter(|&t| t > 0.0)
         } else {
@@ -1706,7 +1708,7 @@ type Moved = (usize, usize, f32);
 /// pane, just beyond a span's end), with their corrections onto it.
 fn recessed_corrections(
     frame: &Frame,
-    rho: &[f64],
+    rho: &[f32],
     cols: usize,
     spans: &[(usize, SpanPoints)],
     cfg: &Config,
@@ -1836,7 +1838,7 @@ fn recessed_corrections(
                 let onto = |i: usize| {
                     let den = n.0 * frame.x[i] as f64 + n.1 * frame.y[i] as f64;
                     // beam not within ~3° of the pane's line
-                    let scale = if den > 0.05 * rho[i] { off / den } else { f64::NAN };
+                    let scale = if den > 0.05 * f64::from(rho[i]) { off / den } else { f64::NAN };
                     (scale.is_finite() && scale > 0.0).then(|| scale.min(1.0) as f32)
                 };
                 for &(c, k0) in &sp.corrections {
