@@ -923,135 +923,20 @@ fn candidate(sigma: f32, thr: f64) -> bool {
 }
 
 fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> RingOut {
-    let cols = inp.range.len();
     let thr = cfg.threshold_m;
     let inv_thr = 1.0 / thr;
     // (filter 1 and the default labels are set by `detect`)
     let mut out = RingOut { points: Vec::new() };
     let f1 = |c: usize| -> f64 { filter1(inp.sigma[c].into(), inv_thr) };
-    // the columns with a return, in order (compacted without a branch per column)
-    let mut valid = vec![0usize; cols];
-    let mut nv = 0;
-    for (c, r) in inp.range.iter().enumerate() {
-        valid[nv] = c;
-        nv += usize::from(r.is_finite());
-    }
-    valid.truncate(nv);
-    if nv < 3 {
-        return out;
-    }
-    let rise = |p: usize, c: usize| -> bool {
-        let (rp, rc) = (inp.range[p] as f64, inp.range[c] as f64);
-        rc - rp > cfg.jump_abs_m + cfg.jump_rel * rp
-    };
-    let fall = |p: usize, c: usize| -> bool {
-        let (rp, rc) = (inp.range[p] as f64, inp.range[c] as f64);
-        rp - rc > cfg.jump_abs_m + cfg.jump_rel * rc
-    };
-    // The sequence of returns scanned: linear (the returns themselves), or for a closed ring
-    // rotated to start at the first return after a fall, with that return repeated at the end,
-    // and `ctx` returns of context on both sides (events are taken only inside). Either way
-    // `seq[k]` is `valid[(rot + k) mod nv]`, and the indices where events are taken hold every
-    // return once (`event_index`).
-    let ctx = 3 * cfg.before.max(cfg.after).max(1);
-    let (mut first_event, mut last_event) = (1, nv - 1);
-    let mut rot = 0;
-    let rotated: Option<Vec<usize>> = match edge {
-        Edge::Truncate => None,
-        Edge::Wrap => {
-            let first_fall = if fall(valid[nv - 1], valid[0]) {
-                Some(0)
-            } else {
-                (1..nv).find(|&k| fall(valid[k - 1], valid[k]))
-            };
-            match first_fall {
-                None => return out,
-                Some(f) => {
-                    // context: `ctx` returns before the rotated ring and after its repeated end
-                    let ctx = ctx.min(nv);
-                    let mut v = Vec::with_capacity(nv + 1 + 2 * ctx);
-                    v.extend((0..ctx).map(|k| valid[(f + 2 * nv - ctx + k) % nv]));
-                    v.extend(&valid[f..]);
-                    v.extend(&valid[..f]);
-                    v.push(valid[f]);
-                    v.extend((1..=ctx).map(|k| valid[(f + k) % nv]));
-                    first_event = ctx + 1;
-                    last_event = ctx + nv;
-                    rot = f + nv - ctx;
-                    Some(v)
-                }
-            }
-        }
-    };
-    let seq: &[usize] = rotated.as_deref().unwrap_or(&valid);
-    let m = seq.len();
-    let last = last_event.min(m - 1);
-    // the index of the sequence where events of return `valid[j]` are taken (None: none are)
-    let event_index = |j: usize| -> Option<usize> {
-        let k = first_event + (j + 2 * nv - rot - first_event) % nv;
-        (k <= last).then_some(k)
-    };
+    let Some(scan) = Scan::new(inp.range, edge, cfg) else { return out };
+    let (seq, first_event, nv) = (scan.seq(), scan.first_event, scan.valid.len());
     let is_cand = |k: usize| candidate(inp.sigma[seq[k]], thr);
     // open starts with their `before` median, computed once per start when first needed
     let mut starts: Vec<(usize, Option<f64>)> = Vec::with_capacity(MAX_OPEN_STARTS);
     let mut buf: Vec<f32> = Vec::with_capacity(SAMPLE.max(6 * cfg.before.max(cfg.after).max(1)));
     let judge = JudgeCtx { inp: &inp, cfg, seq, use_int };
-    let jump_abs = cfg.jump_abs_m;
-    // A jump may be spread over two returns (a beam grazing the pane's edge or the floor at its
-    // foot returns a range in between): a rise or fall over two steps counts when neither step
-    // alone does; the return in between then belongs to the span.
-    let event = |k: usize| -> Event {
-        let (p, c) = (seq[k - 1], seq[k]);
-        if rise(p, c) {
-            Event::Rise(k)
-        } else if fall(p, c) {
-            Event::Fall
-        } else if k < 2 {
-            Event::None
-        } else if rise(seq[k - 2], c) && !rise(seq[k - 2], p) {
-            Event::Rise(k - 1)
-        } else if fall(seq[k - 2], c) && !fall(seq[k - 2], p) {
-            Event::Fall
-        } else {
-            Event::None
-        }
-    };
-    // The events of the sequence, once, in order: (index, event). Every jump exceeds
-    // `jump_abs_m`, so a return is settled without the full tests where its range differs by no
-    // more from those of the two columns before it, both with a return (they are then the two
-    // returns before it in the sequence). That is tested along the ring's columns, contiguous
-    // (a missing return makes the difference NaN: tested in full).
-    // (blocks of `STEADY_BLOCK` columns are tested at once, without a branch)
-    let r = inp.range;
-    let steady = |c: usize, end: usize| {
-        let (r0, r1, r2) = (&r[c..end], &r[c - 1..end - 1], &r[c - 2..end - 2]);
-        r0.iter().zip(r1).zip(r2).fold(true, |a, ((&r0, &r1), &r2)| {
-            let r0 = r0 as f64;
-            a & ((r0 - r1 as f64).abs() <= jump_abs) & ((r0 - r2 as f64).abs() <= jump_abs)
-        })
-    };
-    let mut events: Vec<(usize, Event)> = Vec::new();
-    let mut c0 = 0;
-    while c0 < cols {
-        let end = (c0 + STEADY_BLOCK).min(cols);
-        if c0 < 2 || !steady(c0, end) {
-            for c in c0..end {
-                if r[c].is_finite() && (c < 2 || !steady(c, c + 1)) {
-                    let j = valid.partition_point(|&v| v < c);
-                    if let Some(k) = event_index(j) {
-                        let ev = event(k);
-                        if ev != Event::None {
-                            events.push((k, ev));
-                        }
-                    }
-                }
-            }
-        }
-        c0 = end;
-    }
-    // (a rotated ring's events were met from its column 0, not from its first fall)
-    events.sort_unstable_by_key(|&(k, _)| k);
-    let falls: Vec<usize> = events.iter().filter(|&&(_, ev)| ev == Event::Fall).map(|&(k, _)| k).collect();
+    let events = scan.events(inp.range, cfg);
+    let fall_at: Vec<usize> = events.iter().filter(|&&(_, ev)| ev == Event::Fall).map(|&(k, _)| k).collect();
     // the next index to look at: an accepted span skips the events up to its end
     let mut resume = first_event;
     for &(k, ev) in &events {
@@ -1085,8 +970,8 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                 // objects seen through the pane (nearer than what lies behind them, yet behind the
                 // pane) make falls and rises inside one pane. The longest span that passes is taken.
                 let (mut s, mut end, mut ev) = (s_first, k, ev_first);
-                let next = falls.partition_point(|&f| f <= k);
-                for &f in falls[next..].iter().take(MAX_EXTENSIONS) {
+                let next = fall_at.partition_point(|&f| f <= k);
+                for &f in fall_at[next..].iter().take(MAX_EXTENSIONS) {
                     let mut after_med = None;
                     for (s0, before_med) in starts[..=i].iter_mut() {
                         if let Some(e) = judge.span(*s0, f, before_med, &mut after_med, &mut buf) {
@@ -1124,6 +1009,142 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
         }
     }
     out
+}
+
+/// Range rises from `rp` to `rc` (a span's start D1).
+#[inline(always)]
+fn rises(cfg: &Config, rp: f32, rc: f32) -> bool {
+    let (rp, rc) = (rp as f64, rc as f64);
+    rc - rp > cfg.jump_abs_m + cfg.jump_rel * rp
+}
+
+/// Range falls from `rp` to `rc` (a span's end D2): it rises from `rc` to `rp`.
+#[inline(always)]
+fn falls(cfg: &Config, rp: f32, rc: f32) -> bool {
+    rises(cfg, rc, rp)
+}
+
+/// The sequence of a ring's returns that filter 2 scans: linear (the returns themselves), or for
+/// a closed ring rotated to start at the first return after a fall, with that return repeated at
+/// the end, and `ctx` returns of context on both sides (events are taken only inside). Either way
+/// `seq[k]` is `valid[(rot + k) mod nv]`, and the indices where events are taken
+/// (`first_event ..= last`) hold every return once, but the first of a linear ring.
+struct Scan {
+    /// The columns with a return, in order.
+    valid: Vec<usize>,
+    /// The rotated sequence of a closed ring.
+    rotated: Option<Vec<usize>>,
+    rot: usize,
+    first_event: usize,
+    last: usize,
+}
+
+impl Scan {
+    /// The scan of a ring (ranges `range`); None where it has fewer than 3 returns, or, closed,
+    /// no fall.
+    fn new(range: &[f32], edge: Edge, cfg: &Config) -> Option<Scan> {
+        // (compacted without a branch per column)
+        let mut valid = vec![0usize; range.len()];
+        let mut nv = 0;
+        for (c, r) in range.iter().enumerate() {
+            valid[nv] = c;
+            nv += usize::from(r.is_finite());
+        }
+        valid.truncate(nv);
+        if nv < 3 {
+            return None;
+        }
+        let fall = |p: usize, c: usize| falls(cfg, range[valid[p]], range[valid[c]]);
+        let (rotated, rot, first_event, last) = match edge {
+            Edge::Truncate => (None, 0, 1, nv - 1),
+            Edge::Wrap => {
+                let f = if fall(nv - 1, 0) { 0 } else { (1..nv).find(|&k| fall(k - 1, k))? };
+                // context: `ctx` returns before the rotated ring and after its repeated end
+                let ctx = (3 * cfg.before.max(cfg.after).max(1)).min(nv);
+                let mut v = Vec::with_capacity(nv + 1 + 2 * ctx);
+                v.extend((0..ctx).map(|k| valid[(f + 2 * nv - ctx + k) % nv]));
+                v.extend(&valid[f..]);
+                v.extend(&valid[..f]);
+                v.push(valid[f]);
+                v.extend((1..=ctx).map(|k| valid[(f + k) % nv]));
+                (Some(v), f + nv - ctx, ctx + 1, ctx + nv)
+            }
+        };
+        Some(Scan { valid, rotated, rot, first_event, last })
+    }
+
+    fn seq(&self) -> &[usize] {
+        self.rotated.as_deref().unwrap_or(&self.valid)
+    }
+
+    /// The index of the sequence where the events of return `valid[j]` are taken (None: none).
+    fn event_index(&self, j: usize) -> Option<usize> {
+        let nv = self.valid.len();
+        let k = self.first_event + (j + 2 * nv - self.rot - self.first_event) % nv;
+        (k <= self.last).then_some(k)
+    }
+
+    /// The event at index `k` of the sequence (`k ≥ 1`). A jump may be spread over two returns
+    /// (a beam grazing the pane's edge or the floor at its foot returns a range in between): a
+    /// rise or fall over two steps counts when neither step alone does; the return in between
+    /// then belongs to the span.
+    fn event(&self, range: &[f32], cfg: &Config, k: usize) -> Event {
+        let seq = self.seq();
+        let r = |k: usize| range[seq[k]];
+        let (p, c) = (r(k - 1), r(k));
+        if rises(cfg, p, c) {
+            Event::Rise(k)
+        } else if falls(cfg, p, c) {
+            Event::Fall
+        } else if k < 2 {
+            Event::None
+        } else if rises(cfg, r(k - 2), c) && !rises(cfg, r(k - 2), p) {
+            Event::Rise(k - 1)
+        } else if falls(cfg, r(k - 2), c) && !falls(cfg, r(k - 2), p) {
+            Event::Fall
+        } else {
+            Event::None
+        }
+    }
+
+    /// The events of the sequence, once, in order: (index, event). Every jump exceeds
+    /// `jump_abs_m`, so a return is settled without the full tests where its range differs by no
+    /// more from those of the two columns before it, both with a return (they are then the two
+    /// returns before it in the sequence). That is tested along the ring's columns, contiguous (a
+    /// missing return makes the difference NaN: tested in full), `STEADY_BLOCK` columns at once
+    /// without a branch.
+    fn events(&self, range: &[f32], cfg: &Config) -> Vec<(usize, Event)> {
+        let (r, cols, jump_abs) = (range, range.len(), cfg.jump_abs_m);
+        let steady = |c: usize, end: usize| {
+            let (r0, r1, r2) = (&r[c..end], &r[c - 1..end - 1], &r[c - 2..end - 2]);
+            r0.iter().zip(r1).zip(r2).fold(true, |a, ((&r0, &r1), &r2)| {
+                let r0 = r0 as f64;
+                a & ((r0 - r1 as f64).abs() <= jump_abs) & ((r0 - r2 as f64).abs() <= jump_abs)
+            })
+        };
+        let mut events: Vec<(usize, Event)> = Vec::new();
+        let mut c0 = 0;
+        while c0 < cols {
+            let end = (c0 + STEADY_BLOCK).min(cols);
+            if c0 < 2 || !steady(c0, end) {
+                for c in c0..end {
+                    if r[c].is_finite() && (c < 2 || !steady(c, c + 1)) {
+                        let j = self.valid.partition_point(|&v| v < c);
+                        if let Some(k) = self.event_index(j) {
+                            let ev = self.event(range, cfg, k);
+                            if ev != Event::None {
+                                events.push((k, ev));
+                            }
+                        }
+                    }
+                }
+            }
+            c0 = end;
+        }
+        // (a rotated ring's events were met from its column 0, not from its first fall)
+        events.sort_unstable_by_key(|&(k, _)| k);
+        events
+    }
 }
 
 /// A range jump between consecutive returns of a ring, or over two steps where neither alone is
@@ -2299,6 +2320,74 @@ mod tests {
                 assert_eq!(got.to_bits(), want.to_bits(), "{v:?}");
             }
         }
+    }
+
+    /// The events filter 2 finds along the columns (steady blocks passed over, returns mapped to
+    /// their index of the sequence) are those of testing every index of the sequence in full, on
+    /// linear and closed rings with missing returns (NaN, ±Inf) and range steps of every size;
+    /// and the sequence is the ring's returns, rotated, with every return at one index where
+    /// events are taken (but the first of a linear ring).
+    #[test]
+    fn scan_events_are_those_of_every_index_tested_in_full() {
+        let mut seed = 11u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cfg = Config::default();
+        let mut found = 0;
+        for cols in [3, 5, 17, 40, 200, 1800] {
+            for trial in 0..60 {
+                let missing = [0.0, 0.02, 0.2, 0.6][trial % 4];
+                let mut level = 1.0 + 9.0 * next();
+                let range: Vec<f32> = (0..cols)
+                    .map(|_| {
+                        let u = next();
+                        if u < 0.08 {
+                            // a step: below, near or far above the jump threshold
+                            level = (level + [0.1, 0.21, 0.3, 2.0, -0.25, -3.0][(u * 75.0) as usize % 6])
+                                .max(0.0);
+                        }
+                        let v = next();
+                        if v < missing {
+                            if v < 0.1 * missing {
+                                f32::INFINITY
+                            } else {
+                                f32::NAN
+                            }
+                        } else {
+                            (level + 0.01 * (next() - 0.5)) as f32
+                        }
+                    })
+                    .collect();
+                for edge in [Edge::Truncate, Edge::Wrap] {
+                    let valid: Vec<usize> = (0..cols).filter(|&c| range[c].is_finite()).collect();
+                    let nv = valid.len();
+                    let Some(scan) = Scan::new(&range, edge, &cfg) else {
+                        let fall =
+                            (0..nv).any(|j| falls(&cfg, range[valid[(j + nv - 1) % nv]], range[valid[j]]));
+                        assert!(nv < 3 || (edge == Edge::Wrap && !fall), "{cols} {trial} {edge:?}");
+                        continue;
+                    };
+                    assert_eq!(scan.valid, valid);
+                    let seq = scan.seq();
+                    for (k, &c) in seq.iter().enumerate() {
+                        assert_eq!(c, valid[(scan.rot + k) % nv], "{cols} {trial} {edge:?} k={k}");
+                    }
+                    let mut inside: Vec<usize> = seq[scan.first_event..=scan.last].to_vec();
+                    inside.sort_unstable();
+                    let skip = usize::from(edge == Edge::Truncate);
+                    assert_eq!(inside, valid[skip..], "{cols} {trial} {edge:?}");
+                    let want: Vec<(usize, Event)> = (scan.first_event..=scan.last)
+                        .map(|k| (k, scan.event(&range, &cfg, k)))
+                        .filter(|&(_, ev)| ev != Event::None)
+                        .collect();
+                    assert_eq!(scan.events(&range, &cfg), want, "{cols} {trial} {edge:?}");
+                    found += want.len();
+                }
+            }
+        }
+        assert!(found > 5000, "{found} events");
     }
 
     #[test]
