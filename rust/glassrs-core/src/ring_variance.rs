@@ -333,7 +333,7 @@ fn has_intensity(frame: &Frame) -> bool {
 }
 
 /// Working arrays of [`detect`] (`rings × columns` each, only the first frame's worth used),
-/// kept per thread between frames: about 0.25 MB a VLP-16 frame, which fresh allocations would
+/// kept per thread between frames: about 0.15 MB a VLP-16 frame, which fresh allocations would
 /// page-fault in again on every frame.
 #[derive(Default)]
 struct Work {
