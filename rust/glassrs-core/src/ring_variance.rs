@@ -426,15 +426,12 @@ struct RingGroup<'a> {
     horiz: &'a mut [bool],
 }
 
-/// `src` written into `dst` (as long); the values written.
-fn copy_into<'a, T: Copy>(dst: &'a mut [MaybeUninit<T>], src: &[T]) -> &'a mut [T] {
+/// `src` written into `dst` (as long).
+fn copy_into<T: Copy>(dst: &mut [MaybeUninit<T>], src: &[T]) {
     assert_eq!(dst.len(), src.len());
     // SAFETY: `dst` and `src` hold as many values and do not overlap (`dst` is exclusive);
-    // every value of `dst` is then written (`MaybeUninit<T>` has the layout of T).
-    unsafe {
-        std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast::<T>(), src.len());
-        &mut *(dst as *mut [MaybeUninit<T>] as *mut [T])
-    }
+    // `MaybeUninit<T>` has the layout of T.
+    unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), dst.as_mut_ptr().cast::<T>(), src.len()) };
 }
 
 /// `dst` filled with `v`; the values written.
