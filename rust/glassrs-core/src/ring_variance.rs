@@ -548,13 +548,28 @@ fn detect_with(
     let confirm = || confirm_and_move(frame, cfg, rho, horiz, per_ring, labels, glass_prob, spans);
     let mut copy = || copy_frame(frame, [out_range, raw_range, x, y, z], reconstructed);
     let (moves, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
-    // (the four values of a return are read before any is written: the arrays lie at the same
-    // offset from a 4 KiB boundary, and a read behind a write to such an address waits for it)
-    for (i, scale) in moves {
-        let v = [det.range[i], det.x[i], det.y[i], det.z[i]].map(|v| v * scale);
-        [det.range[i], det.x[i], det.y[i], det.z[i]] = v;
-        det.reconstructed[i] = 1;
-    }
+    // (per group of rings, in parallel, each group taking its moves from the whole list; the four
+    // values of a return are read before any is written: the arrays lie at the same offset from a
+    // 4 KiB boundary, and a read behind a write to such an address waits for it)
+    let gl = RING_GROUP * cols;
+    let d = &mut det;
+    d.range
+        .par_chunks_mut(gl)
+        .zip(d.x.par_chunks_mut(gl))
+        .zip(d.y.par_chunks_mut(gl))
+        .zip(d.z.par_chunks_mut(gl))
+        .zip(d.reconstructed.par_chunks_mut(gl))
+        .enumerate()
+        .with_min_len(min_len)
+        .for_each(|(g, ((((range, x), y), z), rec))| {
+            let mine = g * gl..g * gl + rec.len();
+            for &(i, scale) in moves.iter().filter(|&&(i, _)| mine.contains(&i)) {
+                let j = i - mine.start;
+                let v = [range[j], x[j], y[j], z[j]].map(|v| v * scale);
+                [range[j], x[j], y[j], z[j]] = v;
+                rec[j] = 1;
+            }
+        });
     Ok(det)
 }
 
