@@ -1170,7 +1170,7 @@ enum Event {
     None,
 }
 
-/// Columns of a ring tested at once for a range step (see `ring_filter`).
+/// Columns of a ring tested at once for a range step (see [`Scan::events`]).
 const STEADY_BLOCK: usize = 16;
 
 /// Later falls tried as the end of an accepted span.
@@ -1617,8 +1617,8 @@ fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<boo
 /// it. The returns between a span end and the first wall return of its side are the reveal's.
 fn pane_cue(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -> Option<PaneCue> {
     let jump = |a: usize, b: usize| {
-        let (ra, rb) = (inp.range[a] as f64, inp.range[b] as f64);
-        (ra - rb).abs() > cfg.jump_abs_m + cfg.jump_rel * ra.min(rb)
+        let (ra, rb) = (inp.range[a], inp.range[b]);
+        rises(cfg, ra, rb) || falls(cfg, ra, rb)
     };
     let side = |ks: &mut dyn Iterator<Item = usize>| -> Vec<usize> {
         let mut v: Vec<usize> = Vec::with_capacity(WALL_RETURNS);
