@@ -764,9 +764,15 @@ struct RingIn<'a> {
 /// sensor. With AVX2 where the CPU has it (the same operations: the same values).
 fn ring_prologue(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2.
-        return unsafe { ring_prologue_avx2(c, r0, a) };
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the CPU has AVX-512 F and BW.
+            return unsafe { ring_prologue_avx512(c, r0, a) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { ring_prologue_avx2(c, r0, a) };
+        }
     }
     ring_prologue_body(c, r0, a)
 }
@@ -776,6 +782,12 @@ struct Prologue<'a> {
     frame: &'a Frame,
     win: &'a Window,
     inv_thr: f64,
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
+fn ring_prologue_avx512(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
+    ring_prologue_body(c, r0, a)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -837,12 +849,14 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
         }
     }
     // the heights of those below the sensor (the frame's floor is their median)
-    Ok(a.horiz
-        .iter()
-        .zip(&frame.z[o..o + m])
-        .filter(|&(&hr, &zi)| hr && zi < 0.0)
-        .map(|(_, &zi)| zi)
-        .collect())
+    // (64 returns tested at once without a branch, those of a block with one picked out)
+    let mut below = Vec::new();
+    for (h, z) in a.horiz.chunks(64).zip(frame.z[o..o + m].chunks(64)) {
+        if h.iter().zip(z).fold(false, |a, (&h, &z)| a | (h & (z < 0.0))) {
+            below.extend(h.iter().zip(z).filter(|&(&h, &z)| h & (z < 0.0)).map(|(_, &z)| z));
+        }
+    }
+    Ok(below)
 }
 
 /// Horizontal distance of each return, m.
@@ -1055,14 +1069,8 @@ impl Scan {
     /// The scan of a ring (ranges `range`); None where it has fewer than 3 returns, or, closed,
     /// no fall.
     fn new(range: &[f32], edge: Edge, cfg: &Config) -> Option<Scan> {
-        // (compacted without a branch per column)
-        let mut valid = vec![0usize; range.len()];
-        let mut nv = 0;
-        for (c, r) in range.iter().enumerate() {
-            valid[nv] = c;
-            nv += usize::from(r.is_finite());
-        }
-        valid.truncate(nv);
+        let valid = finite_columns(range);
+        let nv = valid.len();
         if nv < 3 {
             return None;
         }
@@ -1124,24 +1132,32 @@ impl Scan {
     /// more from those of the two columns before it, both with a return (they are then the two
     /// returns before it in the sequence). That is tested along the ring's columns, contiguous (a
     /// missing return makes the difference NaN: tested in full), `STEADY_BLOCK` columns at once
-    /// without a branch.
+    /// without a branch. The differences are taken in float32 and held against a bound a
+    /// millionth below `jump_abs_m`: a float32 difference within it is one in float64 too (its
+    /// rounding is below 1e-7 relative), so a return settled here is one of the full tests.
     fn events(&self, range: &[f32], cfg: &Config) -> Vec<(usize, Event)> {
-        let (r, cols, jump_abs) = (range, range.len(), cfg.jump_abs_m);
+        let (r, cols) = (range, range.len());
+        let bound = (cfg.jump_abs_m * (1.0 - 1e-6)) as f32;
         let steady = |c: usize, end: usize| {
             let (r0, r1, r2) = (&r[c..end], &r[c - 1..end - 1], &r[c - 2..end - 2]);
             r0.iter().zip(r1).zip(r2).fold(true, |a, ((&r0, &r1), &r2)| {
-                let r0 = r0 as f64;
-                a & ((r0 - r1 as f64).abs() <= jump_abs) & ((r0 - r2 as f64).abs() <= jump_abs)
+                a & ((r0 - r1).abs() <= bound) & ((r0 - r2).abs() <= bound)
             })
         };
         let mut events: Vec<(usize, Event)> = Vec::new();
-        let mut c0 = 0;
+        // (`j`: the returns in the columns before `c0`, the index in `valid` of the next one)
+        let (mut c0, mut j) = (0, 0);
         while c0 < cols {
             let end = (c0 + STEADY_BLOCK).min(cols);
-            if c0 < 2 || !steady(c0, end) {
+            if c0 >= 2 && steady(c0, end) {
+                // (a steady column has a return)
+                j += end - c0;
+            } else {
                 for c in c0..end {
-                    if r[c].is_finite() && (c < 2 || !steady(c, c + 1)) {
-                        let j = self.valid.partition_point(|&v| v < c);
+                    if !r[c].is_finite() {
+                        continue;
+                    }
+                    if c < 2 || !steady(c, c + 1) {
                         if let Some(k) = self.event_index(j) {
                             let ev = self.event(range, cfg, k);
                             if ev != Event::None {
@@ -1149,6 +1165,7 @@ impl Scan {
                             }
                         }
                     }
+                    j += 1;
                 }
             }
             c0 = end;
@@ -1157,6 +1174,65 @@ impl Scan {
         events.sort_unstable_by_key(|&(k, _)| k);
         events
     }
+}
+
+/// The columns of a ring with a return (finite range), in order.
+fn finite_columns(range: &[f32]) -> Vec<usize> {
+    let mut valid = Vec::with_capacity(range.len() + 16);
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F; `valid` has room for `range.len() + 16` values.
+        done = unsafe { finite_columns_avx512(range, &mut valid) };
+    }
+    // (compacted without a branch per column)
+    let spare = valid.spare_capacity_mut();
+    let mut nv = 0;
+    for (c, r) in range.iter().enumerate().skip(done) {
+        spare[nv].write(c);
+        nv += usize::from(r.is_finite());
+    }
+    // SAFETY: the first `nv` spare values were written.
+    unsafe { valid.set_len(valid.len() + nv) };
+    valid
+}
+
+/// [`finite_columns`] of the first whole blocks of 16 columns, pushed onto `valid` (empty, with
+/// room for `range.len() + 16` values) by compressing each block's column indices under its mask
+/// of finite ranges. Returns the columns done.
+///
+/// # Safety
+/// The CPU has AVX-512F; `valid` is empty with capacity ≥ `range.len() + 16`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn finite_columns_avx512(range: &[f32], valid: &mut Vec<usize>) -> usize {
+    use std::arch::x86_64::*;
+    let n16 = range.len() / 16 * 16;
+    let (abs, inf) = (_mm512_set1_epi32(i32::MAX), _mm512_set1_ps(f32::INFINITY));
+    let mut lo = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
+    let (step8, step16) = (_mm512_set1_epi64(8), _mm512_set1_epi64(16));
+    let out = valid.as_mut_ptr();
+    let mut nv = 0usize;
+    for c in (0..n16).step_by(16) {
+        // SAFETY: `c + 16 <= range.len()`.
+        let r = unsafe { _mm512_loadu_ps(range.as_ptr().add(c)) };
+        let a = _mm512_castsi512_ps(_mm512_and_si512(_mm512_castps_si512(r), abs));
+        let m = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(a, inf);
+        let (m0, m1) = ((m & 0xff) as __mmask8, (m >> 8) as __mmask8);
+        // SAFETY: at most `c` values were written before, so 8 more stay within the capacity;
+        // usize is 64 bits on x86_64.
+        unsafe {
+            _mm512_storeu_si512(out.add(nv).cast(), _mm512_maskz_compress_epi64(m0, lo));
+            nv += m0.count_ones() as usize;
+            let hi = _mm512_add_epi64(lo, step8);
+            _mm512_storeu_si512(out.add(nv).cast(), _mm512_maskz_compress_epi64(m1, hi));
+            nv += m1.count_ones() as usize;
+        }
+        lo = _mm512_add_epi64(lo, step16);
+    }
+    // SAFETY: the first `nv` values were written.
+    unsafe { valid.set_len(nv) };
+    n16
 }
 
 /// A range jump between consecutive returns of a ring, or over two steps where neither alone is
