@@ -193,7 +193,8 @@ impl Frame {
                 self.elevation_deg.len(),
             ));
         }
-        if let Some(c) = self.azimuth_deg.iter().position(|a| !a.is_finite()) {
+        if !all_finite(&self.azimuth_deg) {
+            let c = self.azimuth_deg.iter().position(|a| !a.is_finite()).unwrap_or(0);
             return Err(Error::input(&format!("azimuth_deg[{c}]"), "a finite angle", self.azimuth_deg[c]));
         }
         for (r, w) in self.elevation_deg.windows(2).enumerate() {
@@ -208,10 +209,8 @@ impl Frame {
         if self.rings == 1 && !self.elevation_deg[0].is_finite() {
             return Err(Error::input("elevation_deg[0]", "a finite angle", self.elevation_deg[0]));
         }
-        // (whole chunks tested without a branch per value, the first negative one found after)
-        let negative = |ch: &[f32]| ch.iter().fold(false, |a, &r| a | (r < 0.0));
-        if let Some(i) =
-            self.range.chunks(64).any(negative).then(|| self.range.iter().position(|&r| r < 0.0)).flatten()
+        // (tested without a branch per value, the first negative one found after)
+        if let Some(i) = any_negative(&self.range).then(|| self.range.iter().position(|&r| r < 0.0)).flatten()
         {
             return Err(Error::input(
                 &format!("range (flat index {i})"),
@@ -221,6 +220,33 @@ impl Frame {
         }
         Ok(())
     }
+}
+
+/// Whether a value is below 0 (NaN is not), with AVX-512 where the CPU has it.
+fn any_negative(v: &[f32]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe { any_negative_avx512(v) };
+    }
+    any_negative_body(v)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn any_negative_avx512(v: &[f32]) -> bool {
+    any_negative_body(v)
+}
+
+/// (whole chunks without a branch per value: the loop vectorises)
+#[inline(always)]
+fn any_negative_body(v: &[f32]) -> bool {
+    v.chunks(256).any(|ch| ch.iter().fold(false, |a, &r| a | (r < 0.0)))
+}
+
+/// Whether every value is finite (without a branch per value).
+fn all_finite(v: &[f32]) -> bool {
+    v.iter().fold(true, |a, r| a & r.is_finite())
 }
 
 #[cfg(test)]

@@ -267,23 +267,60 @@ pub fn is_full_rotation(frame: &Frame) -> bool {
     if frame.partial || az.len() < 8 {
         return false;
     }
-    let mut total = 0.0f64;
-    let mut steps: Vec<f64> = Vec::with_capacity(az.len());
-    for w in az.windows(2) {
-        // `rem_euclid(360)`, whose remainder is the difference itself below 360° (the usual case,
-        // without the remainder's division)
-        let d = w[1] as f64 - w[0] as f64;
-        let r = if d.abs() < 360.0 { d } else { d % 360.0 };
-        let mut d = if r < 0.0 { r + 360.0 } else { r };
-        if d > 180.0 {
-            d -= 360.0;
-        }
-        total += d;
-        steps.push(d.abs());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F.
+        return unsafe { sweeps_full_turn_avx512(az) };
     }
-    let mid = steps.len() / 2;
-    let step = *steps.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-    total.abs() + step >= 360.0 - 1.5 * step
+    sweeps_full_turn(az)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+fn sweeps_full_turn_avx512(az: &[f32]) -> bool {
+    sweeps_full_turn(az)
+}
+
+/// [`is_full_rotation`]'s test of the azimuths (at least 2). The sweep: the sum of the column
+/// steps, each wrapped into (−180°, 180°]; the step: their median magnitude. The test `|sweep| +
+/// step ≥ 360° − 1.5 step` grows with the step, so the median passes it when no more than half
+/// the steps fail it: they are counted, not sorted.
+#[inline(always)]
+fn sweeps_full_turn(az: &[f32]) -> bool {
+    let (a0, a1, m) = (&az[..az.len() - 1], &az[1..], az.len() - 1);
+    // (azimuths within [0°, 360°), the usual case, step by less than 360°: their steps are
+    // wrapped without the remainder's division, 8 at a time without a branch)
+    let usual = az.iter().fold(true, |a, &v| a & (0.0..360.0).contains(&v));
+    let sweep = if usual {
+        let mut lanes = [0f64; 8];
+        for (c0, c1) in a0.chunks_exact(8).zip(a1.chunks_exact(8)) {
+            for l in 0..8 {
+                lanes[l] += az_step(c0[l], c1[l], true);
+            }
+        }
+        let tail = m / 8 * 8;
+        lanes.iter().sum::<f64>() + (tail..m).map(|k| az_step(a0[k], a1[k], true)).sum::<f64>()
+    } else {
+        (0..m).map(|k| az_step(a0[k], a1[k], false)).sum::<f64>()
+    };
+    // (the azimuths are finite, and so are the steps and the sweep)
+    let fails = |d: f64| usize::from(sweep.abs() + d.abs() < 360.0 - 1.5 * d.abs());
+    let fails: usize = a0.iter().zip(a1).map(|(&p, &c)| fails(az_step(p, c, usual))).sum();
+    fails <= m / 2
+}
+
+/// The step from azimuth `a0` to `a1`, wrapped into (−180°, 180°] (`near`: they differ by less
+/// than 360°).
+#[inline(always)]
+fn az_step(a0: f32, a1: f32, near: bool) -> f64 {
+    let d = a1 as f64 - a0 as f64;
+    let r = if near || d.abs() < 360.0 { d } else { d % 360.0 };
+    let d = if r < 0.0 { r + 360.0 } else { r };
+    if d > 180.0 {
+        d - 360.0
+    } else {
+        d
+    }
 }
 
 fn resolve_edge(frame: &Frame, mode: EdgeMode) -> Edge {
@@ -2377,6 +2414,79 @@ mod tests {
 
     /// `mid_value` gives the element a full `total_cmp` sort puts at `len / 2`, on both of its
     /// paths: 1 to 20 values, with duplicates, zeros of both signs, negatives, infinities, NaN.
+    /// The definition of a full rotation, step by step: the steps wrapped with `rem_euclid`, their
+    /// sum, their median magnitude by sorting.
+    fn full_rotation_by_definition(az: &[f32], partial: bool) -> bool {
+        if partial || az.len() < 8 {
+            return false;
+        }
+        let steps: Vec<f64> = az
+            .windows(2)
+            .map(|w| {
+                let d = (w[1] as f64 - w[0] as f64).rem_euclid(360.0);
+                if d > 180.0 {
+                    d - 360.0
+                } else {
+                    d
+                }
+            })
+            .collect();
+        let sweep: f64 = steps.iter().sum();
+        let mut mags: Vec<f64> = steps.iter().map(|d| d.abs()).collect();
+        mags.sort_by(|a, b| a.total_cmp(b));
+        let step = mags[mags.len() / 2];
+        sweep.abs() + step >= 360.0 - 1.5 * step
+    }
+
+    #[test]
+    fn full_rotation_is_its_definition() {
+        let mut seed = 7u64;
+        let mut u = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut full, mut not) = (0, 0);
+        for case in 0..600 {
+            let cols = 8 + (u() * 1800.0) as usize;
+            // a sweep of 300–420° (either direction), from any start, jittered; some azimuths
+            // written outside [0°, 360°) or with a step of a whole turn added
+            let sweep = (300.0 + 120.0 * u()) * if case % 5 == 0 { -1.0 } else { 1.0 };
+            let (start, wide) = (360.0 * u(), case % 3 == 0);
+            let az: Vec<f32> = (0..cols)
+                .map(|c| {
+                    let a = start + sweep * c as f64 / cols as f64 + 0.02 * (u() - 0.5);
+                    let a =
+                        if wide && u() < 0.1 { a + 720.0 * (u() - 0.5).round() } else { a.rem_euclid(360.0) };
+                    a as f32
+                })
+                .collect();
+            let mut frame = Frame::new(1, cols, 1).unwrap();
+            frame.azimuth_deg = az.clone();
+            frame.partial = case % 17 == 0;
+            let want = full_rotation_by_definition(&az, frame.partial);
+            assert_eq!(is_full_rotation(&frame), want, "case {case}: {cols} columns, sweep {sweep:.1}°");
+            if want {
+                full += 1;
+            } else {
+                not += 1;
+            }
+        }
+        // (both outcomes are tested)
+        assert!(full > 100 && not > 100, "{full} full, {not} not");
+        // the median at the edge of the steps that fail: 8 steps, 4 (full) or 5 (not) of 10°,
+        // the others of 60°
+        for (small, want) in [(4, true), (5, false)] {
+            let mut az = vec![0f32];
+            for k in 0..8 {
+                az.push(az[k] + if k < small { 10.0 } else { 60.0 });
+            }
+            let mut frame = Frame::new(1, 9, 1).unwrap();
+            frame.azimuth_deg = az.iter().map(|a| a.rem_euclid(360.0)).collect();
+            assert_eq!(full_rotation_by_definition(&frame.azimuth_deg, false), want);
+            assert_eq!(is_full_rotation(&frame), want, "{small} steps of 10°");
+        }
+    }
+
     #[test]
     fn mid_value_is_the_middle_of_the_sorted_values() {
         let mut seed = 5u64;
