@@ -1050,7 +1050,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                     |s: usize, e: usize| 2 * seq[s..e].iter().filter(|&&c| inp.horiz[c]).count() > e - s;
                 let extended = end > k || s < s_first;
                 let kind = SpanKind { on_floor: on_floor(s, end), by_intensity: ev.1, extended };
-                let mut sp = apply_span(&inp, cfg, seq, s, end, ev.0, kind, &is_cand, f1);
+                let mut sp = apply_span(&inp, cfg, seq, s, end, ev.0, kind, is_cand, f1);
                 if use_int {
                     sp.cue = pane_cue(&inp, cfg, seq, s, end);
                 }
@@ -1060,7 +1060,7 @@ fn ring_filter(inp: RingIn<'_>, cfg: &Config, edge: Edge, use_int: bool) -> Ring
                         by_intensity: ev_first.1,
                         extended: false,
                     };
-                    let mut first = apply_span(&inp, cfg, seq, s_first, k, ev_first.0, kind, &is_cand, f1);
+                    let mut first = apply_span(&inp, cfg, seq, s_first, k, ev_first.0, kind, is_cand, f1);
                     if use_int {
                         first.cue = pane_cue(&inp, cfg, seq, s_first, k);
                     }
@@ -1531,7 +1531,7 @@ fn apply_span(
     e: usize,
     q: f64,
     kind: SpanKind,
-    is_cand: &dyn Fn(usize) -> bool,
+    is_cand: impl Fn(usize) -> bool,
     f1: impl Fn(usize) -> f64,
 ) -> SpanPoints {
     let (c1, c2) = (seq[s - 1], seq[e]);
