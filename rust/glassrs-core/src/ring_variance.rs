@@ -1672,7 +1672,8 @@ fn fit_line<'a>(pts: impl Iterator<Item = &'a (f64, f64)> + Clone) -> Option<Lin
     if nf < 2.0 {
         return None;
     }
-    let (mx, my) = pts.clone().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf));
+    let (sx, sy) = pts.clone().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+    let (mx, my) = (sx / nf, sy / nf);
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in pts.clone() {
         let (dx, dy) = (p.0 - mx, p.1 - my);
@@ -1756,7 +1757,8 @@ fn pane_cue(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], s: usize, e: usize) -
     let outer = |v: &[(f64, f64)]| {
         let h = &v[v.len() / 2..];
         let nf = h.len() as f64;
-        h.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / nf, a.1 + p.1 / nf))
+        let (sx, sy) = h.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+        (sx / nf, sy / nf)
     };
     let (o0, o1) = (outer(&pts[..split]), outer(&pts[split..]));
     let len = (o1.0 - o0.0).hypot(o1.1 - o0.1);
