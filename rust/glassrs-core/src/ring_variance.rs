@@ -246,8 +246,8 @@ pub struct Detection {
     pub x: Vec<f32>,
     pub y: Vec<f32>,
     pub z: Vec<f32>,
-    /// 1 where the range was corrected onto the pane.
-    pub reconstructed: Vec<u8>,
+    /// Whether the range was corrected onto the pane.
+    pub reconstructed: Vec<bool>,
     /// Rolling σ of range, m (NaN where the window has too few returns): the float32 root of the
     /// float64 variance rounded to float32, as [`stats::rolling`] gives it; filters 1 and 2 read
     /// these values.
@@ -604,7 +604,7 @@ fn detect_with(
                 let j = i - mine.start;
                 let v = [range[j], x[j], y[j], z[j]].map(|v| v * scale);
                 [range[j], x[j], y[j], z[j]] = v;
-                rec[j] = 1;
+                rec[j] = true;
             }
         });
     Ok(det)
@@ -717,8 +717,8 @@ fn confirm_and_move(
 }
 
 /// The outputs' copies of the frame's range (twice: corrected and raw) and coordinates, and the
-/// reconstructed flags (all 0).
-fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec<u8>) {
+/// reconstructed flags (all false).
+fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec<bool>) {
     let n = frame.rings * frame.columns;
     let sources = [&frame.range, &frame.range, &frame.x, &frame.y, &frame.z];
     for (dst, src) in copies.into_iter().zip(sources) {
@@ -726,7 +726,7 @@ fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec
         // SAFETY: the vector has capacity for `n` values (`unwritten`), all just written.
         unsafe { dst.set_len(n) };
     }
-    filled(unwritten(reconstructed, n), 0);
+    filled(unwritten(reconstructed, n), false);
     // SAFETY: as above.
     unsafe { reconstructed.set_len(n) };
 }
@@ -2130,7 +2130,7 @@ mod tests {
                 let a = (f.azimuth_deg[c] as f64).to_radians();
                 let truth = 3.0 / a.cos();
                 assert!((d.range[c] as f64 - truth).abs() < 0.01, "{} vs {truth}", d.range[c]);
-                assert!(d.glass_prob[c] > 0.5 && d.reconstructed[c] == 1);
+                assert!(d.glass_prob[c] > 0.5 && d.reconstructed[c]);
             } else {
                 assert!(d.glass_prob[c] < 0.5 && d.range[c] == d.raw_range[c]);
             }

@@ -156,8 +156,7 @@ fn detection_to_dict(py: Python<'_>, d: Detection) -> PyResult<Bound<'_, PyDict>
     out.set_item("x", grid(py, d.x, r, c)?)?;
     out.set_item("y", grid(py, d.y, r, c)?)?;
     out.set_item("z", grid(py, d.z, r, c)?)?;
-    let rec: Vec<bool> = d.reconstructed.iter().map(|&v| v != 0).collect();
-    out.set_item("reconstructed", grid(py, rec, r, c)?)?;
+    out.set_item("reconstructed", grid(py, d.reconstructed, r, c)?)?;
     out.set_item("sigma_m", grid(py, d.sigma, r, c)?)?;
     let spans = PyDict::new(py);
     let col = |f: &dyn Fn(&ring_variance::Span) -> i64| -> Vec<i64> { d.spans.iter().map(f).collect() };
