@@ -916,10 +916,25 @@ fn flat_above(frame: &Frame, r: usize, rho: &[f32], rho_up: &[f32], up: &mut [bo
     let (ri, rj) = (&frame.range[o..o + cols], &frame.range[a..a + cols]);
     let (zi, zj) = (&frame.z[o..o + cols], &frame.z[a..a + cols]);
     let (pi, pj, up) = (&rho[..cols], &rho_up[..cols], &mut up[..cols]);
+    // (in float32, where |Δz| and ½|Δρ| differ by more than 1e-5 of the larger: their roundings,
+    // below 1.2e-7 each, keep the order of the exact values, which float64 keeps too; the others
+    // are tested again in float64)
+    let unsure = |c: usize, dz: f32, h: f32| {
+        ri[c].is_finite() & rj[c].is_finite() & ((dz - h).abs() <= 1e-5 * dz.max(h))
+    };
+    let mut any_unsure = false;
     for c in 0..cols {
-        let dz = (zj[c] as f64 - zi[c] as f64).abs();
-        up[c] =
-            ri[c].is_finite() & rj[c].is_finite() & (dz < 0.5 * (f64::from(pj[c]) - f64::from(pi[c])).abs());
+        let (dz, h) = ((zj[c] - zi[c]).abs(), 0.5 * (pj[c] - pi[c]).abs());
+        up[c] = ri[c].is_finite() & rj[c].is_finite() & (dz < h);
+        any_unsure |= unsure(c, dz, h);
+    }
+    if any_unsure {
+        for c in 0..cols {
+            if unsure(c, (zj[c] - zi[c]).abs(), 0.5 * (pj[c] - pi[c]).abs()) {
+                let dz = (zj[c] as f64 - zi[c] as f64).abs();
+                up[c] = dz < 0.5 * (f64::from(pj[c]) - f64::from(pi[c])).abs();
+            }
+        }
     }
 }
 
@@ -2416,6 +2431,47 @@ mod tests {
 
     /// `mid_value` gives the element a full `total_cmp` sort puts at `len / 2`, on both of its
     /// paths: 1 to 20 values, with duplicates, zeros of both signs, negatives, infinities, NaN.
+    #[test]
+    fn flat_surface_test_is_that_of_float64() {
+        let mut seed = 11u64;
+        let mut u = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cols = 4000;
+        let mut frame = Frame::new(2, cols, 1).unwrap();
+        let (mut rho, mut rho_up) = (vec![0f32; cols], vec![0f32; cols]);
+        for c in 0..cols {
+            let (p, dz) = ((0.5 + 20.0 * u()) as f32, (2.0 * u() - 1.0) as f32);
+            let zi = (3.0 * u() - 1.5) as f32;
+            frame.z[c] = zi;
+            frame.range[c] = if c % 97 == 0 { f32::NAN } else { 1.0 };
+            frame.range[cols + c] = 1.0;
+            rho[c] = p;
+            // ½|Δρ| against |Δz|: far apart, within a few float32 ulps, or equal
+            let h = match c % 4 {
+                0 => dz.abs() * (0.2 + 1.6 * u() as f32),
+                1 => f32::from_bits(dz.abs().to_bits().wrapping_add((u() * 9.0) as u32).wrapping_sub(4)),
+                2 => dz.abs(),
+                _ => dz.abs() * (1.0 + 1e-5 * (2.0 * u() as f32 - 1.0)),
+            };
+            rho_up[c] = p + 2.0 * h * if u() < 0.5 { 1.0 } else { -1.0 };
+            frame.z[cols + c] = zi + dz;
+        }
+        let mut up = vec![false; cols];
+        flat_above(&frame, 0, &rho, &rho_up, &mut up);
+        let (mut flat, mut ties) = (0, 0);
+        for c in 0..cols {
+            let dz = (frame.z[cols + c] as f64 - frame.z[c] as f64).abs();
+            let h = 0.5 * (rho_up[c] as f64 - rho[c] as f64).abs();
+            let want = frame.range[c].is_finite() && dz < h;
+            assert_eq!(up[c], want, "column {c}: |dz| {dz:e}, h {h:e}");
+            flat += usize::from(want);
+            ties += usize::from(frame.range[c].is_finite() && (dz - h).abs() <= 1e-6 * h);
+        }
+        assert!(flat > 1000 && ties > 1000, "{flat} flat, {ties} near ties");
+    }
+
     /// The definition of a full rotation, step by step: the steps wrapped with `rem_euclid`, their
     /// sum, their median magnitude by sorting.
     fn full_rotation_by_definition(az: &[f32], partial: bool) -> bool {
