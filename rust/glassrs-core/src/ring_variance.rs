@@ -1712,19 +1712,23 @@ fn line_dist(l: &Line, p: (f64, f64)) -> f64 {
 /// within 3 robust σ (at least 1 cm) of the line refitted (until they stay the same). Returns the line and which points are on it.
 fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<bool>)> {
     let mut inl = vec![true; pts.len()];
-    let mut res: Vec<f64> = Vec::with_capacity(pts.len());
+    // (the distances' bit patterns: for values without a sign bit they order as the values do,
+    // and an integer comparison is cheaper than `total_cmp`)
+    let mut res: Vec<u64> = Vec::with_capacity(pts.len());
     let mut line = match start {
         Some(l) => l,
         None => fit_line(pts.iter())?,
     };
     for it in 0..3 {
         res.clear();
-        res.extend(pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| line_dist(&line, *p).abs()));
+        res.extend(
+            pts.iter().zip(&inl).filter(|(_, &k)| k).map(|(p, _)| line_dist(&line, *p).abs().to_bits()),
+        );
         if res.is_empty() {
             return None;
         }
         let mid = res.len() / 2;
-        let mad = *res.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+        let mad = f64::from_bits(*res.select_nth_unstable(mid).1);
         let thr = (3.0 * 1.4826 * mad).max(0.01);
         let mut changed = false;
         for (p, k) in pts.iter().zip(inl.iter_mut()) {
