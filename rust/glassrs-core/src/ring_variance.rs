@@ -2433,15 +2433,19 @@ mod tests {
         }
     }
 
-    /// `mid_value` gives the element a full `total_cmp` sort puts at `len / 2`, on both of its
-    /// paths: 1 to 20 values, with duplicates, zeros of both signs, negatives, infinities, NaN.
-    #[test]
-    fn flat_surface_test_is_that_of_float64() {
-        let mut seed = 11u64;
-        let mut u = move || {
+    /// Uniform values in [0, 1) from a seed (a 64-bit LCG).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    /// The surface test gives that of float64 where |Δz| and ½|Δρ| are far apart, within a few
+    /// float32 ulps, equal, or within 1e-5 of each other.
+    #[test]
+    fn flat_surface_test_is_that_of_float64() {
+        let mut u = uniform(11);
         let cols = 4000;
         let mut frame = Frame::new(2, cols, 1).unwrap();
         let (mut rho, mut rho_up) = (vec![0f32; cols], vec![0f32; cols]);
@@ -2502,11 +2506,7 @@ mod tests {
 
     #[test]
     fn full_rotation_is_its_definition() {
-        let mut seed = 7u64;
-        let mut u = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut u = uniform(7);
         let (mut full, mut not) = (0, 0);
         for case in 0..600 {
             let cols = 8 + (u() * 1800.0) as usize;
@@ -2549,6 +2549,8 @@ mod tests {
         }
     }
 
+    /// `mid_value` gives the element a full `total_cmp` sort puts at `len / 2`, on both of its
+    /// paths: 1 to 20 values, with duplicates, zeros of both signs, negatives, infinities, NaN.
     #[test]
     fn mid_value_is_the_middle_of_the_sorted_values() {
         let mut seed = 5u64;
@@ -2589,11 +2591,7 @@ mod tests {
     /// events are taken (but the first of a linear ring).
     #[test]
     fn scan_events_are_those_of_every_index_tested_in_full() {
-        let mut seed = 11u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(11);
         let cfg = Config::default();
         let mut found = 0;
         for cols in [3, 5, 17, 40, 200, 1800] {
