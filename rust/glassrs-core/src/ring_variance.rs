@@ -798,7 +798,7 @@ struct RingIn<'a> {
 /// The group of rings from `r0` on: σ (filter 1), default labels (every
 /// return opaque with p = f/2, no return NONE with 0), ρ, and whether each return lies on a
 /// horizontal surface by its neighbours in the column; returns the heights of those below the
-/// sensor. With AVX2 where the CPU has it (the same operations: the same values).
+/// sensor. With AVX-512 or AVX2 where the CPU has them (the same operations: the same values).
 fn ring_prologue(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
     #[cfg(target_arch = "x86_64")]
     {
