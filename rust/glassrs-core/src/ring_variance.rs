@@ -378,17 +378,20 @@ struct Work {
     rho: Vec<f32>,
     /// Whether the return lies on a near-horizontal surface.
     horiz: Vec<bool>,
+    /// The corrected/raw range ratio of a through-glass return, NaN for a return not moved.
+    scale: Vec<f32>,
 }
 
 impl Work {
-    /// The two arrays, `n` values each (contents left from an earlier frame: every value is
+    /// The three arrays, `n` values each (contents left from an earlier frame: every value is
     /// written before it is read).
-    fn arrays(&mut self, n: usize) -> (&mut [f32], &mut [bool]) {
+    fn arrays(&mut self, n: usize) -> (&mut [f32], &mut [bool], &mut [f32]) {
         if self.rho.len() < n {
             self.rho.resize(n, 0.0);
             self.horiz.resize(n, false);
+            self.scale.resize(n, f32::NAN);
         }
-        (&mut self.rho[..n], &mut self.horiz[..n])
+        (&mut self.rho[..n], &mut self.horiz[..n], &mut self.scale[..n])
     }
 }
 
@@ -461,6 +464,7 @@ struct RingGroup<'a> {
     sigma: &'a mut [MaybeUninit<f32>],
     rho: &'a mut [f32],
     horiz: &'a mut [bool],
+    scale: &'a mut [f32],
 }
 
 /// `src` written into `dst` (as long).
@@ -501,7 +505,7 @@ fn detect_with(
     let (rings, cols) = (frame.rings, frame.columns);
     let n = rings * cols;
     let (edge, used_intensity) = (det.edge, det.used_intensity);
-    let (rho, horiz) = w.arrays(n);
+    let (rho, horiz, scale) = w.arrays(n);
     let (range, z) = (&frame.range[..n], &frame.z[..n]);
     let inv_thr = 1.0 / cfg.threshold_m;
     // Per group of rings, in parallel: σ (filter 1) and the default labels (every return opaque
@@ -513,7 +517,8 @@ fn detect_with(
         let mut labels = unwritten(&mut d.labels, n).chunks_mut(gl);
         let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(gl);
         let mut sigma = unwritten(&mut d.sigma, n).chunks_mut(gl);
-        let (mut rho, mut horiz) = (rho.chunks_mut(gl), horiz.chunks_mut(gl));
+        let (mut rho, mut horiz, mut scale) =
+            (rho.chunks_mut(gl), horiz.chunks_mut(gl), scale.chunks_mut(gl));
         // (every array has the same number of groups: the groups end together)
         let parts: Vec<RingGroup<'_>> = std::iter::from_fn(|| {
             Some(RingGroup {
@@ -522,6 +527,7 @@ fn detect_with(
                 sigma: sigma.next()?,
                 rho: rho.next()?,
                 horiz: horiz.next()?,
+                scale: scale.next()?,
             })
         })
         .collect();
@@ -576,54 +582,44 @@ fn detect_with(
             )
         })
         .collect();
-    let horiz: &[bool] = horiz;
-    // The spans confirmed across rings and their returns moved onto the panes; meanwhile, on
-    // another thread, the outputs' copies of the frame's range (twice: corrected and raw) and
-    // coordinates, to which the moves are applied last.
+    let (horiz, scale): (&[bool], &mut [f32]) = (horiz, scale);
+    // The spans confirmed across rings and the ratios by which their through-glass returns are
+    // moved onto the panes; meanwhile, on another thread, the outputs' copies of the frame's range
+    // (twice: corrected and raw) and coordinates, to which the moves are applied last.
     let Detection { labels, glass_prob, spans, range: out_range, raw_range, x, y, z, reconstructed, .. } =
         &mut det;
-    let confirm = || confirm_and_move(frame, cfg, rho, horiz, per_ring, labels, glass_prob, spans);
+    let confirm = || confirm_spans(frame, cfg, rho, per_ring, labels, glass_prob, spans, scale);
     let mut copy = || copy_frame(frame, [out_range, raw_range, x, y, z], reconstructed);
-    let (moves, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
-    // (per group of rings, in parallel, each group taking its moves from the whole list; the four
-    // values of a return are read before any is written: the arrays lie at the same offset from a
-    // 4 KiB boundary, and a read behind a write to such an address waits for it)
-    let gl = RING_GROUP * cols;
+    let (blocks, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
     let d = &mut det;
-    d.range
-        .par_chunks_mut(gl)
-        .zip(d.x.par_chunks_mut(gl))
-        .zip(d.y.par_chunks_mut(gl))
-        .zip(d.z.par_chunks_mut(gl))
-        .zip(d.reconstructed.par_chunks_mut(gl))
-        .enumerate()
-        .with_min_len(min_len)
-        .for_each(|(g, ((((range, x), y), z), rec))| {
-            let mine = g * gl..g * gl + rec.len();
-            for &(i, scale) in moves.iter().filter(|&&(i, _)| mine.contains(&i)) {
-                let j = i - mine.start;
-                let v = [range[j], x[j], y[j], z[j]].map(|v| v * scale);
-                [range[j], x[j], y[j], z[j]] = v;
-                rec[j] = true;
-            }
-        });
+    let out = Settled {
+        labels: &mut d.labels,
+        prob: &mut d.glass_prob,
+        range: &mut d.range,
+        x: &mut d.x,
+        y: &mut d.y,
+        z: &mut d.z,
+        reconstructed: &mut d.reconstructed,
+    };
+    settle_columns(&Columns { frame, rho, horiz, scale, margin: cfg.column_margin_m }, &blocks, out);
     Ok(det)
 }
 
 /// The accepted spans of `per_ring` confirmed across rings (labels and probabilities written into
-/// `labels` and `prob`, the spans kept added to `spans`), and the moves of their through-glass
-/// returns onto the panes: (return, scale of its range), in the order made.
+/// `labels` and `prob`, the spans kept added to `spans`), and the corrected/raw range ratios of
+/// their through-glass returns written into `scale` ([`recessed_corrections`]). Returns, per block
+/// of [`BLOCK`] columns, whether any of its returns was given a ratio.
 #[allow(clippy::too_many_arguments)]
-fn confirm_and_move(
+fn confirm_spans(
     frame: &Frame,
     cfg: &Config,
     rho: &[f32],
-    horiz: &[bool],
     per_ring: Vec<RingOut>,
     labels: &mut [u8],
     prob: &mut [f32],
     spans: &mut Vec<Span>,
-) -> Vec<(usize, f32)> {
+    scale: &mut [f32],
+) -> Vec<bool> {
     let (rings, cols) = (frame.rings, frame.columns);
     // Columns covered by spans that lie mostly on vertical surfaces. A span mostly on a horizontal
     // surface (floor or ceiling seen through a pane, but also floor between objects, dim and noisy
@@ -665,55 +661,9 @@ fn confirm_and_move(
             }
         }
     }
-    let (mut corr, behind) = recessed_corrections(frame, rho, cols, &kept_spans, cfg);
-    for (i, c, k, p) in behind {
-        if labels[i] != Label::BehindGlass as u8 && labels[i] != Label::Glass as u8 {
-            labels[i] = Label::BehindGlass as u8;
-            prob[i] = p;
-            corr.push((i, c, k));
-        }
-    }
-    // A pane is vertical: in one column its horizontal distance is the same on every ring. Where
-    // at least `MIN_COLUMN_RINGS` rings corrected a return in a column, each is moved to the median
-    // of their corrected horizontal distances (robust against a ring whose span ends lie behind
-    // the pane or off it).
-    // (the corrected distances grouped by column in one array: a counting sort)
-    let corr_rho: Vec<f32> = corr.iter().map(|&(i, _, _)| rho[i]).collect();
-    let mut start = vec![0usize; cols + 1];
-    for &(_, c, _) in &corr {
-        start[c + 1] += 1;
-    }
-    for c in 0..cols {
-        start[c + 1] += start[c];
-    }
-    let mut next = start.clone();
-    let mut by_col = vec![0f32; corr.len()];
-    for (&(_, c, k), &p) in corr.iter().zip(&corr_rho) {
-        by_col[next[c]] = p * k;
-        next[c] += 1;
-    }
-    let med: Vec<f32> = start
-        .windows(2)
-        .map(|se| {
-            let v = &mut by_col[se[0]..se[1]];
-            if v.len() >= MIN_COLUMN_RINGS {
-                mid_value(v)
-            } else {
-                f32::NAN
-            }
-        })
-        .collect();
-    // the moves of returns along their beams, (return, scale of its range), in the order made
-    let mut moves: Vec<(usize, f32)> = corr
-        .into_iter()
-        .zip(corr_rho)
-        .map(|((i, c, k), p)| {
-            let m = med[c];
-            (i, if m.is_finite() && p > 0.0 { (m / p).min(1.0) } else { k })
-        })
-        .collect();
-    extend_down(frame, rho, horiz, &med, cfg.column_margin_m, labels, prob, &mut moves);
-    moves
+    let mut blocks = vec![false; cols.div_ceil(BLOCK)];
+    recessed_corrections(frame, rho, &kept_spans, cfg, Marks { labels, prob, scale, blocks: &mut blocks });
+    blocks
 }
 
 /// The outputs' copies of the frame's range (twice: corrected and raw) and coordinates, and the
@@ -731,48 +681,245 @@ fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec
     unsafe { reconstructed.set_len(n) };
 }
 
-/// A pane stands on the floor: going down a column from its through-glass returns, each floor
-/// return (on a horizontal surface) of the next rings whose horizontal distance lies more than
-/// `margin` beyond the pane's met the floor behind the same pane — the floor behind a pane's foot
-/// continues the floor before it without a range jump, so these rings show no span. Only columns
-/// where at least `MIN_COLUMN_RINGS` rings saw the pane (`pane[c]`, their median horizontal
-/// distance) are walked; any other return ends the walk until the next through-glass one. The
-/// returns are moved onto the pane (added to `moves`).
-#[allow(clippy::too_many_arguments)]
-fn extend_down(
-    frame: &Frame,
-    rho: &[f32],
-    horiz: &[bool],
-    pane: &[f32],
+/// Columns taken together by [`settle_columns`]: one AVX-512 vector of float32 values per ring.
+const BLOCK: usize = 16;
+
+/// What [`settle_columns`] reads: the frame, ρ, the horizontal-surface test, the corrected/raw
+/// range ratio of each return moved by its span (NaN for the others) and the floor margin.
+struct Columns<'a> {
+    frame: &'a Frame,
+    rho: &'a [f32],
+    horiz: &'a [bool],
+    scale: &'a [f32],
     margin: f64,
-    labels: &mut [u8],
-    prob: &mut [f32],
-    moves: &mut Vec<(usize, f32)>,
-) {
-    let (rings, cols, range) = (frame.rings, frame.columns, &frame.range);
-    // (the columns walked together ring by ring, from the top: each column's walk only reads and
-    // writes its own returns, and the rings are read in order rather than down the columns)
-    let walked: Vec<usize> = (0..cols).filter(|&c| pane[c].is_finite()).collect();
-    // per walked column, the probability of the through-glass return above, once one is met
-    let mut donor: Vec<Option<f32>> = vec![None; walked.len()];
-    for r in (0..rings).rev() {
-        for (donor, &c) in donor.iter_mut().zip(&walked) {
-            let i = r * cols + c;
-            if !range[i].is_finite() || rho[i] <= 0.0 {
-                continue;
-            }
-            let p = f64::from(pane[c]);
-            let label = labels[i];
-            if label == Label::BehindGlass as u8 || label == Label::Glass as u8 {
-                *donor = Some(prob[i]);
-            } else if let Some(donated) = donor.filter(|_| horiz[i] && f64::from(rho[i]) > p + margin) {
-                labels[i] = Label::BehindGlass as u8;
-                prob[i] = donated;
-                moves.push((i, (p / f64::from(rho[i])) as f32));
-            } else {
-                *donor = None;
-            }
+}
+
+/// The outputs [`settle_columns`] writes (the range and coordinates: copies of the frame's).
+struct Settled<'a> {
+    labels: &'a mut [u8],
+    prob: &'a mut [f32],
+    range: &'a mut [f32],
+    x: &'a mut [f32],
+    y: &'a mut [f32],
+    z: &'a mut [f32],
+    reconstructed: &'a mut [bool],
+}
+
+/// The moves of the through-glass returns onto their panes, column by column, applied to the
+/// outputs' range and coordinates (each multiplied by its return's ratio, once; the return marked
+/// reconstructed):
+///
+/// 1. A pane is vertical: in one column its horizontal distance is the same on every ring. Where
+///    at least [`MIN_COLUMN_RINGS`] rings corrected a return in a column, each is moved to the
+///    median of their corrected horizontal distances (robust against a ring whose span ends lie
+///    behind the pane or off it), never beyond its raw range. Elsewhere a corrected return keeps
+///    its span's ratio.
+/// 2. A pane stands on the floor: going down such a column from its through-glass returns, each
+///    floor return (on a horizontal surface) of the next rings whose horizontal distance lies more
+///    than `margin` beyond the pane's met the floor behind the same pane — the floor behind a
+///    pane's foot continues the floor before it without a range jump, so these rings show no span.
+///    They are labelled through glass, with the probability of the through-glass return above, and
+///    moved onto the pane; any other return ends the walk until the next through-glass one.
+///
+/// Only the blocks of [`BLOCK`] columns marked in `blocks` hold moves. Their columns are taken
+/// together, ring by ring (one vector per ring and array), and the medians come from a sorting
+/// network over the rings. With AVX-512 or AVX2 where the CPU has them (the same operations: the
+/// same values).
+fn settle_columns(c: &Columns<'_>, blocks: &[bool], out: Settled<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the CPU has AVX-512 F and BW.
+            return unsafe { settle_columns_avx512(c, blocks, out) };
         }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { settle_columns_avx2(c, blocks, out) };
+        }
+    }
+    settle_columns_body(c, blocks, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
+fn settle_columns_avx512(c: &Columns<'_>, blocks: &[bool], out: Settled<'_>) {
+    settle_columns_body(c, blocks, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn settle_columns_avx2(c: &Columns<'_>, blocks: &[bool], out: Settled<'_>) {
+    settle_columns_body(c, blocks, out)
+}
+
+#[inline(always)]
+fn settle_columns_body(c: &Columns<'_>, blocks: &[bool], mut out: Settled<'_>) {
+    // (runs of marked blocks taken together: the loops over their columns vectorise)
+    let mut b = 0;
+    while b < blocks.len() {
+        let e = b + blocks[b..].iter().take_while(|&&on| on).count();
+        if e > b {
+            settle_run(c, b * BLOCK..(e * BLOCK).min(c.frame.columns), &mut out);
+        }
+        b = e + 1;
+    }
+}
+
+/// [`settle_columns`] on the columns `run`.
+#[inline(always)]
+fn settle_run(c: &Columns<'_>, run: std::ops::Range<usize>, out: &mut Settled<'_>) {
+    let (rings, cols) = (c.frame.rings, c.frame.columns);
+    let (c0, w) = (run.start, run.len());
+    // Each column's median: the value at position n/2 of its n corrected distances ordered by
+    // `total_cmp`, as `mid_value` gives it. (Per ring, the order keys of the corrected horizontal
+    // distances, the missing ones' after every value's; the rings padded to a power of two for
+    // the sort.)
+    let mut keys = vec![i32::MAX; rings.next_power_of_two() * w];
+    let mut count = vec![0usize; w];
+    for (r, key) in keys.chunks_mut(w).take(rings).enumerate() {
+        let o = r * cols + c0;
+        for (((key, n), &k), &p) in
+            key.iter_mut().zip(&mut count).zip(&c.scale[o..o + w]).zip(&c.rho[o..o + w])
+        {
+            let on = !k.is_nan();
+            *key = if on { total_key(p * k) } else { i32::MAX };
+            *n += usize::from(on);
+        }
+    }
+    sort_rows(&mut keys, w);
+    let pane: Vec<f32> = count
+        .iter()
+        .enumerate()
+        .map(|(l, &n)| {
+            if n >= MIN_COLUMN_RINGS {
+                f32::from_bits(total_key_inv(keys[n / 2 * w + l]) as u32)
+            } else {
+                f32::NAN
+            }
+        })
+        .collect();
+    // From the top ring down: the moves, and the walk down the columns with a pane (per column,
+    // the probability of the through-glass return above, once one is met).
+    let (mut donor, mut walking) = (vec![0f32; w], vec![false; w]);
+    let (mut moved, mut ratio) = (vec![false; w], vec![0f32; w]);
+    for r in (0..rings).rev() {
+        let o = r * cols + c0;
+        let (rv, p) = (&c.frame.range[o..o + w], &c.rho[o..o + w]);
+        let (h, k) = (&c.horiz[o..o + w], &c.scale[o..o + w]);
+        let (lab, prob) = (&mut out.labels[o..o + w], &mut out.prob[o..o + w]);
+        let row = Row { rv, p, h, k };
+        walk_row(c.margin, &pane, &row, lab, prob, &mut donor, &mut walking, &mut moved, &mut ratio);
+        for v in [&mut *out.range, &mut *out.x, &mut *out.y, &mut *out.z] {
+            scale_row(&mut v[o..o + w], &moved, &ratio);
+        }
+        for (rec, &m) in out.reconstructed[o..o + w].iter_mut().zip(&moved) {
+            *rec |= m;
+        }
+    }
+}
+
+/// One ring's part of a run of columns, as [`settle_run`] reads it: range, ρ, the
+/// horizontal-surface test and the ratios given by the spans.
+struct Row<'a> {
+    rv: &'a [f32],
+    p: &'a [f32],
+    h: &'a [bool],
+    k: &'a [f32],
+}
+
+/// One ring of [`settle_run`]: the walk down the columns (`donor`, `walking`: its state per
+/// column) and whether each return moves (`moved`) by which ratio (`ratio`).
+/// (A function of its own: its slices, arguments, do not alias, so the loop vectorises without
+/// checks; every slice as long as `pane`, every step a selection, no branch.)
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn walk_row(
+    margin: f64,
+    pane: &[f32],
+    row: &Row<'_>,
+    lab: &mut [u8],
+    prob: &mut [f32],
+    donor: &mut [f32],
+    walking: &mut [bool],
+    moved: &mut [bool],
+    ratio: &mut [f32],
+) {
+    let w = pane.len();
+    let (rv, p, h, k) = (&row.rv[..w], &row.p[..w], &row.h[..w], &row.k[..w]);
+    let (lab, prob, donor, walking) = (&mut lab[..w], &mut prob[..w], &mut donor[..w], &mut walking[..w]);
+    let (moved, ratio) = (&mut moved[..w], &mut ratio[..w]);
+    let (through, glass) = (Label::BehindGlass as u8, Label::Glass as u8);
+    for l in 0..w {
+        let m = pane[l];
+        let walked = m.is_finite();
+        // (both ratios computed for every return, then selected)
+        let (mf, pf) = (f64::from(m), f64::from(p[l]));
+        let (to_pane, to_floor) = ((m / p[l]).min(1.0), (mf / pf) as f32);
+        // a corrected return: onto its column's pane
+        let onto = if walked & (p[l] > 0.0) { to_pane } else { k[l] };
+        // (a return whose ρ is NaN is walked as one beyond the pane, as the comparison says)
+        let seen = walked & rv[l].is_finite() & ((p[l] > 0.0) | p[l].is_nan());
+        let glassy = (lab[l] == through) | (lab[l] == glass);
+        let floor = seen & !glassy & walking[l] & h[l] & (pf > mf + margin);
+        // (each value read once, then the new ones selected: selecting between the slices
+        // instead would make the reads indirect, and the loop not vectorise)
+        let (pr, d0, lb, wk) = (prob[l], donor[l], lab[l], walking[l]);
+        let d = if seen & glassy { pr } else { d0 };
+        donor[l] = d;
+        prob[l] = if floor { d } else { pr };
+        lab[l] = if floor { through } else { lb };
+        walking[l] = if seen { glassy | floor } else { wk };
+        moved[l] = !k[l].is_nan() | floor;
+        ratio[l] = if k[l].is_nan() { to_floor } else { onto };
+    }
+}
+
+/// `v` multiplied by `ratio` where `moved`.
+#[inline(always)]
+fn scale_row(v: &mut [f32], moved: &[bool], ratio: &[f32]) {
+    for ((v, &m), &s) in v.iter_mut().zip(moved).zip(ratio) {
+        *v = if m { *v * s } else { *v };
+    }
+}
+
+/// The key of `v` whose integer order is that of `f32::total_cmp`: the bit pattern, its other bits
+/// flipped where the sign bit is set.
+#[inline(always)]
+fn total_key(v: f32) -> i32 {
+    let b = v.to_bits() as i32;
+    b ^ (((b >> 31) as u32) >> 1) as i32
+}
+
+/// The bit pattern of the value whose [`total_key`] is `k` (the same flip).
+#[inline(always)]
+fn total_key_inv(k: i32) -> i32 {
+    k ^ (((k >> 31) as u32) >> 1) as i32
+}
+
+/// Each column of `keys` (rows of `w` values, a power of two of them) sorted ascending down
+/// the rows: a bitonic sorting network, whose compare-exchanges are a minimum and a maximum of
+/// two rows.
+#[inline(always)]
+fn sort_rows(keys: &mut [i32], w: usize) {
+    let n = keys.len() / w;
+    debug_assert!(n.is_power_of_two() && n * w == keys.len());
+    let mut k = 2;
+    while k <= n {
+        let mut j = k / 2;
+        while j > 0 {
+            for i in (0..n).filter(|&i| i & j == 0) {
+                // rows i and i + j: ascending where bit k of i is clear, descending elsewhere
+                let (head, tail) = keys.split_at_mut((i + j) * w);
+                let (a, b) = (&mut head[i * w..(i + 1) * w], &mut tail[..w]);
+                let up = i & k == 0;
+                for (a, b) in a.iter_mut().zip(b.iter_mut()) {
+                    let (lo, hi) = ((*a).min(*b), (*a).max(*b));
+                    (*a, *b) = if up { (lo, hi) } else { (hi, lo) };
+                }
+            }
+            j /= 2;
+        }
+        k *= 2;
     }
 }
 
@@ -850,6 +997,7 @@ fn ring_prologue_body(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<V
         p.write(if rv.is_finite() { (0.5 * filter1(s.into(), inv_thr)) as f32 } else { 0.0 });
     }
     ring_rho(&frame.x[o..o + m], &frame.y[o..o + m], a.rho);
+    a.scale.fill(f32::NAN);
     // Whether each return lies on a near-horizontal surface (floor, ceiling, table top), judged
     // from the returns of the rings above and below in the same column: with either, the height
     // differs by less than half the horizontal distance (slope below ~27°); a vertical surface
@@ -1857,29 +2005,35 @@ fn pane_depth(rev: &mut [(f64, f64)], min_ratio: f64) -> Option<f64> {
     pane_depth(&mut rev[..j], min_ratio).or(Some(0.5 * (rev[j - 1].0 + rev[j].0)))
 }
 
-/// A return beside a span seen through its pane: (index, column, corrected/raw range ratio,
-/// probability).
-type Behind = (usize, usize, f32, f32);
+/// Where [`recessed_corrections`] writes: the labels and probabilities of the frame, the
+/// corrected/raw range ratio of each moved return (`scale`), and per block of [`BLOCK`] columns
+/// whether one of its returns was given one.
+struct Marks<'a> {
+    labels: &'a mut [u8],
+    prob: &'a mut [f32],
+    scale: &'a mut [f32],
+    blocks: &'a mut [bool],
+}
 
-/// A return moved onto a pane: (index, column, corrected/raw range ratio).
-type Moved = (usize, usize, f32);
-
-/// The corrections ([`Moved`]) of the kept spans. Spans that share
+/// The corrections of the kept spans (`spans`: ring offset and span), written into `m.scale`.
+/// Spans that share
 /// columns see the same pane (in one vertical wall): the wall returns of all of them are fitted
 /// with one line ([`robust_line`], within [`WALL_RMS_M`]); the spans whose two sides both lie on
 /// it (within [`WALL_GAP_M`] on average) pool their reveal returns for the pane's depth behind the
 /// wall face ([`pane_depth`]), and their returns are moved onto the wall face shifted by that
 /// depth: a pane set back in its opening lies behind the span's ends, which are on the wall face
 /// or the reveal. Otherwise a span keeps its own correction (onto the line through its ends).
-/// Also returns the reveal returns of those spans that lie behind the pane's line (seen through the
-/// pane, just beyond a span's end), with their corrections onto it.
+/// The reveal returns of those spans that lie behind the pane's line (seen through the pane, just
+/// beyond a span's end) are labelled through glass too, unless they are already, and corrected
+/// onto it.
 fn recessed_corrections(
     frame: &Frame,
     rho: &[f32],
-    cols: usize,
     spans: &[(usize, SpanPoints)],
     cfg: &Config,
-) -> (Vec<Moved>, Vec<Behind>) {
+    m: Marks<'_>,
+) {
+    let cols = frame.columns;
     // union-find over spans sharing a column
     let mut parent: Vec<usize> = (0..spans.len()).collect();
     fn root(p: &mut [usize], mut i: usize) -> usize {
@@ -1997,7 +2151,15 @@ fn recessed_corrections(
             pane[g] = Some((off + d, n));
         }
     }
-    let mut out = Vec::new();
+    // (the corrections of every kept span are written before those of the reveals: the labels
+    // of all kept spans are already written, so a reveal return corrected by a span keeps its
+    // span's correction either way)
+    let Marks { labels, prob, scale, blocks } = m;
+    let mut set = |i: usize, k: f32| {
+        debug_assert!(k.is_finite() && scale[i].is_nan(), "a return is moved once, by a finite ratio");
+        scale[i] = k;
+        blocks[(i % cols) / BLOCK] = true;
+    };
     let mut added = Vec::new();
     for (k, (o, sp)) in spans.iter().enumerate() {
         match pane[groups[k]].filter(|_| on_wall[k]) {
@@ -2009,23 +2171,33 @@ fn recessed_corrections(
                     (scale.is_finite() && scale > 0.0).then(|| scale.min(1.0) as f32)
                 };
                 for &(c, k0) in &sp.corrections {
-                    out.push((o + c, c, onto(o + c).unwrap_or(k0)));
+                    set(o + c, onto(o + c).unwrap_or(k0));
                 }
                 // the reveal returns behind the pane's line were seen through it
-                let prob = sp.prob.iter().copied().fold(0.0f32, f32::max);
+                let p = sp.prob.iter().copied().fold(0.0f32, f32::max);
                 for r in sp.cue.iter().flat_map(|c| &c.reveal) {
                     let i = o + r.3;
                     if n.0 * r.0 + n.1 * r.1 > off {
                         if let Some(k) = onto(i) {
-                            added.push((i, r.3, k, prob));
+                            added.push((i, k, p));
                         }
                     }
                 }
             }
-            None => out.extend(sp.corrections.iter().map(|&(c, k)| (o + c, c, k))),
+            None => {
+                for &(c, k0) in &sp.corrections {
+                    set(o + c, k0);
+                }
+            }
         }
     }
-    (out, added)
+    for (i, k, p) in added {
+        if labels[i] != Label::BehindGlass as u8 && labels[i] != Label::Glass as u8 {
+            labels[i] = Label::BehindGlass as u8;
+            prob[i] = p;
+            set(i, k);
+        }
+    }
 }
 
 /// Threshold calibration (Eq. 1–3).
@@ -2580,6 +2752,39 @@ mod tests {
                 let want = sorted[n / 2];
                 let got = mid_value(&mut v.clone());
                 assert_eq!(got.to_bits(), want.to_bits(), "{v:?}");
+            }
+        }
+    }
+
+    /// Each column of rows sorted by the sorting network on [`total_key`]s holds the column's
+    /// values in the order of `total_cmp`, bit for bit (signed zeros, infinities, NaN of either
+    /// sign, duplicates), for every power of two of rows up to 32 and widths 1–37.
+    #[test]
+    fn sorted_rows_are_columns_in_total_order() {
+        let mut next = uniform(17);
+        let pick =
+            [0.0, -0.0, 1.0, -1.0, 2.5, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, -f32::NAN, 1e-30, -1e-38];
+        for rows in [1, 2, 4, 8, 16, 32] {
+            for w in 1..=37 {
+                let v: Vec<f32> = (0..rows * w)
+                    .map(|_| {
+                        let u = next();
+                        if u < 0.3 {
+                            pick[(next() * pick.len() as f64) as usize]
+                        } else {
+                            ((next() * 64.0).floor() as f32 - 20.0) * 0.25
+                        }
+                    })
+                    .collect();
+                let mut keys: Vec<i32> = v.iter().map(|&x| total_key(x)).collect();
+                sort_rows(&mut keys, w);
+                for l in 0..w {
+                    let mut col: Vec<f32> = (0..rows).map(|r| v[r * w + l]).collect();
+                    col.sort_by(|a, b| a.total_cmp(b));
+                    let got: Vec<u32> = (0..rows).map(|r| total_key_inv(keys[r * w + l]) as u32).collect();
+                    let want: Vec<u32> = col.iter().map(|x| x.to_bits()).collect();
+                    assert_eq!(got, want, "{rows} rows, width {w}, column {l}");
+                }
             }
         }
     }
