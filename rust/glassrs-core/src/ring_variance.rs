@@ -60,6 +60,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use std::mem::MaybeUninit;
+use std::ops::Range;
 
 use rayon::prelude::*;
 
@@ -590,18 +591,27 @@ fn detect_with(
         &mut det;
     let confirm = || confirm_spans(frame, cfg, rho, per_ring, labels, glass_prob, spans, scale);
     let mut copy = || copy_frame(frame, [out_range, raw_range, x, y, z], reconstructed);
-    let (blocks, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
+    let (mut blocks, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
+    let runs = settle_columns(
+        &Columns { frame, rho, horiz, margin: cfg.column_margin_m },
+        Marks { labels: &mut det.labels, prob: &mut det.glass_prob, scale, blocks: &mut blocks },
+    );
+    // the moves applied to the outputs' copies, per group of rings in parallel (each on the
+    // thread that holds the group's part of the copies, where it made them)
+    let scale: &[f32] = scale;
+    let gl = RING_GROUP * cols;
     let d = &mut det;
-    let out = Settled {
-        labels: &mut d.labels,
-        prob: &mut d.glass_prob,
-        range: &mut d.range,
-        x: &mut d.x,
-        y: &mut d.y,
-        z: &mut d.z,
-        reconstructed: &mut d.reconstructed,
-    };
-    settle_columns(&Columns { frame, rho, horiz, scale, margin: cfg.column_margin_m }, &blocks, out);
+    d.range
+        .par_chunks_mut(gl)
+        .zip(d.x.par_chunks_mut(gl))
+        .zip(d.y.par_chunks_mut(gl))
+        .zip(d.z.par_chunks_mut(gl))
+        .zip(d.reconstructed.par_chunks_mut(gl))
+        .enumerate()
+        .with_min_len(min_len)
+        .for_each(|(g, ((((range, x), y), z), rec))| {
+            apply_moves(scale, cols, &runs, g * gl, [range, x, y, z], rec)
+        });
     Ok(det)
 }
 
@@ -684,30 +694,18 @@ fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec
 /// Columns taken together by [`settle_columns`]: one AVX-512 vector of float32 values per ring.
 const BLOCK: usize = 16;
 
-/// What [`settle_columns`] reads: the frame, ρ, the horizontal-surface test, the corrected/raw
-/// range ratio of each return moved by its span (NaN for the others) and the floor margin.
+/// What [`settle_columns`] reads besides its [`Marks`]: the frame, ρ, the horizontal-surface
+/// test and the floor margin.
 struct Columns<'a> {
     frame: &'a Frame,
     rho: &'a [f32],
     horiz: &'a [bool],
-    scale: &'a [f32],
     margin: f64,
 }
 
-/// The outputs [`settle_columns`] writes (the range and coordinates: copies of the frame's).
-struct Settled<'a> {
-    labels: &'a mut [u8],
-    prob: &'a mut [f32],
-    range: &'a mut [f32],
-    x: &'a mut [f32],
-    y: &'a mut [f32],
-    z: &'a mut [f32],
-    reconstructed: &'a mut [bool],
-}
-
-/// The moves of the through-glass returns onto their panes, column by column, applied to the
-/// outputs' range and coordinates (each multiplied by its return's ratio, once; the return marked
-/// reconstructed):
+/// The moves of the through-glass returns onto their panes, column by column: on entry
+/// `m.scale` holds the corrected/raw range ratio each span gave its returns (NaN for the others),
+/// on return the ratio by which each return is moved (NaN for those not moved).
 ///
 /// 1. A pane is vertical: in one column its horizontal distance is the same on every ring. Where
 ///    at least [`MIN_COLUMN_RINGS`] rings corrected a return in a column, each is moved to the
@@ -721,53 +719,57 @@ struct Settled<'a> {
 ///    They are labelled through glass, with the probability of the through-glass return above, and
 ///    moved onto the pane; any other return ends the walk until the next through-glass one.
 ///
-/// Only the blocks of [`BLOCK`] columns marked in `blocks` hold moves. Their columns are taken
-/// together, ring by ring (one vector per ring and array), and the medians come from a sorting
-/// network over the rings. With AVX-512 or AVX2 where the CPU has them (the same operations: the
-/// same values).
-fn settle_columns(c: &Columns<'_>, blocks: &[bool], out: Settled<'_>) {
+/// Only the blocks of [`BLOCK`] columns marked in `m.blocks` hold moves; returns the runs of
+/// such blocks' columns. The columns of a run are taken together, ring by ring (vector loops
+/// along the ring), and the medians come from a sorting network over the rings. With AVX-512 or
+/// AVX2 where the CPU has them (the same operations: the same values).
+fn settle_columns(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
             // SAFETY: the CPU has AVX-512 F and BW.
-            return unsafe { settle_columns_avx512(c, blocks, out) };
+            return unsafe { settle_columns_avx512(c, m) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2.
-            return unsafe { settle_columns_avx2(c, blocks, out) };
+            return unsafe { settle_columns_avx2(c, m) };
         }
     }
-    settle_columns_body(c, blocks, out)
+    settle_columns_body(c, m)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
-fn settle_columns_avx512(c: &Columns<'_>, blocks: &[bool], out: Settled<'_>) {
-    settle_columns_body(c, blocks, out)
+fn settle_columns_avx512(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> {
+    settle_columns_body(c, m)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn settle_columns_avx2(c: &Columns<'_>, blocks: &[bool], out: Settled<'_>) {
-    settle_columns_body(c, blocks, out)
+fn settle_columns_avx2(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> {
+    settle_columns_body(c, m)
 }
 
 #[inline(always)]
-fn settle_columns_body(c: &Columns<'_>, blocks: &[bool], mut out: Settled<'_>) {
+fn settle_columns_body(c: &Columns<'_>, mut m: Marks<'_>) -> Vec<Range<usize>> {
     // (runs of marked blocks taken together: the loops over their columns vectorise)
+    let mut runs = Vec::new();
     let mut b = 0;
-    while b < blocks.len() {
-        let e = b + blocks[b..].iter().take_while(|&&on| on).count();
+    while b < m.blocks.len() {
+        let e = b + m.blocks[b..].iter().take_while(|&&on| on).count();
         if e > b {
-            settle_run(c, b * BLOCK..(e * BLOCK).min(c.frame.columns), &mut out);
+            let run = b * BLOCK..(e * BLOCK).min(c.frame.columns);
+            settle_run(c, run.clone(), &mut m);
+            runs.push(run);
         }
         b = e + 1;
     }
+    runs
 }
 
 /// [`settle_columns`] on the columns `run`.
 #[inline(always)]
-fn settle_run(c: &Columns<'_>, run: std::ops::Range<usize>, out: &mut Settled<'_>) {
+fn settle_run(c: &Columns<'_>, run: Range<usize>, m: &mut Marks<'_>) {
     let (rings, cols) = (c.frame.rings, c.frame.columns);
     let (c0, w) = (run.start, run.len());
     // Each column's median: the value at position n/2 of its n corrected distances ordered by
@@ -775,15 +777,15 @@ fn settle_run(c: &Columns<'_>, run: std::ops::Range<usize>, out: &mut Settled<'_
     // distances, the missing ones' after every value's; the rings padded to a power of two for
     // the sort.)
     let mut keys = vec![i32::MAX; rings.next_power_of_two() * w];
-    let mut count = vec![0usize; w];
+    let mut count = vec![0u32; w];
     for (r, key) in keys.chunks_mut(w).take(rings).enumerate() {
         let o = r * cols + c0;
         for (((key, n), &k), &p) in
-            key.iter_mut().zip(&mut count).zip(&c.scale[o..o + w]).zip(&c.rho[o..o + w])
+            key.iter_mut().zip(&mut count).zip(&m.scale[o..o + w]).zip(&c.rho[o..o + w])
         {
             let on = !k.is_nan();
             *key = if on { total_key(p * k) } else { i32::MAX };
-            *n += usize::from(on);
+            *n += u32::from(on);
         }
     }
     sort_rows(&mut keys, w);
@@ -791,6 +793,7 @@ fn settle_run(c: &Columns<'_>, run: std::ops::Range<usize>, out: &mut Settled<'_
         .iter()
         .enumerate()
         .map(|(l, &n)| {
+            let n = n as usize;
             if n >= MIN_COLUMN_RINGS {
                 f32::from_bits(total_key_inv(keys[n / 2 * w + l]) as u32)
             } else {
@@ -801,34 +804,24 @@ fn settle_run(c: &Columns<'_>, run: std::ops::Range<usize>, out: &mut Settled<'_
     // From the top ring down: the moves, and the walk down the columns with a pane (per column,
     // the probability of the through-glass return above, once one is met).
     let (mut donor, mut walking) = (vec![0f32; w], vec![false; w]);
-    let (mut moved, mut ratio) = (vec![false; w], vec![0f32; w]);
     for r in (0..rings).rev() {
         let o = r * cols + c0;
-        let (rv, p) = (&c.frame.range[o..o + w], &c.rho[o..o + w]);
-        let (h, k) = (&c.horiz[o..o + w], &c.scale[o..o + w]);
-        let (lab, prob) = (&mut out.labels[o..o + w], &mut out.prob[o..o + w]);
-        let row = Row { rv, p, h, k };
-        walk_row(c.margin, &pane, &row, lab, prob, &mut donor, &mut walking, &mut moved, &mut ratio);
-        for v in [&mut *out.range, &mut *out.x, &mut *out.y, &mut *out.z] {
-            scale_row(&mut v[o..o + w], &moved, &ratio);
-        }
-        for (rec, &m) in out.reconstructed[o..o + w].iter_mut().zip(&moved) {
-            *rec |= m;
-        }
+        let row = Row { rv: &c.frame.range[o..o + w], p: &c.rho[o..o + w], h: &c.horiz[o..o + w] };
+        let (lab, prob, k) = (&mut m.labels[o..o + w], &mut m.prob[o..o + w], &mut m.scale[o..o + w]);
+        walk_row(c.margin, &pane, &row, lab, prob, k, &mut donor, &mut walking);
     }
 }
 
-/// One ring's part of a run of columns, as [`settle_run`] reads it: range, ρ, the
-/// horizontal-surface test and the ratios given by the spans.
+/// One ring's part of a run of columns, as [`settle_run`] reads it: range, ρ and the
+/// horizontal-surface test.
 struct Row<'a> {
     rv: &'a [f32],
     p: &'a [f32],
     h: &'a [bool],
-    k: &'a [f32],
 }
 
-/// One ring of [`settle_run`]: the walk down the columns (`donor`, `walking`: its state per
-/// column) and whether each return moves (`moved`) by which ratio (`ratio`).
+/// One ring of [`settle_run`]: the ratios `k` given by the spans made those of the moves, and
+/// the walk down the columns (`donor`, `walking`: its state per column).
 /// (A function of its own: its slices, arguments, do not alias, so the loop vectorises without
 /// checks; every slice as long as `pane`, every step a selection, no branch.)
 #[inline(always)]
@@ -839,15 +832,14 @@ fn walk_row(
     row: &Row<'_>,
     lab: &mut [u8],
     prob: &mut [f32],
+    k: &mut [f32],
     donor: &mut [f32],
     walking: &mut [bool],
-    moved: &mut [bool],
-    ratio: &mut [f32],
 ) {
     let w = pane.len();
-    let (rv, p, h, k) = (&row.rv[..w], &row.p[..w], &row.h[..w], &row.k[..w]);
-    let (lab, prob, donor, walking) = (&mut lab[..w], &mut prob[..w], &mut donor[..w], &mut walking[..w]);
-    let (moved, ratio) = (&mut moved[..w], &mut ratio[..w]);
+    let (rv, p, h) = (&row.rv[..w], &row.p[..w], &row.h[..w]);
+    let (lab, prob, k, donor, walking) =
+        (&mut lab[..w], &mut prob[..w], &mut k[..w], &mut donor[..w], &mut walking[..w]);
     let (through, glass) = (Label::BehindGlass as u8, Label::Glass as u8);
     for l in 0..w {
         let m = pane[l];
@@ -855,30 +847,55 @@ fn walk_row(
         // (both ratios computed for every return, then selected)
         let (mf, pf) = (f64::from(m), f64::from(p[l]));
         let (to_pane, to_floor) = ((m / p[l]).min(1.0), (mf / pf) as f32);
-        // a corrected return: onto its column's pane
-        let onto = if walked & (p[l] > 0.0) { to_pane } else { k[l] };
         // (a return whose ρ is NaN is walked as one beyond the pane, as the comparison says)
         let seen = walked & rv[l].is_finite() & ((p[l] > 0.0) | p[l].is_nan());
-        let glassy = (lab[l] == through) | (lab[l] == glass);
-        let floor = seen & !glassy & walking[l] & h[l] & (pf > mf + margin);
         // (each value read once, then the new ones selected: selecting between the slices
         // instead would make the reads indirect, and the loop not vectorise)
-        let (pr, d0, lb, wk) = (prob[l], donor[l], lab[l], walking[l]);
+        let (pr, d0, lb, wk, kl) = (prob[l], donor[l], lab[l], walking[l], k[l]);
+        let glassy = (lb == through) | (lb == glass);
+        let floor = seen & !glassy & wk & h[l] & (pf > mf + margin);
         let d = if seen & glassy { pr } else { d0 };
         donor[l] = d;
         prob[l] = if floor { d } else { pr };
         lab[l] = if floor { through } else { lb };
         walking[l] = if seen { glassy | floor } else { wk };
-        moved[l] = !k[l].is_nan() | floor;
-        ratio[l] = if k[l].is_nan() { to_floor } else { onto };
+        // a corrected return: onto its column's pane; a floor return: onto the pane
+        let onto = if walked & (p[l] > 0.0) { to_pane } else { kl };
+        k[l] = if !kl.is_nan() {
+            onto
+        } else if floor {
+            to_floor
+        } else {
+            f32::NAN
+        };
     }
 }
 
-/// `v` multiplied by `ratio` where `moved`.
-#[inline(always)]
-fn scale_row(v: &mut [f32], moved: &[bool], ratio: &[f32]) {
-    for ((v, &m), &s) in v.iter_mut().zip(moved).zip(ratio) {
-        *v = if m { *v * s } else { *v };
+/// The moves of [`settle_columns`] (`scale`: the ratio of each return, NaN for those not moved,
+/// over the runs of columns `runs`) applied to the outputs' copies of one group of rings (`out`,
+/// from return `o` of the frame on): range and coordinates multiplied by the ratio, the return
+/// marked reconstructed.
+fn apply_moves(
+    scale: &[f32],
+    cols: usize,
+    runs: &[Range<usize>],
+    o: usize,
+    mut out: [&mut [f32]; 4],
+    rec: &mut [bool],
+) {
+    for r in 0..rec.len() / cols {
+        for run in runs {
+            let (a, b) = (r * cols + run.start, r * cols + run.end);
+            let s = &scale[o + a..o + b];
+            for v in out.iter_mut() {
+                for (v, &s) in v[a..b].iter_mut().zip(s) {
+                    *v = if s.is_nan() { *v } else { *v * s };
+                }
+            }
+            for (rec, &s) in rec[a..b].iter_mut().zip(s) {
+                *rec |= !s.is_nan();
+            }
+        }
     }
 }
 
