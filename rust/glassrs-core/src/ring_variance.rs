@@ -2172,10 +2172,11 @@ fn recessed_corrections(
     // of all kept spans are already written, so a reveal return corrected by a span keeps its
     // span's correction either way)
     let Marks { labels, prob, scale, blocks } = m;
-    let mut set = |i: usize, k: f32| {
-        debug_assert!(k.is_finite() && scale[i].is_nan(), "a return is moved once, by a finite ratio");
-        scale[i] = k;
-        blocks[(i % cols) / BLOCK] = true;
+    // (the return in column `c` from `o` on)
+    let mut set = |o: usize, c: usize, k: f32| {
+        debug_assert!(k.is_finite() && scale[o + c].is_nan(), "a return is moved once, by a finite ratio");
+        scale[o + c] = k;
+        blocks[c / BLOCK] = true;
     };
     let mut added = Vec::new();
     for (k, (o, sp)) in spans.iter().enumerate() {
@@ -2188,7 +2189,7 @@ fn recessed_corrections(
                     (scale.is_finite() && scale > 0.0).then(|| scale.min(1.0) as f32)
                 };
                 for &(c, k0) in &sp.corrections {
-                    set(o + c, onto(o + c).unwrap_or(k0));
+                    set(*o, c, onto(o + c).unwrap_or(k0));
                 }
                 // the reveal returns behind the pane's line were seen through it
                 let p = sp.prob.iter().copied().fold(0.0f32, f32::max);
@@ -2196,23 +2197,24 @@ fn recessed_corrections(
                     let i = o + r.3;
                     if n.0 * r.0 + n.1 * r.1 > off {
                         if let Some(k) = onto(i) {
-                            added.push((i, k, p));
+                            added.push((*o, r.3, k, p));
                         }
                     }
                 }
             }
             None => {
                 for &(c, k0) in &sp.corrections {
-                    set(o + c, k0);
+                    set(*o, c, k0);
                 }
             }
         }
     }
-    for (i, k, p) in added {
+    for (o, c, k, p) in added {
+        let i = o + c;
         if labels[i] != Label::BehindGlass as u8 && labels[i] != Label::Glass as u8 {
             labels[i] = Label::BehindGlass as u8;
             prob[i] = p;
-            set(i, k);
+            set(o, c, k);
         }
     }
 }
