@@ -874,8 +874,57 @@ fn walk_row(
 /// The moves of [`settle_columns`] (`scale`: the ratio of each return, NaN for those not moved,
 /// over the runs of columns `runs`) applied to the outputs' copies of one group of rings (`out`,
 /// from return `o` of the frame on): range and coordinates multiplied by the ratio, the return
-/// marked reconstructed.
+/// marked reconstructed. With AVX-512 or AVX2 where the CPU has them.
 fn apply_moves(
+    scale: &[f32],
+    cols: usize,
+    runs: &[Range<usize>],
+    o: usize,
+    out: [&mut [f32]; 4],
+    rec: &mut [bool],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: the CPU has AVX-512 F and BW.
+            return unsafe { apply_moves_avx512(scale, cols, runs, o, out, rec) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { apply_moves_avx2(scale, cols, runs, o, out, rec) };
+        }
+    }
+    apply_moves_body(scale, cols, runs, o, out, rec)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
+fn apply_moves_avx512(
+    scale: &[f32],
+    cols: usize,
+    runs: &[Range<usize>],
+    o: usize,
+    out: [&mut [f32]; 4],
+    rec: &mut [bool],
+) {
+    apply_moves_body(scale, cols, runs, o, out, rec)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn apply_moves_avx2(
+    scale: &[f32],
+    cols: usize,
+    runs: &[Range<usize>],
+    o: usize,
+    out: [&mut [f32]; 4],
+    rec: &mut [bool],
+) {
+    apply_moves_body(scale, cols, runs, o, out, rec)
+}
+
+#[inline(always)]
+fn apply_moves_body(
     scale: &[f32],
     cols: usize,
     runs: &[Range<usize>],
