@@ -69,6 +69,39 @@ use crate::frame::Frame;
 use crate::labels::Label;
 use crate::stats::{self, Edge, Window};
 
+/// `fn $name(args) -> ret` that runs `$body(args)` built for AVX-512 (F, BW, VL, DQ) or for AVX2
+/// where the CPU has them, else the baseline build: the same operations, so the same values, in
+/// wider vectors.
+macro_rules! built_for_the_cpu {
+    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => $body:ident) => {
+        $(#[$doc])*
+        fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
+                fn avx512($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512bw")
+                {
+                    // SAFETY: the CPU has AVX-512 F and BW.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+}
+
 /// Edge handling of a frame: decided from the frame, or forced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EdgeMode {
@@ -371,7 +404,7 @@ fn has_intensity(frame: &Frame) -> bool {
 }
 
 /// Working arrays of [`detect`] (`rings × columns` each, only the first frame's worth used),
-/// kept per thread between frames: about 0.15 MB a VLP-16 frame, which fresh allocations would
+/// kept per thread between frames: about 0.26 MB a VLP-16 frame, which fresh allocations would
 /// page-fault in again on every frame.
 #[derive(Default)]
 struct Work {
@@ -510,8 +543,8 @@ fn detect_with(
     let (range, z) = (&frame.range[..n], &frame.z[..n]);
     let inv_thr = 1.0 / cfg.threshold_m;
     // Per group of rings, in parallel: σ (filter 1) and the default labels (every return opaque
-    // with p = f/2, no return NONE with 0), ρ, and the horizontal-surface test; the heights of the
-    // horizontal returns below the sensor.
+    // with p = f/2, no return NONE with 0), ρ, the horizontal-surface test and no ratio of a move
+    // (NaN); the heights of the horizontal returns below the sensor.
     let below = {
         let d = &mut det;
         let gl = RING_GROUP * cols;
@@ -703,51 +736,28 @@ struct Columns<'a> {
     margin: f64,
 }
 
-/// The moves of the through-glass returns onto their panes, column by column: on entry
-/// `m.scale` holds the corrected/raw range ratio each span gave its returns (NaN for the others),
-/// on return the ratio by which each return is moved (NaN for those not moved).
-///
-/// 1. A pane is vertical: in one column its horizontal distance is the same on every ring. Where
-///    at least [`MIN_COLUMN_RINGS`] rings corrected a return in a column, each is moved to the
-///    median of their corrected horizontal distances (robust against a ring whose span ends lie
-///    behind the pane or off it), never beyond its raw range. Elsewhere a corrected return keeps
-///    its span's ratio.
-/// 2. A pane stands on the floor: going down such a column from its through-glass returns, each
-///    floor return (on a horizontal surface) of the next rings whose horizontal distance lies more
-///    than `margin` beyond the pane's met the floor behind the same pane — the floor behind a
-///    pane's foot continues the floor before it without a range jump, so these rings show no span.
-///    They are labelled through glass, with the probability of the through-glass return above, and
-///    moved onto the pane; any other return ends the walk until the next through-glass one.
-///
-/// Only the blocks of [`BLOCK`] columns marked in `m.blocks` hold moves; returns the runs of
-/// such blocks' columns. The columns of a run are taken together, ring by ring (vector loops
-/// along the ring), and the medians come from a sorting network over the rings. With AVX-512 or
-/// AVX2 where the CPU has them (the same operations: the same values).
-fn settle_columns(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the CPU has AVX-512 F and BW.
-            return unsafe { settle_columns_avx512(c, m) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { settle_columns_avx2(c, m) };
-        }
-    }
-    settle_columns_body(c, m)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
-fn settle_columns_avx512(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> {
-    settle_columns_body(c, m)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn settle_columns_avx2(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> {
-    settle_columns_body(c, m)
+built_for_the_cpu! {
+    /// The moves of the through-glass returns onto their panes, column by column: on entry
+    /// `m.scale` holds the corrected/raw range ratio each span gave its returns (NaN for the
+    /// others), on return the ratio by which each return is moved (NaN for those not moved).
+    ///
+    /// 1. A pane is vertical: in one column its horizontal distance is the same on every ring.
+    ///    Where at least [`MIN_COLUMN_RINGS`] rings corrected a return in a column, each is moved
+    ///    to the median of their corrected horizontal distances (robust against a ring whose span
+    ///    ends lie behind the pane or off it), never beyond its raw range. Elsewhere a corrected
+    ///    return keeps its span's ratio.
+    /// 2. A pane stands on the floor: going down such a column from its through-glass returns,
+    ///    each floor return (on a horizontal surface) of the next rings whose horizontal distance
+    ///    lies more than `margin` beyond the pane's met the floor behind the same pane — the floor
+    ///    behind a pane's foot continues the floor before it without a range jump, so these rings
+    ///    show no span. They are labelled through glass, with the probability of the
+    ///    through-glass return above, and moved onto the pane; any other return ends the walk
+    ///    until the next through-glass one.
+    ///
+    /// Only the blocks of [`BLOCK`] columns marked in `m.blocks` hold moves; returns the runs of
+    /// such blocks' columns. The columns of a run are taken together, ring by ring (vector loops
+    /// along the ring), and the medians come from a sorting network over the rings.
+    fn settle_columns(c: &Columns<'_>, m: Marks<'_>) -> Vec<Range<usize>> => settle_columns_body
 }
 
 #[inline(always)]
@@ -871,56 +881,19 @@ fn walk_row(
     }
 }
 
-/// The moves of [`settle_columns`] (`scale`: the ratio of each return, NaN for those not moved,
-/// over the runs of columns `runs`) applied to the outputs' copies of one group of rings (`out`,
-/// from return `o` of the frame on): range and coordinates multiplied by the ratio, the return
-/// marked reconstructed. With AVX-512 or AVX2 where the CPU has them.
-fn apply_moves(
-    scale: &[f32],
-    cols: usize,
-    runs: &[Range<usize>],
-    o: usize,
-    out: [&mut [f32]; 4],
-    rec: &mut [bool],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the CPU has AVX-512 F and BW.
-            return unsafe { apply_moves_avx512(scale, cols, runs, o, out, rec) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { apply_moves_avx2(scale, cols, runs, o, out, rec) };
-        }
-    }
-    apply_moves_body(scale, cols, runs, o, out, rec)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
-fn apply_moves_avx512(
-    scale: &[f32],
-    cols: usize,
-    runs: &[Range<usize>],
-    o: usize,
-    out: [&mut [f32]; 4],
-    rec: &mut [bool],
-) {
-    apply_moves_body(scale, cols, runs, o, out, rec)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn apply_moves_avx2(
-    scale: &[f32],
-    cols: usize,
-    runs: &[Range<usize>],
-    o: usize,
-    out: [&mut [f32]; 4],
-    rec: &mut [bool],
-) {
-    apply_moves_body(scale, cols, runs, o, out, rec)
+built_for_the_cpu! {
+    /// The moves of [`settle_columns`] (`scale`: the ratio of each return, NaN for those not
+    /// moved, over the runs of columns `runs`) applied to the outputs' copies of one group of
+    /// rings (`out`, from return `o` of the frame on): range and coordinates multiplied by the
+    /// ratio, the return marked reconstructed.
+    fn apply_moves(
+        scale: &[f32],
+        cols: usize,
+        runs: &[Range<usize>],
+        o: usize,
+        out: [&mut [f32]; 4],
+        rec: &mut [bool],
+    ) -> () => apply_moves_body
 }
 
 #[inline(always)]
@@ -1008,23 +981,12 @@ struct RingIn<'a> {
     horiz: &'a [bool],
 }
 
-/// The group of rings from `r0` on: σ (filter 1), default labels (every
-/// return opaque with p = f/2, no return NONE with 0), ρ, and whether each return lies on a
-/// horizontal surface by its neighbours in the column; returns the heights of those below the
-/// sensor. With AVX-512 or AVX2 where the CPU has them (the same operations: the same values).
-fn ring_prologue(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512bw") {
-            // SAFETY: the CPU has AVX-512 F and BW.
-            return unsafe { ring_prologue_avx512(c, r0, a) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { ring_prologue_avx2(c, r0, a) };
-        }
-    }
-    ring_prologue_body(c, r0, a)
+built_for_the_cpu! {
+    /// The group of rings from `r0` on: σ (filter 1), default labels (every return opaque with
+    /// p = f/2, no return NONE with 0), ρ, whether each return lies on a horizontal surface by its
+    /// neighbours in the column, and no ratio of a move (NaN); returns the heights of those below
+    /// the sensor.
+    fn ring_prologue(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> => ring_prologue_body
 }
 
 /// What [`ring_prologue`] needs of the call: the frame, σ's window, 1/threshold.
@@ -1032,18 +994,6 @@ struct Prologue<'a> {
     frame: &'a Frame,
     win: &'a Window,
     inv_thr: f64,
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
-fn ring_prologue_avx512(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
-    ring_prologue_body(c, r0, a)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn ring_prologue_avx2(c: &Prologue<'_>, r0: usize, a: RingGroup<'_>) -> Result<Vec<f32>> {
-    ring_prologue_body(c, r0, a)
 }
 
 #[inline(always)]
@@ -1730,7 +1680,8 @@ fn after_median(inp: &RingIn<'_>, cfg: &Config, seq: &[usize], e: usize, buf: &m
 /// the medians of the `before` returns ahead of it and of the `after` returns behind it (intensity
 /// falls at the start and rises at the end). Comparing medians rather than the two samples at each
 /// jump keeps the test stable where the intensity already sinks over the returns next to the pane's
-/// edge. `before` and `after` are those medians. Also returns the ratio of the dimmer surrounding median to the inside median.
+/// edge. `before` and `after` are those medians. Also returns the ratio of the dimmer surrounding
+/// median to the inside median.
 #[allow(clippy::too_many_arguments)]
 fn intensity_dips(
     inp: &RingIn<'_>,
@@ -1923,7 +1874,8 @@ fn line_dist(l: &Line, p: (f64, f64)) -> f64 {
 }
 
 /// Robust line fit: from `start` (else the least-squares line), up to three times the points
-/// within 3 robust σ (at least 1 cm) of the line refitted (until they stay the same). Returns the line and which points are on it.
+/// within 3 robust σ (at least 1 cm) of the line refitted (until they stay the same). Returns the
+/// line and which points are on it.
 fn robust_line(pts: &[(f64, f64)], start: Option<Line>) -> Option<(Line, Vec<bool>)> {
     let mut inl = vec![true; pts.len()];
     // (the distances' bit patterns: for values without a sign bit they order as the values do,
