@@ -629,8 +629,8 @@ fn detect_with(
         &Columns { frame, rho, horiz, margin: cfg.column_margin_m },
         Marks { labels: &mut det.labels, prob: &mut det.glass_prob, scale, blocks: &mut blocks },
     );
-    // the moves applied to the outputs' copies, per group of rings in parallel (each on the
-    // thread that holds the group's part of the copies, where it made them)
+    // the moves applied to the outputs' copies, per group of rings in parallel, over the runs of
+    // columns only
     let scale: &[f32] = scale;
     let gl = RING_GROUP * cols;
     let d = &mut det;
@@ -724,7 +724,8 @@ fn copy_frame(frame: &Frame, copies: [&mut Vec<f32>; 5], reconstructed: &mut Vec
     unsafe { reconstructed.set_len(n) };
 }
 
-/// Columns taken together by [`settle_columns`]: one AVX-512 vector of float32 values per ring.
+/// Columns marked together for [`settle_columns`], which takes each run of marked blocks as one
+/// (16: one AVX-512 vector of float32 values).
 const BLOCK: usize = 16;
 
 /// What [`settle_columns`] reads besides its [`Marks`]: the frame, ρ, the horizontal-surface
