@@ -222,20 +222,9 @@ impl Frame {
     }
 }
 
-/// Whether a value is below 0 (NaN is not), with AVX-512 where the CPU has it.
-fn any_negative(v: &[f32]) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU has AVX-512F.
-        return unsafe { any_negative_avx512(v) };
-    }
-    any_negative_body(v)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn any_negative_avx512(v: &[f32]) -> bool {
-    any_negative_body(v)
+built_for_the_cpu! {
+    /// Whether a value is below 0 (NaN is not).
+    fn any_negative(v: &[f32]) -> bool => any_negative_body
 }
 
 /// (whole chunks without a branch per value: the loop vectorises)

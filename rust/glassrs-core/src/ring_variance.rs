@@ -69,39 +69,6 @@ use crate::frame::Frame;
 use crate::labels::Label;
 use crate::stats::{self, Edge, Window};
 
-/// `fn $name(args) -> ret` that runs `$body(args)` built for AVX-512 (F, BW, VL, DQ) or for AVX2
-/// where the CPU has them, else the baseline build: the same operations, so the same values, in
-/// wider vectors.
-macro_rules! built_for_the_cpu {
-    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => $body:ident) => {
-        $(#[$doc])*
-        fn $name($($arg: $ty),*) -> $ret {
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma")]
-                fn avx512($($arg: $ty),*) -> $ret {
-                    $body($($arg),*)
-                }
-                #[target_feature(enable = "avx2")]
-                fn avx2($($arg: $ty),*) -> $ret {
-                    $body($($arg),*)
-                }
-                if std::arch::is_x86_feature_detected!("avx512f")
-                    && std::arch::is_x86_feature_detected!("avx512bw")
-                {
-                    // SAFETY: the CPU has AVX-512 F and BW.
-                    return unsafe { avx512($($arg),*) };
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU has AVX2.
-                    return unsafe { avx2($($arg),*) };
-                }
-            }
-            $body($($arg),*)
-        }
-    };
-}
-
 /// Edge handling of a frame: decided from the frame, or forced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EdgeMode {
@@ -301,18 +268,12 @@ pub fn is_full_rotation(frame: &Frame) -> bool {
     if frame.partial || az.len() < 8 {
         return false;
     }
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        // SAFETY: the CPU has AVX-512F.
-        return unsafe { sweeps_full_turn_avx512(az) };
-    }
     sweeps_full_turn(az)
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-fn sweeps_full_turn_avx512(az: &[f32]) -> bool {
-    sweeps_full_turn(az)
+built_for_the_cpu! {
+    /// [`sweeps_full_turn_body`], built for the CPU.
+    fn sweeps_full_turn(az: &[f32]) -> bool => sweeps_full_turn_body
 }
 
 /// [`is_full_rotation`]'s test of the azimuths (at least 2). The sweep: the sum of the column
@@ -320,7 +281,7 @@ fn sweeps_full_turn_avx512(az: &[f32]) -> bool {
 /// step ≥ 360° − 1.5 step` grows with the step, so the median passes it when no more than half
 /// the steps fail it: they are counted, not sorted.
 #[inline(always)]
-fn sweeps_full_turn(az: &[f32]) -> bool {
+fn sweeps_full_turn_body(az: &[f32]) -> bool {
     let (a0, a1, m) = (&az[..az.len() - 1], &az[1..], az.len() - 1);
     // (azimuths within [0°, 360°), the usual case, step by less than 360°: their steps are
     // wrapped without the remainder's division, 8 at a time without a branch)
