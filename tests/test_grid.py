@@ -3,7 +3,7 @@
 import glassrs
 import numpy as np
 import pytest
-from glassrs.detectors.ring_variance import RingVarianceDetector, calibrate
+from glassrs.detect.ring_variance import RingVarianceDetector, calibrate
 from glassrs.maps import OccupancyGrid, grid_from_frames, pose_at, quat_to_matrix, read_tum
 from test_ring_variance import room
 

@@ -10,8 +10,8 @@ import glassrs
 import numpy as np
 import pytest
 from glassrs import Label
-from glassrs.detectors import stack, write_npz
-from glassrs.detectors.ring_variance import (
+from glassrs.detect import stack, write_npz
+from glassrs.detect.ring_variance import (
     RingVarianceDetector,
     calibrate,
     load_config,

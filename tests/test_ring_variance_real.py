@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from glassrs import Label, open
-from glassrs.detectors.ring_variance import RingVarianceDetector
+from glassrs.detect.ring_variance import RingVarianceDetector
 
 CONFIG: dict = {}
 

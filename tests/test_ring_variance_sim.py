@@ -10,7 +10,7 @@ import pytest
 from glassrs import Label
 
 sim = pytest.importorskip("glassrs.sim")
-from glassrs.detectors.ring_variance import RingVarianceDetector, calibrate  # noqa: E402
+from glassrs.detect.ring_variance import RingVarianceDetector, calibrate  # noqa: E402
 
 SCENES = ["office_glass_wall", "double_glazing", "two_panes"]
 CAL_SEEDS = (100, 101, 102)

@@ -41,8 +41,8 @@ def run(args: argparse.Namespace) -> int:
     import glassrs
 
     from .. import sim
-    from ..detectors import write_npz
-    from ..detectors.ring_variance import RingVarianceDetector, load_config
+    from ..detect import write_npz
+    from ..detect.ring_variance import RingVarianceDetector, load_config
     from ..maps import grid_from_frames
     from ..metrics import point_metrics
     from ..sensors import write_pcap

@@ -1,5 +1,5 @@
 """``glassrs detect SOURCE --out OUT.npz``: per-point glass labels, probabilities and corrected ranges
-of every frame of a source (see glassrs.detectors.NPZ_FIELDS)."""
+of every frame of a source (see glassrs.detect.NPZ_FIELDS)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from ..errors import InputError
 
 
 def add_parser(sub: Any) -> None:
-    from ..detectors import METHODS, NPZ_FIELDS
+    from ..detect import METHODS, NPZ_FIELDS
 
     fields = "; ".join(f"{k}: {v}" for k, v in NPZ_FIELDS.items())
     p = sub.add_parser(
@@ -68,11 +68,11 @@ def _frames_from_npz(path: Path) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..detectors import get_detector, write_npz
+    from ..detect import get_detector, write_npz
 
     kw: dict[str, Any] = {}
     if args.calibration:
-        from ..detectors.ring_variance import load_config
+        from ..detect.ring_variance import load_config
 
         kw["config"] = load_config(args.calibration)
     detect_many = get_detector(args.method, **kw)

@@ -4,8 +4,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use glassrs_core::ring_variance::{detect, Config};
-use glassrs_core::stats::{rolling, Window};
+use glassrs_core::detect::ring_variance::{detect, Config};
+use glassrs_core::kernels::rolling::{rolling, Window};
 
 /// The allocator of the Python extension (see `rust/glassrs-py/src/lib.rs`): a frame's output arrays
 /// reuse freed pages instead of page-faulting fresh ones in, as in the Python benches.

@@ -9,7 +9,7 @@
 //!
 //! Instructions per frame = (the second count − the first) / 20 (the set-up cancels out).
 
-use glassrs_core::ring_variance::{detect, Config};
+use glassrs_core::detect::ring_variance::{detect, Config};
 
 /// The allocator of the Python extension, as in the benches.
 #[global_allocator]

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use glassrs_core::grid::OccupancyGrid;
+use glassrs_core::maps::grid::OccupancyGrid;
 use numpy::ndarray::Array2;
 use numpy::{PyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;

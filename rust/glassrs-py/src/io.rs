@@ -3,8 +3,8 @@
 
 use std::time::Duration;
 
-use glassrs_core::organize::{self, Cloud, Columns, OrganizeOptions};
-use glassrs_core::udp::{UdpConfig, UdpReceiver};
+use glassrs_core::frame::organize::{self as organize, Cloud, Columns, OrganizeOptions};
+use glassrs_core::io::udp::{UdpConfig, UdpReceiver};
 use numpy::{PyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};

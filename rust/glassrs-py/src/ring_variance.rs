@@ -1,8 +1,8 @@
 //! Bindings: ring_variance (the ring-variance glass filter and its calibration).
 
 use glassrs_core::frame::Frame;
-use glassrs_core::ring_variance::{self, Config, Correction, Detection, EdgeMode, IntensityMode};
-use glassrs_core::stats::Edge;
+use glassrs_core::detect::ring_variance::{self as ring_variance, Config, Correction, Detection, EdgeMode, IntensityMode};
+use glassrs_core::kernels::rolling::Edge;
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;

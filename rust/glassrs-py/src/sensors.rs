@@ -1,8 +1,8 @@
 //! Bindings: sensor decoding (packets and captures → frames) and encoding (frames → packets, pcap).
 
-use glassrs_core::sensors::encode::{encode_packets as core_encode, write_pcap as core_write_pcap};
-use glassrs_core::sensors::pcap::CaptureFrames;
-use glassrs_core::sensors::{
+use glassrs_core::io::sensors::encode::{encode_packets as core_encode, write_pcap as core_write_pcap};
+use glassrs_core::io::pcap::CaptureFrames;
+use glassrs_core::io::sensors::{
     decode_scan as core_decode_scan, Calibration, DecodeStats, PacketDecoder, Sensor,
 };
 use pyo3::exceptions::PyStopIteration;

@@ -1,6 +1,6 @@
 //! Bindings: stats (rolling mean / standard deviation on any numpy array).
 
-use glassrs_core::stats::{self, Edge, Window};
+use glassrs_core::kernels::rolling::{self as stats, Edge, Window};
 use numpy::ndarray::IxDyn;
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;

@@ -5,6 +5,8 @@
 //! A 2-D laser scan is a frame with one ring. Coordinates are in the sensor frame with ROS axes
 //! (x forward, y left, z up). `range` is NaN where there is no return (REP 117: NaN = invalid).
 
+pub mod organize;
+
 use crate::error::{Error, Result};
 
 /// Rigid transform sensor → world.

@@ -14,7 +14,7 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, ErrorKind, Read, Write};
 use std::path::Path;
 
-use super::{robosense, velodyne, Calibration, DecodeStats, PacketDecoder, Sensor};
+use super::sensors::{robosense, velodyne, Calibration, DecodeStats, PacketDecoder, Sensor};
 use crate::error::{Error, Result};
 use crate::frame::Frame;
 

@@ -5,7 +5,7 @@
 //! ring of a frame (return layer 0) on its own:
 //!
 //! 1. **Filter 1** (Algorithm 1): the rolling standard deviation σ of range over the window
-//!    `before + 1 + after` (paper: 5 + 1 + 5) of every point ([`crate::stats`]); σ > threshold
+//!    `before + 1 + after` (paper: 5 + 1 + 5) of every point ([`crate::kernels::rolling`]); σ > threshold
 //!    makes the point a glass candidate (PCoG), otherwise it is opaque (PCoO).
 //! 2. **Filter 2** (Algorithm 2): along the ring's sequence of returns (no-return samples are
 //!    skipped) a *span* starts where range rises by more than `jump_abs_m + jump_rel · r` and ends
@@ -66,8 +66,8 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::frame::Frame;
+use crate::kernels::rolling::{self as stats, Edge, Window};
 use crate::labels::Label;
-use crate::stats::{self, Edge, Window};
 
 /// Edge handling of a frame: decided from the frame, or forced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

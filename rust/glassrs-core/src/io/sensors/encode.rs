@@ -15,10 +15,10 @@
 
 use std::path::Path;
 
-use super::pcap::PcapWriter;
 use super::{robosense, velodyne, Calibration, ReturnMode, Sensor};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
+use crate::io::pcap::PcapWriter;
 
 /// One encoded packet: the time of its first firing (seconds, absolute like the frame timestamp)
 /// and its UDP payload.

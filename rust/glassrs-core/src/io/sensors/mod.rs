@@ -16,7 +16,7 @@
 
 pub mod assemble;
 pub mod encode;
-pub mod pcap;
+
 pub mod robosense;
 pub mod velodyne;
 

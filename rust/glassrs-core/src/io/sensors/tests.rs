@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use super::pcap::CaptureFrames;
 use super::*;
 use crate::frame::return_type as rt;
 use crate::frame::Frame;
+use crate::io::pcap::CaptureFrames;
 
 /// The shared data set, or None (test skipped with a printed reason).
 fn data(rel: &str) -> Option<PathBuf> {
@@ -67,7 +67,7 @@ fn le32(b: &[u8], i: usize) -> u32 {
 
 /// UDP payloads (with capture times) of a capture's datagrams to `port`.
 fn payloads(path: &std::path::Path, port: u16) -> Vec<(f64, Vec<u8>)> {
-    let mut r = super::pcap::CaptureReader::open(path).unwrap();
+    let mut r = crate::io::pcap::CaptureReader::open(path).unwrap();
     let mut out = Vec::new();
     while let Some(d) = r.next_datagram().unwrap() {
         if d.dst_port == port {
@@ -423,7 +423,7 @@ fn link_types_and_counted_skips() {
         (229, ip6),
     ] {
         let bytes = pcap_of(lt, &[rec.clone(), rec]);
-        let r = super::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+        let r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
         let mut it = CaptureFrames::new(r, None, None, None).unwrap();
         let frames: Vec<Frame> = it.by_ref().map(|f| f.unwrap()).collect();
         assert_eq!(it.stats().packets, 2, "link type {lt}");
@@ -437,7 +437,7 @@ fn link_types_and_counted_skips() {
     let cut = eth[..60].to_vec();
     let mut bytes = pcap_of(1, &[eth.clone(), arp, other, small, garbage, cut, eth.clone()]);
     bytes.extend_from_slice(&[1, 2, 3, 4, 5, 6, 7]); // a record header cut short
-    let r = super::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+    let r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
     let mut it = CaptureFrames::new(r, Some(Sensor::Vlp16), None, None).unwrap();
     let n: usize = it.by_ref().map(|f| f.unwrap().columns).sum();
     let s = it.stats();
@@ -480,7 +480,7 @@ fn pcapng_sections_and_resolutions() {
     let epb = block(6, &epb_body);
     let stats = block(5, &[0; 20]);
     let bytes = [shb.clone(), idb, stats, epb.clone(), epb].concat();
-    let mut r = super::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+    let mut r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
     let d = r.next_datagram().unwrap().unwrap();
     assert_eq!(d.payload, &pkt[..]);
     assert!((d.time - 1_600_000_000.0 - 0.123_456_789).abs() < 1e-6);
@@ -488,14 +488,14 @@ fn pcapng_sections_and_resolutions() {
     assert!(r.next_datagram().unwrap().is_none());
     // a packet block naming an interface that was never described is a counted skip
     let bad = [shb, block(6, &epb_body)].concat();
-    let mut r = super::pcap::CaptureReader::new(std::io::Cursor::new(bad)).unwrap();
+    let mut r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bad)).unwrap();
     assert!(r.next_datagram().unwrap().is_none());
     assert_eq!(r.stats.non_udp, 1);
 }
 
 #[test]
 fn broken_headers_are_format_errors() {
-    use super::pcap::CaptureReader;
+    use crate::io::pcap::CaptureReader;
     let e = |b: &[u8]| CaptureReader::new(std::io::Cursor::new(b.to_vec())).err().map(|e| e.to_string());
     assert!(e(b"").unwrap().contains("empty"));
     assert!(e(b"\xd4\xc3").unwrap().contains("cut"));
@@ -515,8 +515,8 @@ fn broken_headers_are_format_errors() {
 }
 
 mod fuzz {
-    use super::super::pcap::{CaptureFrames, CaptureReader};
     use super::super::*;
+    use crate::io::pcap::{CaptureFrames, CaptureReader};
     use proptest::prelude::*;
 
     fn valid_packet() -> Vec<u8> {

@@ -1,0 +1,3 @@
+//! Glass detectors: one folder per method.
+
+pub mod ring_variance;
