@@ -12,6 +12,7 @@
 #[macro_use]
 pub mod kernels;
 
+pub mod depth;
 pub mod detect;
 pub mod error;
 pub mod frame;

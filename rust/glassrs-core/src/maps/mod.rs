@@ -1,3 +1,7 @@
 //! Maps: the log-odds occupancy grid and its map_server files.
 
+pub mod coverage;
 pub mod grid;
+pub mod map_server;
+pub mod normals;
+pub mod raycast;

@@ -1,0 +1,582 @@
+//! Depth repair inside glass (Zhang et al. 2024, §3.3, Eq. 4–5).
+//!
+//! Two steps, in this order:
+//! 1. **Small defects**: every 8-connected component of holes (no depth) outside the void set with
+//!    at most `median_max_hole_px` pixels is filled from the outside in, each pixel taking the median
+//!    of the valid depths among its 8 neighbours (a pass fills the pixels that have at least one valid
+//!    neighbour; passes repeat until the component is full).
+//! 2. **Large voids**: every pixel of the void set — the glass mask (dilated by `mask_margin_px`),
+//!    either all of it (`replace_glass_depth`, the default: depth seen through glass is wrong by
+//!    centimetres to metres) or only its holes — gets the depth interpolated from the nearest valid
+//!    depth outside the void set in each of the four directions, weighted by distance:
+//!
+//!    P = [(d_A + d_D)(d_W·P_S + d_S·P_W)/(d_W + d_S) + (d_W + d_S)(d_D·P_A + d_A·P_D)/(d_A + d_D)]
+//!        / (d_W + d_S + d_A + d_D)
+//!
+//!    with W / S up / down, A / D left / right, d the pixel distances and P the boundary depths: a
+//!    linear interpolation along each axis, the axis with the shorter span weighted more. A pair
+//!    with one side missing (the image border, or nothing valid before `max_search_px`) takes the
+//!    side it has, as if mirrored (span 2·d); a pixel with no side at all stays a hole.
+//!
+//! Holes are 0 in uint16 images and 0 / non-finite in float images; holes the repair cannot fill
+//! are 0 in the output. The work is spread over rows (horizontal passes) and column strips
+//! (vertical passes) with rayon.
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+
+/// A depth pixel type: `u16` (a unit such as millimetres, 0 = no depth) or `f32` (metres, 0 or
+/// non-finite = no depth).
+pub trait DepthPixel: Copy + Send + Sync + 'static {
+    /// The depth as f32, 0 for no depth.
+    fn to_depth(self) -> f32;
+    /// Back from f32 (0 = no depth).
+    fn from_depth(v: f32) -> Self;
+}
+
+impl DepthPixel for u16 {
+    #[inline]
+    fn to_depth(self) -> f32 {
+        self as f32
+    }
+    #[inline]
+    fn from_depth(v: f32) -> Self {
+        if v > 0.0 {
+            // a valid depth never rounds to 0 (no depth)
+            (v.round() as u16).max(1)
+        } else {
+            0
+        }
+    }
+}
+
+impl DepthPixel for f32 {
+    #[inline]
+    fn to_depth(self) -> f32 {
+        if self.is_finite() && self > 0.0 {
+            self
+        } else {
+            0.0
+        }
+    }
+    #[inline]
+    fn from_depth(v: f32) -> Self {
+        v
+    }
+}
+
+/// Settings of [`repair`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RepairParams {
+    /// Hole components of at most this many pixels are median-filled (0 = no median step).
+    pub median_max_hole_px: usize,
+    /// Every pixel inside the mask is a void (true), or only its holes (false).
+    pub replace_glass_depth: bool,
+    /// The mask is dilated by this many pixels (a square) before the fill: mask edges mix glass
+    /// and background.
+    pub mask_margin_px: usize,
+    /// Boundary depths farther than this many pixels are not used (0 = no limit).
+    pub max_search_px: usize,
+}
+
+impl Default for RepairParams {
+    fn default() -> Self {
+        RepairParams {
+            median_max_hole_px: 64,
+            replace_glass_depth: true,
+            mask_margin_px: 0,
+            max_search_px: 0,
+        }
+    }
+}
+
+/// What [`repair`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RepairStats {
+    /// Pixels filled by the median step.
+    pub median_filled: usize,
+    /// Pixels of the void set.
+    pub void_pixels: usize,
+    /// Void pixels filled by the boundary interpolation.
+    pub void_filled: usize,
+}
+
+const STRIP: usize = 64;
+
+/// Repair `depth` (row-major `height × width`) inside `mask` (non-zero = glass; an empty slice =
+/// no mask, only the median step) into `out` (same length; it may not alias `depth`).
+pub fn repair<T: DepthPixel>(
+    depth: &[T],
+    mask: &[u8],
+    width: usize,
+    height: usize,
+    params: &RepairParams,
+    out: &mut [T],
+) -> Result<RepairStats> {
+    let n = width
+        .checked_mul(height)
+        .filter(|&n| n > 0)
+        .ok_or_else(|| Error::input("depth shape", "a non-empty 2-D image", format!("{height}×{width}")))?;
+    if depth.len() != n {
+        return Err(Error::input("depth", format!("{n} pixels ({height}×{width})"), depth.len()));
+    }
+    if !mask.is_empty() && mask.len() != n {
+        return Err(Error::input(
+            "mask",
+            format!("the depth's shape {height}×{width}"),
+            format!("{} pixels", mask.len()),
+        ));
+    }
+    if out.len() != n {
+        return Err(Error::input("out", format!("{n} pixels"), out.len()));
+    }
+    let mut stats = RepairStats::default();
+
+    // working depths (0 = no depth) and the void set
+    let mut w: Vec<f32> = vec![0.0; n];
+    w.par_chunks_mut(width).zip(depth.par_chunks(width)).for_each(|(wr, dr)| {
+        for (a, &b) in wr.iter_mut().zip(dr) {
+            *a = b.to_depth();
+        }
+    });
+    let void: Vec<u8> = if mask.is_empty() {
+        Vec::new()
+    } else {
+        let mut v = dilate(mask, width, height, params.mask_margin_px);
+        if !params.replace_glass_depth {
+            v.par_chunks_mut(width).zip(w.par_chunks(width)).for_each(|(vr, wr)| {
+                for (a, &d) in vr.iter_mut().zip(wr) {
+                    *a &= (d == 0.0) as u8;
+                }
+            });
+        }
+        v.par_chunks(width).zip(w.par_chunks_mut(width)).for_each(|(vr, wr)| {
+            for (&a, d) in vr.iter().zip(wr.iter_mut()) {
+                if a != 0 {
+                    *d = 0.0;
+                }
+            }
+        });
+        v
+    };
+
+    if params.median_max_hole_px > 0 {
+        stats.median_filled = median_fill(&mut w, &void, width, height, params.median_max_hole_px);
+    }
+
+    if !void.is_empty() {
+        let (vs, vf) = void_fill(&mut w, &void, width, height, params.max_search_px);
+        stats.void_pixels = vs;
+        stats.void_filled = vf;
+    }
+
+    out.par_chunks_mut(width).zip(w.par_chunks(width)).for_each(|(o, wr)| {
+        for (a, &b) in o.iter_mut().zip(wr) {
+            *a = T::from_depth(b);
+        }
+    });
+    Ok(stats)
+}
+
+/// Mask (non-zero) dilated by a (2m+1)² square, as 0/1.
+fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
+    let mut v: Vec<u8> = mask.par_iter().map(|&a| (a != 0) as u8).collect();
+    if m == 0 {
+        return v;
+    }
+    // rows: a pixel is set if a set pixel lies within m columns
+    let mut h = vec![0u8; v.len()];
+    h.par_chunks_mut(width).zip(v.par_chunks(width)).for_each(|(hr, vr)| {
+        let mut last: Option<usize> = None;
+        for j in 0..width {
+            if vr[j] != 0 {
+                last = Some(j);
+            }
+            if last.is_some_and(|l| j - l <= m) {
+                hr[j] = 1;
+            }
+        }
+        let mut next: Option<usize> = None;
+        for j in (0..width).rev() {
+            if vr[j] != 0 {
+                next = Some(j);
+            }
+            if next.is_some_and(|l| l - j <= m) {
+                hr[j] = 1;
+            }
+        }
+    });
+    // columns: a pixel is set if a row-dilated pixel lies within m rows
+    v.par_chunks_mut(width).enumerate().for_each(|(i, vr)| {
+        let lo = i.saturating_sub(m);
+        let hi = (i + m).min(height - 1);
+        for (j, a) in vr.iter_mut().enumerate() {
+            *a = (lo..=hi).any(|k| h[k * width + j] != 0) as u8;
+        }
+    });
+    v
+}
+
+fn find(parent: &mut [u32], mut a: u32) -> u32 {
+    while parent[a as usize] != a {
+        let p = parent[parent[a as usize] as usize];
+        parent[a as usize] = p;
+        a = p;
+    }
+    a
+}
+
+/// Median-fill the hole components (outside the void set) of at most `max_px` pixels. Returns the
+/// number of pixels filled.
+fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: usize) -> usize {
+    let is_hole = |k: usize, w: &[f32]| w[k] == 0.0 && (void.is_empty() || void[k] == 0);
+    // runs of holes per row: (row, start, end exclusive)
+    let runs_per_row: Vec<Vec<(u32, u32)>> = (0..height)
+        .into_par_iter()
+        .map(|i| {
+            let row = &w[i * width..(i + 1) * width];
+            let vrow = if void.is_empty() { &[][..] } else { &void[i * width..(i + 1) * width] };
+            let mut r = Vec::new();
+            let mut j = 0;
+            while j < width {
+                if row[j] == 0.0 && (vrow.is_empty() || vrow[j] == 0) {
+                    let s = j;
+                    while j < width && row[j] == 0.0 && (vrow.is_empty() || vrow[j] == 0) {
+                        j += 1;
+                    }
+                    r.push((s as u32, j as u32));
+                } else {
+                    j += 1;
+                }
+            }
+            r
+        })
+        .collect();
+    let mut first = Vec::with_capacity(height + 1);
+    let mut total = 0usize;
+    for r in &runs_per_row {
+        first.push(total);
+        total += r.len();
+    }
+    first.push(total);
+    if total == 0 {
+        return 0;
+    }
+    let runs: Vec<(u32, u32)> = runs_per_row.into_iter().flatten().collect();
+    let mut parent: Vec<u32> = (0..total as u32).collect();
+    // 8-connectivity: runs of consecutive rows touch if [s−1, e] overlaps
+    for i in 1..height {
+        let (a0, a1) = (first[i - 1], first[i]);
+        let (b0, b1) = (first[i], first[i + 1]);
+        let (mut a, mut b) = (a0, b0);
+        while a < a1 && b < b1 {
+            let (sa, ea) = runs[a];
+            let (sb, eb) = runs[b];
+            if sa <= eb && sb <= ea {
+                let (ra, rb) = (find(&mut parent, a as u32), find(&mut parent, b as u32));
+                if ra != rb {
+                    parent[ra.max(rb) as usize] = ra.min(rb);
+                }
+            }
+            if ea < eb {
+                a += 1;
+            } else {
+                b += 1;
+            }
+        }
+    }
+    let mut size = vec![0usize; total];
+    for k in 0..total {
+        let r = find(&mut parent, k as u32) as usize;
+        size[r] += (runs[k].1 - runs[k].0) as usize;
+    }
+    let mut todo: Vec<u32> = Vec::new();
+    for i in 0..height {
+        for k in first[i]..first[i + 1] {
+            let r = find(&mut parent, k as u32) as usize;
+            if size[r] <= max_px {
+                let (s, e) = runs[k];
+                todo.extend((s..e).map(|j| (i * width + j as usize) as u32));
+            }
+        }
+    }
+    let mut filled = 0usize;
+    let mut next: Vec<(u32, f32)> = Vec::with_capacity(todo.len());
+    while !todo.is_empty() {
+        next.clear();
+        let mut rest: Vec<u32> = Vec::new();
+        for &k in &todo {
+            let k = k as usize;
+            let (i, j) = (k / width, k % width);
+            let mut vals = [0f32; 8];
+            let mut c = 0;
+            for di in -1i64..=1 {
+                for dj in -1i64..=1 {
+                    if di == 0 && dj == 0 {
+                        continue;
+                    }
+                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
+                    if ii < 0 || jj < 0 || ii >= height as i64 || jj >= width as i64 {
+                        continue;
+                    }
+                    let v = w[ii as usize * width + jj as usize];
+                    if v > 0.0 {
+                        vals[c] = v;
+                        c += 1;
+                    }
+                }
+            }
+            if c == 0 {
+                rest.push(k as u32);
+            } else {
+                let s = &mut vals[..c];
+                s.sort_unstable_by(f32::total_cmp);
+                let med = if c % 2 == 1 { s[c / 2] } else { 0.5 * (s[c / 2 - 1] + s[c / 2]) };
+                next.push((k as u32, med));
+            }
+        }
+        if next.is_empty() {
+            break; // a component with no valid neighbour at all
+        }
+        for &(k, v) in &next {
+            w[k as usize] = v;
+        }
+        filled += next.len();
+        debug_assert!(rest.iter().all(|&k| is_hole(k as usize, w)));
+        todo = rest;
+    }
+    filled
+}
+
+/// Side of a pair: (depth, distance), distance 0 = none.
+#[inline]
+fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
+    // value and span of the interpolation between a (at da) and b (at db)
+    match (da > 0.0, db > 0.0) {
+        (true, true) => ((db * a + da * b) / (da + db), da + db),
+        (true, false) => (a, 2.0 * da),
+        (false, true) => (b, 2.0 * db),
+        (false, false) => (0.0, 0.0),
+    }
+}
+
+/// Fill every void pixel from the nearest valid depths up / down / left / right (Eq. 4). Returns
+/// (void pixels, filled).
+fn void_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_search: usize) -> (usize, usize) {
+    let lim = if max_search == 0 { f32::INFINITY } else { max_search as f32 };
+    let strips = width.div_ceil(STRIP);
+    // vertical pass per strip of columns: (value, span) of the up–down interpolation at each pixel
+    let wr: &[f32] = w;
+    let vert: Vec<(Vec<f32>, Vec<f32>)> = (0..strips)
+        .into_par_iter()
+        .map(|s| {
+            let j0 = s * STRIP;
+            let sw = STRIP.min(width - j0);
+            let mut val = vec![0f32; sw * height];
+            let mut dist = vec![0f32; sw * height];
+            let mut last_v = vec![0f32; sw];
+            let mut last_i = vec![-1i64; sw];
+            for i in 0..height {
+                let row = &wr[i * width + j0..i * width + j0 + sw];
+                let vrow = &void[i * width + j0..i * width + j0 + sw];
+                let (vo, dd) = (&mut val[i * sw..(i + 1) * sw], &mut dist[i * sw..(i + 1) * sw]);
+                for c in 0..sw {
+                    if vrow[c] != 0 {
+                        if last_i[c] >= 0 {
+                            let d = (i as i64 - last_i[c]) as f32;
+                            if d <= lim {
+                                vo[c] = last_v[c];
+                                dd[c] = d;
+                            }
+                        }
+                    } else if row[c] > 0.0 {
+                        last_v[c] = row[c];
+                        last_i[c] = i as i64;
+                    }
+                }
+            }
+            last_i.iter_mut().for_each(|x| *x = -1);
+            for i in (0..height).rev() {
+                let row = &wr[i * width + j0..i * width + j0 + sw];
+                let vrow = &void[i * width + j0..i * width + j0 + sw];
+                let (vo, dd) = (&mut val[i * sw..(i + 1) * sw], &mut dist[i * sw..(i + 1) * sw]);
+                for c in 0..sw {
+                    if vrow[c] != 0 {
+                        let (mut b, mut db) = (0.0, 0.0);
+                        if last_i[c] >= 0 {
+                            let d = (last_i[c] - i as i64) as f32;
+                            if d <= lim {
+                                b = last_v[c];
+                                db = d;
+                            }
+                        }
+                        let (v, sp) = pair(vo[c], dd[c], b, db);
+                        vo[c] = v;
+                        dd[c] = sp;
+                    } else if row[c] > 0.0 {
+                        last_v[c] = row[c];
+                        last_i[c] = i as i64;
+                    }
+                }
+            }
+            (val, dist)
+        })
+        .collect();
+    // horizontal pass per row, combined with the vertical interpolation
+    let counts: Vec<(usize, usize)> = w
+        .par_chunks_mut(width)
+        .enumerate()
+        .map(|(i, row)| {
+            let vrow = &void[i * width..(i + 1) * width];
+            if !vrow.iter().any(|&v| v != 0) {
+                return (0, 0);
+            }
+            let mut left_v = vec![0f32; width];
+            let mut left_d = vec![0f32; width];
+            let mut lv = 0f32;
+            let mut li = -1i64;
+            for j in 0..width {
+                if vrow[j] != 0 {
+                    if li >= 0 && ((j as i64 - li) as f32) <= lim {
+                        left_v[j] = lv;
+                        left_d[j] = (j as i64 - li) as f32;
+                    }
+                } else if row[j] > 0.0 {
+                    lv = row[j];
+                    li = j as i64;
+                }
+            }
+            let (mut nv, mut nf) = (0, 0);
+            let mut rv = 0f32;
+            let mut ri = -1i64;
+            for j in (0..width).rev() {
+                if vrow[j] != 0 {
+                    nv += 1;
+                    let (mut b, mut db) = (0.0, 0.0);
+                    if ri >= 0 && ((ri - j as i64) as f32) <= lim {
+                        b = rv;
+                        db = (ri - j as i64) as f32;
+                    }
+                    let (h, sh) = pair(left_v[j], left_d[j], b, db);
+                    let s = j / STRIP;
+                    let sw = STRIP.min(width - s * STRIP);
+                    let k = i * sw + (j - s * STRIP);
+                    let (v, sv) = (vert[s].0[k], vert[s].1[k]);
+                    // Eq. 4: each axis weighted by the other's span
+                    let out = if sh > 0.0 && sv > 0.0 {
+                        (sh * v + sv * h) / (sh + sv)
+                    } else if sh > 0.0 {
+                        h
+                    } else if sv > 0.0 {
+                        v
+                    } else {
+                        0.0
+                    };
+                    if out > 0.0 {
+                        nf += 1;
+                    }
+                    row[j] = out;
+                } else if row[j] > 0.0 {
+                    rv = row[j];
+                    ri = j as i64;
+                }
+            }
+            (nv, nf)
+        })
+        .collect();
+    counts.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_f32(d: &[f32], m: &[u8], w: usize, h: usize, p: &RepairParams) -> Vec<f32> {
+        let mut out = vec![0f32; d.len()];
+        repair(d, m, w, h, p, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn linear_ramp_is_exact_inside_a_mask() {
+        // a plane z = 1 + 0.01·i + 0.02·j: both axis interpolations are exact, so is Eq. 4
+        let (w, h) = (40, 30);
+        let d: Vec<f32> = (0..w * h).map(|k| 1.0 + 0.01 * (k / w) as f32 + 0.02 * (k % w) as f32).collect();
+        let mut m = vec![0u8; w * h];
+        for i in 8..20 {
+            for j in 5..33 {
+                m[i * w + j] = 255;
+            }
+        }
+        let out = run_f32(&d, &m, w, h, &RepairParams::default());
+        for k in 0..w * h {
+            assert!((out[k] - d[k]).abs() < 1e-5, "{k}: {} vs {}", out[k], d[k]);
+        }
+    }
+
+    #[test]
+    fn eq4_weights_by_hand() {
+        // one void pixel: up 1.0 at 1 px, down 3.0 at 3 px, left 2.0 at 2 px, right 4.0 at 2 px
+        let (w, h) = (5, 5);
+        let mut d = vec![0f32; 25];
+        let mut m = vec![0u8; 25];
+        // void column/row around (1, 2): rows 1..4 in column 2, columns 1..4 in row 1 (the rest valid)
+        for k in 0..25 {
+            d[k] = 9.0;
+        }
+        for &(i, j) in &[(1usize, 2usize), (2, 2), (3, 2), (1, 1), (1, 3)] {
+            m[i * w + j] = 1;
+        }
+        d[2] = 1.0; // up of (1,2): (0,2), distance 1
+        d[4 * w + 2] = 3.0; // down: (4,2), distance 3
+        d[w] = 2.0; // left: (1,0), distance 2
+        d[w + 4] = 4.0; // right: (1,4), distance 2
+        let out = run_f32(&d, &m, w, h, &RepairParams::default());
+        let (dw, ds, da, dd) = (1.0f32, 3.0f32, 2.0f32, 2.0f32);
+        let (pw, ps, pa, pd) = (1.0f32, 3.0f32, 2.0f32, 4.0f32);
+        let want = ((da + dd) * (dw * ps + ds * pw) / (dw + ds)
+            + (dw + ds) * (dd * pa + da * pd) / (da + dd))
+            / (dw + ds + da + dd);
+        assert!((out[w + 2] - want).abs() < 1e-6, "{} vs {want}", out[w + 2]);
+    }
+
+    #[test]
+    fn small_holes_get_the_median_big_ones_stay() {
+        let (w, h) = (20, 20);
+        let mut d = vec![2000u16; w * h];
+        d[5 * w + 5] = 0; // a 1-pixel hole
+        for i in 10..18 {
+            for j in 10..18 {
+                d[i * w + j] = 0; // 64 px
+            }
+        }
+        let p = RepairParams { median_max_hole_px: 10, ..Default::default() };
+        let mut out = vec![0u16; w * h];
+        let st = repair(&d, &[], w, h, &p, &mut out).unwrap();
+        assert_eq!(out[5 * w + 5], 2000);
+        assert_eq!(out[12 * w + 12], 0);
+        assert_eq!(st.median_filled, 1);
+        let p = RepairParams { median_max_hole_px: 64, ..Default::default() };
+        let st = repair(&d, &[], w, h, &p, &mut out).unwrap();
+        assert_eq!(st.median_filled, 65);
+        assert!(out.iter().all(|&v| v == 2000));
+    }
+
+    #[test]
+    fn bad_shapes_are_errors() {
+        let mut out = vec![0f32; 4];
+        assert!(repair(&[1f32; 4], &[0; 3], 2, 2, &RepairParams::default(), &mut out).is_err());
+        assert!(repair(&[1f32; 3], &[], 2, 2, &RepairParams::default(), &mut out).is_err());
+        assert!(repair(&[1f32; 0], &[], 0, 2, &RepairParams::default(), &mut out[..0]).is_err());
+    }
+
+    #[test]
+    fn no_boundary_stays_a_hole() {
+        let (w, h) = (6, 4);
+        let d = vec![1.5f32; w * h];
+        let m = vec![1u8; w * h];
+        let out = run_f32(&d, &m, w, h, &RepairParams::default());
+        assert!(out.iter().all(|&v| v == 0.0));
+    }
+}
