@@ -75,56 +75,148 @@ impl OccupancyGrid {
             .then_some((i as usize, j as usize))
     }
 
-    fn bump(&mut self, i: usize, j: usize, d: f32) {
-        let v = &mut self.log_odds[i * self.width + j];
-        *v = (*v + d).clamp(self.l_min, self.l_max);
-    }
-
     /// Cells crossed by the segment (x0, y0) → (x1, y1) in order, the end cell last (only cells
     /// inside the grid are reported).
-    pub fn traverse(&self, x0: f64, y0: f64, x1: f64, y1: f64, mut visit: impl FnMut(usize, usize, bool)) {
-        let res = self.resolution;
-        let (gx0, gy0) = ((x0 - self.origin_x) / res, (y0 - self.origin_y) / res);
-        let (gx1, gy1) = ((x1 - self.origin_x) / res, (y1 - self.origin_y) / res);
-        let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
-        let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
-        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
-        let sx: i64 = if dx > 0.0 { 1 } else { -1 };
-        let sy: i64 = if dy > 0.0 { 1 } else { -1 };
-        let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
-        let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
-        let mut tmx = if dx > 0.0 {
-            (gx0.floor() + 1.0 - gx0) * tdx
-        } else if dx < 0.0 {
-            (gx0 - gx0.floor()) * tdx
-        } else {
-            f64::INFINITY
-        };
-        let mut tmy = if dy > 0.0 {
-            (gy0.floor() + 1.0 - gy0) * tdy
-        } else if dy < 0.0 {
-            (gy0 - gy0.floor()) * tdy
-        } else {
-            f64::INFINITY
-        };
-        let (w, h) = (self.width as i64, self.height as i64);
-        let max_steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs() + 1;
-        for _ in 0..=max_steps {
-            let end = cx == ex && cy == ey;
-            if cx >= 0 && cy >= 0 && cx < w && cy < h {
-                visit(cy as usize, cx as usize, end);
+    pub fn traverse(&self, x0: f64, y0: f64, x1: f64, y1: f64, visit: impl FnMut(usize, usize, bool)) {
+        traverse_cells(self.geometry(), x0, y0, x1, y1, visit)
+    }
+
+    fn geometry(&self) -> Geometry {
+        Geometry {
+            res: self.resolution,
+            ox: self.origin_x,
+            oy: self.origin_y,
+            w: self.width as i64,
+            h: self.height as i64,
+        }
+    }
+
+    /// One ray: every cell before the end cell gets `l_free`, the end cell `l_occ` when `mark`.
+    fn ray(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, mark: bool) {
+        let g = self.geometry();
+        let (lf, lo, lmin, lmax, w) = (self.l_free, self.l_occ, self.l_min, self.l_max, self.width);
+        let lo_end = if mark { lo } else { lf };
+        let cells = &mut self.log_odds;
+        traverse_cells(g, x0, y0, x1, y1, |i, j, end| {
+            let v = &mut cells[i * w + j];
+            *v = (*v + if end { lo_end } else { lf }).clamp(lmin, lmax);
+        });
+    }
+
+    /// Integrate one 2-D scan (ROS LaserScan layout: beam k at `angle_min + k·angle_increment`
+    /// relative to the pose's yaw) seen from `pose` = (x, y, yaw) in the map frame. A NaN range or
+    /// one below `range_min` is no information (nothing changes); a range ≥ `max_range` (or
+    /// infinite) clears the cells up to `max_range` and marks none; any other range clears the
+    /// cells before its end and marks the end cell. Returns the number of rays cast.
+    pub fn integrate_scan(
+        &mut self,
+        ranges: &[f32],
+        angle_min: f64,
+        angle_increment: f64,
+        pose: [f64; 3],
+        range_min: f64,
+        max_range: f64,
+    ) -> Result<usize> {
+        if !(angle_min.is_finite() && angle_increment.is_finite()) {
+            return Err(Error::input(
+                "angle_min, angle_increment",
+                "finite (rad)",
+                format!("{angle_min}, {angle_increment}"),
+            ));
+        }
+        if !pose.iter().all(|v| v.is_finite()) {
+            return Err(Error::input("pose", "finite x, y, yaw", format!("{pose:?}")));
+        }
+        if max_range.is_nan() || max_range <= 0.0 || range_min.is_nan() {
+            return Err(Error::input("max_range", "> 0 m (and range_min a number)", max_range));
+        }
+        let mut rays = 0;
+        for (k, &r) in ranges.iter().enumerate() {
+            let r = r as f64;
+            if r.is_nan() || r < range_min {
+                continue;
             }
-            if end {
-                return;
+            let (mark, d) = if r >= max_range { (false, max_range) } else { (true, r) };
+            if !d.is_finite() {
+                continue;
             }
-            if tmx < tmy {
-                tmx += tdx;
-                cx += sx;
-            } else {
-                tmy += tdy;
-                cy += sy;
+            let a = pose[2] + angle_min + k as f64 * angle_increment;
+            let (s, c) = a.sin_cos();
+            self.ray(pose[0], pose[1], pose[0] + d * c, pose[1] + d * s, mark);
+            rays += 1;
+        }
+        Ok(rays)
+    }
+
+    /// Integrate a 16-line frame reduced to a planar scan: per column (points `ring·columns +
+    /// column` of the `x`, `y`, `z` slices, sensor frame), of the points whose world z lies in
+    /// [z_min, z_max] and whose range is ≤ `max_range`, the one nearest to the sensor in the world's
+    /// x–y plane casts the column's one ray (the other rings' rays along that column would cross
+    /// the same cells and end in its shadow). Columns without such a point change nothing.
+    /// Returns the number of rays cast.
+    #[allow(clippy::too_many_arguments)]
+    pub fn integrate_planar(
+        &mut self,
+        x: &[f32],
+        y: &[f32],
+        z: &[f32],
+        columns: usize,
+        pose: &Pose,
+        z_min: f64,
+        z_max: f64,
+        max_range: f64,
+    ) -> Result<usize> {
+        if x.len() != y.len() || x.len() != z.len() || columns == 0 || !x.len().is_multiple_of(columns) {
+            return Err(Error::input(
+                "x, y, z",
+                format!("slices of one length, a multiple of columns = {columns}"),
+                format!("{}, {}, {}", x.len(), y.len(), z.len()),
+            ));
+        }
+        if z_min.is_nan() || z_max.is_nan() || z_min > z_max {
+            return Err(Error::input("z band", "z_min ≤ z_max", format!("[{z_min}, {z_max}]")));
+        }
+        let rings = x.len() / columns;
+        let r = pose.rotation.to_rotation_matrix();
+        let m = r.matrix();
+        let o = pose.translation.vector;
+        let max2 = max_range * max_range;
+        let mut rays = 0;
+        for c in 0..columns {
+            let mut best = (f64::INFINITY, 0.0, 0.0);
+            for ring in 0..rings {
+                let k = ring * columns + c;
+                let (px, py, pz) = (x[k] as f64, y[k] as f64, z[k] as f64);
+                if !(px.is_finite() && py.is_finite() && pz.is_finite()) || px * px + py * py + pz * pz > max2
+                {
+                    continue;
+                }
+                let wz = m[(2, 0)] * px + m[(2, 1)] * py + m[(2, 2)] * pz + o.z;
+                if wz < z_min || wz > z_max {
+                    continue;
+                }
+                let wx = m[(0, 0)] * px + m[(0, 1)] * py + m[(0, 2)] * pz;
+                let wy = m[(1, 0)] * px + m[(1, 1)] * py + m[(1, 2)] * pz;
+                let d2 = wx * wx + wy * wy;
+                if d2 < best.0 {
+                    best = (d2, wx, wy);
+                }
+            }
+            if best.0.is_finite() {
+                self.ray(o.x, o.y, o.x + best.1, o.y + best.2, true);
+                rays += 1;
             }
         }
+        Ok(rays)
+    }
+
+    /// OccupancyGrid values (row 0 = lowest y): −1 where no ray has touched the cell (log-odds
+    /// exactly 0), else round(100·p).
+    pub fn occupancy_values(&self) -> Vec<i8> {
+        self.log_odds
+            .iter()
+            .map(|&l| if l == 0.0 { -1 } else { (100.0 * (1.0 - 1.0 / (1.0 + l.exp()))).round() as i8 })
+            .collect()
     }
 
     /// Integrate points given in the sensor frame (`x`, `y`, `z` slices; non-finite = skipped)
@@ -153,8 +245,6 @@ impl OccupancyGrid {
         }
         let o = pose.translation.vector;
         let mut rays = 0;
-        let (lf, lo) = (self.l_free, self.l_occ);
-        let mut cells: Vec<(usize, usize, bool)> = Vec::new();
         for k in 0..x.len() {
             let p = nalgebra::Point3::new(x[k] as f64, y[k] as f64, z[k] as f64);
             if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
@@ -168,11 +258,7 @@ impl OccupancyGrid {
                 continue;
             }
             rays += 1;
-            cells.clear();
-            self.traverse(o.x, o.y, q.x, q.y, |i, j, end| cells.push((i, j, end)));
-            for &(i, j, end) in &cells {
-                self.bump(i, j, if end { lo } else { lf });
-            }
+            self.ray(o.x, o.y, q.x, q.y, true);
         }
         Ok(rays)
     }
@@ -234,6 +320,73 @@ impl OccupancyGrid {
         )
         .map_err(|e| Error::io(format!("writing {}", yaml.display()), e))?;
         Ok(())
+    }
+}
+
+/// The grid's geometry, copied out so that a traversal can update the cells it visits.
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    res: f64,
+    ox: f64,
+    oy: f64,
+    w: i64,
+    h: i64,
+}
+
+/// Amanatides–Woo traversal of the segment (x0, y0) → (x1, y1): every cell it crosses, in order,
+/// the end cell last with `true` (only cells inside the grid are visited).
+#[inline]
+fn traverse_cells(
+    g: Geometry,
+    x0: f64,
+    y0: f64,
+    x1: f64,
+    y1: f64,
+    mut visit: impl FnMut(usize, usize, bool),
+) {
+    if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
+        return;
+    }
+    let (gx0, gy0) = ((x0 - g.ox) / g.res, (y0 - g.oy) / g.res);
+    let (gx1, gy1) = ((x1 - g.ox) / g.res, (y1 - g.oy) / g.res);
+    let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
+    let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
+    let (dx, dy) = (gx1 - gx0, gy1 - gy0);
+    let sx: i64 = if dx > 0.0 { 1 } else { -1 };
+    let sy: i64 = if dy > 0.0 { 1 } else { -1 };
+    let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
+    let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
+    let mut tmx = if dx > 0.0 {
+        (gx0.floor() + 1.0 - gx0) * tdx
+    } else if dx < 0.0 {
+        (gx0 - gx0.floor()) * tdx
+    } else {
+        f64::INFINITY
+    };
+    let mut tmy = if dy > 0.0 {
+        (gy0.floor() + 1.0 - gy0) * tdy
+    } else if dy < 0.0 {
+        (gy0 - gy0.floor()) * tdy
+    } else {
+        f64::INFINITY
+    };
+    let steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs();
+    for _ in 0..steps {
+        if cx >= 0 && cy >= 0 && cx < g.w && cy < g.h {
+            visit(cy as usize, cx as usize, false);
+        }
+        // (a walk that has reached the end's column or row only steps along the other axis, so
+        // that float rounding cannot carry it past the end cell)
+        if cy != ey && (cx == ex || tmy <= tmx) {
+            tmy += tdy;
+            cy += sy;
+        } else {
+            tmx += tdx;
+            cx += sx;
+        }
+    }
+    if cx >= 0 && cy >= 0 && cx < g.w && cy < g.h {
+        visit(cy as usize, cx as usize, true);
     }
 }
 
