@@ -2,6 +2,7 @@
 
 pub mod coverage;
 pub mod grid;
+pub mod supplement;
 pub mod map_server;
 pub mod normals;
 pub mod raycast;
