@@ -17,7 +17,7 @@ def test_glass_is_occupied_only_with_corrected_data():
     pose[2, 3] = 0.0
     kw = dict(resolution=0.05, bounds=(-5.0, -4.0, 8.0, 4.0), z_band=(-1.0, 1.0))
     raw = grid_from_frames([f], [pose], **kw)
-    cor = grid_from_frames([f], [pose], points=[(det.extra["x"], det.extra["y"], det.extra["z"])], **kw)
+    cor = grid_from_frames([f], [pose], points=[det.points], **kw)
     # true occupancy of the pane: the plane x = 3 m, |y| < 1 m, lies on a cell boundary, so at each y
     # the pane is the pair of cells that touch it (just before and just beyond x = 3 m)
     ys = np.arange(-1.0, 1.0, 0.05)

@@ -101,7 +101,7 @@ def test_grid_on_the_office_scene(config):
     h, w = raw.shape
     bounds = (x0, y0, x0 + w * 0.05, y0 + h * 0.05)
     cor = grid_from_frames(
-        frames, poses, points=[(d.extra["x"], d.extra["y"], d.extra["z"]) for d in dets], bounds=bounds, **kw
+        frames, poses, points=[d.points for d in dets], bounds=bounds, **kw
     )
     cells = set()
     for f, pose, gr in zip(frames, truth.poses, truth.glass_range_m, strict=True):

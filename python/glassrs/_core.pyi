@@ -17,8 +17,10 @@ __all__ = [
     "__version__",
     "decode_scan",
     "default_calibration",
+    "detect_methods",
     "elevation_table",
     "encode_packets",
+    "label_names",
     "organize_cloud",
     "ring_variance_calibrate",
     "ring_variance_defaults",
@@ -29,6 +31,9 @@ __all__ = [
     "sim_default_depth_camera",
     "sim_default_physics",
     "sim_default_sensor",
+    "sim_family",
+    "sim_family_names",
+    "sim_family_trajectory",
     "sim_read_tum",
     "sim_write_tum",
     "write_pcap",
@@ -107,6 +112,10 @@ def rolling_stats(
     std: bool = True,
     float32: bool = False,
 ) -> tuple[npt.NDArray[np.floating[Any]] | None, npt.NDArray[np.floating[Any]] | None]: ...
+
+# detect
+def detect_methods() -> list[dict[str, Any]]: ...
+def label_names() -> list[tuple[int, str]]: ...
 
 # ring variance
 def ring_variance_defaults() -> dict[str, Any]: ...
@@ -306,3 +315,10 @@ def write_pcap(
     path: str | PathLike[str], frames: Iterable[Frame], sensor: str = "VLP-16", calibration: Any = None
 ) -> int: ...
 def default_calibration(sensor: str = "VLP-16") -> dict[str, list[float]]: ...
+
+# ---- scene families (sim.rs) ----
+def sim_family_names() -> tuple[list[str], list[str]]: ...
+def sim_family(name: str, seed: int) -> dict[str, Any]: ...
+def sim_family_trajectory(
+    name: str, seed: int, frames: int, rate_hz: float = 10.0
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...

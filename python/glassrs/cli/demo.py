@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     fixed = grid_from_frames(
         decoded,
         poses,
-        points=[(d.extra["x"], d.extra["y"], d.extra["z"]) for d in dets],
+        points=[d.points for d in dets],
         resolution=0.05,
         z_band=band,
         bounds=_bounds(raw),

@@ -15,7 +15,7 @@ from ..errors import InputError
 
 
 def add_parser(sub: Any) -> None:
-    from ..detect import METHODS, NPZ_FIELDS
+    from ..detect import NPZ_FIELDS, methods
 
     fields = "; ".join(f"{k}: {v}" for k, v in NPZ_FIELDS.items())
     p = sub.add_parser(
@@ -25,8 +25,16 @@ def add_parser(sub: Any) -> None:
         "Frames with fewer columns are padded with NaN / NONE to the largest column count.",
     )
     p.add_argument("source", help="a source glassrs.open reads (pcap, bag, udp://...), or an .npz of frames")
-    p.add_argument("--method", choices=sorted(METHODS), default="ring", help="detector (default: ring)")
-    p.add_argument("--calibration", metavar="CONFIG", help="filter config written by calibration (JSON/TOML)")
+    reg = methods()
+    p.add_argument(
+        "--method",
+        choices=sorted(reg),
+        default="ring",
+        help="detector (default: ring): " + "; ".join(f"{k}: {v['summary']}" for k, v in sorted(reg.items())),
+    )
+    p.add_argument(
+        "--calibration", metavar="CONFIG", help="the method's config (JSON / TOML, as calibration writes it)"
+    )
     p.add_argument("--poses", metavar="TUM_FILE", help="TUM trajectory: writes each frame's pose as 'poses'")
     p.add_argument("--out", required=True, metavar="OUT.npz", help="output file")
     p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
@@ -68,20 +76,25 @@ def _frames_from_npz(path: Path) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..detect import get_detector, write_npz
+    from ..detect import get, load_config, write_npz
 
-    kw: dict[str, Any] = {}
-    if args.calibration:
-        from ..detect.ring_variance import load_config
+    config = load_config(args.calibration, method=args.method) if args.calibration else None
+    detector = get(args.method, config)
+    poses_of: Any = None
+    if args.poses:
+        from ..maps import pose_at, read_tum
 
-        kw["config"] = load_config(args.calibration)
-    detect_many = get_detector(args.method, **kw)
+        times, traj = read_tum(args.poses)
+
+        def poses_of(frames: list[Any]) -> list[Any]:
+            return [pose_at(times, traj, float(f.timestamp)) for f in frames]
+
     dets = []
     t0 = time.perf_counter()
     batch: list[Any] = []
 
     def flush() -> None:
-        dets.extend(detect_many(batch))
+        dets.extend(detector.detect_many(batch, poses_of(batch) if poses_of else None))
         batch.clear()
         if not args.quiet:
             n = len(dets)
@@ -106,10 +119,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"source {args.source!r}: no frames")
     extra: dict[str, np.ndarray] = {}
     if args.poses:
-        from ..maps import pose_at, read_tum
-
-        times, poses = read_tum(args.poses)
-        extra["poses"] = np.stack([pose_at(times, poses, d.timestamp_s) for d in dets])
+        extra["poses"] = np.stack([d.pose for d in dets])
     arrays = write_npz(args.out, dets, **extra)
     if not args.quiet:
         share = float((arrays["labels"] == 3).sum()) / max(1, int((arrays["labels"] != 0).sum()))

@@ -13,20 +13,20 @@ sensor model in a small JSON (or TOML) file that :func:`load_config` reads.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from .. import _core
-from ..errors import InputError, SourceError
-from . import Detection
+from . import Detection, MethodConfig
+from . import load_config as _load_config
+from . import save_config as _save_config
 
 __all__ = [
+    "Config",
+    "Detector",
     "RingVarianceConfig",
     "RingVarianceDetector",
     "calibrate",
@@ -34,72 +34,30 @@ __all__ = [
     "save_config",
 ]
 
-_DEFAULTS = _core.ring_variance_defaults()
+_EXTRA = ("sigma_m", "spans", "edge", "used_intensity")
 
 
-@dataclass
-class RingVarianceConfig:
-    """Parameters of the filter (defaults are the core's) plus the sensor model they belong to."""
+class RingVarianceConfig(MethodConfig):
+    """Parameters of the filter: the core's names and defaults (``ring_variance_defaults``)."""
 
-    before: int = _DEFAULTS["before"]
-    after: int = _DEFAULTS["after"]
-    min_count: int = _DEFAULTS["min_count"]
-    threshold_m: float = _DEFAULTS["threshold_m"]
-    edge: str = _DEFAULTS["edge"]
-    jump_abs_m: float = _DEFAULTS["jump_abs_m"]
-    jump_rel: float = _DEFAULTS["jump_rel"]
-    intensity_step: float = _DEFAULTS["intensity_step"]
-    intensity_ratio: float = _DEFAULTS["intensity_ratio"]
-    transmission_ratio: float = _DEFAULTS["transmission_ratio"]
-    intensity: str = _DEFAULTS["intensity"]
-    min_candidate_fraction: float = _DEFAULTS["min_candidate_fraction"]
-    whole_span: bool = _DEFAULTS["whole_span"]
-    correction: str = _DEFAULTS["correction"]
-    column_margin_m: float = _DEFAULTS["column_margin_m"]
-    #: sensor model the threshold was calibrated for (informative)
-    sensor: str = "VLP-16"
+    method = "ring"
 
-    def core(self) -> dict[str, Any]:
-        d = asdict(self)
-        d.pop("sensor")
-        return d
 
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> RingVarianceConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known - {"method", "calibration"})
-        if unknown:
-            raise InputError(f"config: expected keys among {sorted(known)}, got unknown {unknown}")
-        cfg = cls(**{k: v for k, v in d.items() if k in known})
-        return cfg
+Config = RingVarianceConfig
 
 
 def save_config(
     path: str | Path, config: RingVarianceConfig, calibration: dict[str, Any] | None = None
 ) -> None:
     """Write the config (and the calibration figures it came from) as JSON."""
-    d: dict[str, Any] = {"method": "ring", **asdict(config)}
-    if calibration is not None:
-        d["calibration"] = {k: (float(v) if isinstance(v, float) else v) for k, v in calibration.items()}
-    Path(path).write_text(json.dumps(d, indent=2) + "\n")
+    _save_config(path, config, calibration)
 
 
 def load_config(path: str | Path) -> RingVarianceConfig:
     """Read a config written by :func:`save_config` (``.json``) or a flat ``.toml`` of the same keys."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as e:
-        raise SourceError(f"calibration config {p}: {e}") from e
-    try:
-        d = tomllib.loads(text) if p.suffix.lower() == ".toml" else json.loads(text)
-    except (ValueError, tomllib.TOMLDecodeError) as e:
-        raise InputError(f"calibration config {p}: expected JSON or TOML, got {e}") from e
-    if not isinstance(d, dict):
-        raise InputError(f"calibration config {p}: expected a mapping, got {type(d).__name__}")
-    if d.get("method", "ring") != "ring":
-        raise InputError(f"calibration config {p}: expected method 'ring', got {d.get('method')!r}")
-    return RingVarianceConfig.from_dict(d)
+    cfg = _load_config(path, method="ring")
+    assert isinstance(cfg, RingVarianceConfig)
+    return cfg
 
 
 def calibrate(
@@ -109,39 +67,35 @@ def calibrate(
     rolling σ of BEHIND_GLASS returns, σ_PCoO that of OPAQUE and GLASS returns, and
     Trh = (σ_PCoG + σ_PCoO) / 2. Returns the config with the new threshold and the figures."""
     cfg = config or RingVarianceConfig()
-    cal = _core.ring_variance_calibrate(list(frames), [np.asarray(x, np.uint8) for x in labels], cfg.core())
-    out = RingVarianceConfig(**{**asdict(cfg), "threshold_m": float(cal["threshold_m"])})
-    return out, cal
-
-
-def _detection(frame: Any, d: dict[str, Any]) -> Detection:
-    return Detection(
-        labels=d["labels"],
-        glass_prob=d["glass_prob"],
-        range_m=d["range_m"],
-        raw_range_m=d["raw_range_m"],
-        reconstructed=d["reconstructed"],
-        azimuth_deg=np.asarray(frame.azimuth_deg),
-        elevation_deg=np.asarray(frame.elevation_deg),
-        timestamp_s=float(frame.timestamp),
-        extra={k: d[k] for k in ("x", "y", "z", "sigma_m", "spans", "edge", "used_intensity")},
-    )
+    cal = _core.ring_variance_calibrate(list(frames), [np.asarray(x, np.uint8) for x in labels], dict(cfg))
+    return cfg.replace(threshold_m=float(cal["threshold_m"])), cal
 
 
 class RingVarianceDetector:
-    """The filter with one config: ``detect(frame)`` or ``detect_many(frames)`` (parallel)."""
+    """The filter with one config: ``detect(frame)`` or ``detect_many(frames)`` (parallel). It keeps
+    no state across frames and does not use poses."""
 
-    def __init__(self, config: RingVarianceConfig | None = None, **overrides: Any) -> None:
-        cfg = config or RingVarianceConfig()
-        if overrides:
-            cfg = RingVarianceConfig.from_dict({**asdict(cfg), **overrides})
-        self.config = cfg
-        self._core_cfg = cfg.core()
+    name = "ring"
 
-    def detect(self, frame: Any) -> Detection:
-        return _detection(frame, _core.ring_variance_detect(frame, self._core_cfg))
+    def __init__(self, config: RingVarianceConfig | dict[str, Any] | None = None, **overrides: Any) -> None:
+        base = dict(config) if config is not None else {}
+        sensor = getattr(config, "sensor", "VLP-16")
+        self.config = RingVarianceConfig({**base, **overrides}, sensor=sensor)
+        self._core_cfg = dict(self.config)
 
-    def detect_many(self, frames: Iterable[Any]) -> list[Detection]:
+    def detect(self, frame: Any, pose: np.ndarray | None = None) -> Detection:
+        return Detection.from_core(frame, _core.ring_variance_detect(frame, self._core_cfg), pose, _EXTRA)
+
+    def detect_many(
+        self, frames: Iterable[Any], poses: Sequence[np.ndarray | None] | None = None
+    ) -> list[Detection]:
         fl = list(frames)
+        ps = list(poses) if poses is not None else [None] * len(fl)
         dets = _core.ring_variance_detect_many(fl, self._core_cfg)
-        return [_detection(f, d) for f, d in zip(fl, dets, strict=True)]
+        return [Detection.from_core(f, d, p, _EXTRA) for f, d, p in zip(fl, dets, ps, strict=True)]
+
+    def reset(self) -> None:
+        """Nothing to forget: the filter works frame by frame."""
+
+
+Detector = RingVarianceDetector

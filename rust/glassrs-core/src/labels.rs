@@ -1,4 +1,4 @@
-//! The per-point label taxonomy (DESIGN.md §2), shared by the simulator, every detector and the maps.
+//! The per-point label taxonomy (see docs/architecture.md), shared by the simulator, every detector and the maps.
 
 /// What a beam met. Stored as `u8` in label arrays.
 #[repr(u8)]

@@ -73,3 +73,55 @@ pub unsafe fn view<'py, T: Element>(
     arr.readwrite().make_nonwriteable();
     arr
 }
+
+// Parameter structs of the core cross the boundary as dicts, through their serde form: one
+// definition of every parameter (the core's), none repeated here.
+
+pub fn json_of(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
+    let json = py.import("json")?;
+    json.call_method1("dumps", (obj,))
+        .and_then(|s| s.extract::<String>())
+        .map_err(|e| input_error(what, "a dict of JSON values", e.value(py).to_string()))
+}
+
+pub fn from_json<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> PyResult<T> {
+    serde_json::from_str(text)
+        .map_err(|e| input_error(what, "known parameter names with numeric values", e.to_string()))
+}
+
+pub fn dict_of(py: Python<'_>, value: &impl serde::Serialize) -> PyResult<Py<PyAny>> {
+    let text =
+        serde_json::to_string(value).map_err(|e| input_error("parameters", "serialisable", e.to_string()))?;
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
+/// Apply a dict of overrides to a serialisable parameter struct (unknown keys are errors).
+pub fn with_overrides<T: serde::Serialize + serde::de::DeserializeOwned>(
+    py: Python<'_>,
+    base: &T,
+    overrides: Option<&Bound<'_, PyAny>>,
+    what: &str,
+) -> PyResult<T> {
+    let Some(o) = overrides else {
+        let text =
+            serde_json::to_string(base).map_err(|e| input_error(what, "serialisable", e.to_string()))?;
+        return from_json(&text, what);
+    };
+    let mut v = serde_json::to_value(base).map_err(|e| input_error(what, "serialisable", e.to_string()))?;
+    let ov: serde_json::Value = from_json(&json_of(py, o, what)?, what)?;
+    let (Some(vm), Some(om)) = (v.as_object_mut(), ov.as_object()) else {
+        return Err(input_error(what, "a dict", "another type"));
+    };
+    for (k, val) in om {
+        if !vm.contains_key(k) {
+            let known: Vec<&String> = vm.keys().collect();
+            return Err(input_error(
+                &format!("{what}[{k:?}]"),
+                format!("one of {known:?}"),
+                "an unknown parameter",
+            ));
+        }
+        vm.insert(k.clone(), val.clone());
+    }
+    serde_json::from_value(v).map_err(|e| input_error(what, "parameters of the right type", e.to_string()))
+}

@@ -4,6 +4,9 @@
 use pyo3::prelude::*;
 
 mod convert;
+mod coverage;
+mod depth;
+mod detect;
 mod errors;
 mod frame;
 mod grid;
@@ -29,7 +32,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     io::register(m)?;
     sim::register(m)?;
     stats::register(m)?;
+    detect::register(m)?;
     ring_variance::register(m)?;
     grid::register(m)?;
+    depth::register(m)?;
+    coverage::register(m)?;
     Ok(())
 }

@@ -1,14 +1,14 @@
 //! Bindings: ring_variance (the ring-variance glass filter and its calibration).
 
+use glassrs_core::detect::ring_variance::{self as ring_variance, Config, Output};
 use glassrs_core::frame::Frame;
-use glassrs_core::detect::ring_variance::{self as ring_variance, Config, Correction, Detection, EdgeMode, IntensityMode};
 use glassrs_core::kernels::rolling::Edge;
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{array_of, to_vec};
+use crate::convert::{array_of, dict_of, to_vec, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
@@ -20,119 +20,16 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-fn config_to_dict<'py>(py: Python<'py>, c: &Config) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("before", c.before)?;
-    d.set_item("after", c.after)?;
-    d.set_item("min_count", c.min_count)?;
-    d.set_item("threshold_m", c.threshold_m)?;
-    d.set_item(
-        "edge",
-        match c.edge {
-            EdgeMode::Auto => "auto",
-            EdgeMode::Truncate => "truncate",
-            EdgeMode::Wrap => "wrap",
-        },
-    )?;
-    d.set_item("jump_abs_m", c.jump_abs_m)?;
-    d.set_item("jump_rel", c.jump_rel)?;
-    d.set_item("intensity_step", c.intensity_step)?;
-    d.set_item("intensity_ratio", c.intensity_ratio)?;
-    d.set_item("transmission_ratio", c.transmission_ratio)?;
-    d.set_item("column_margin_m", c.column_margin_m)?;
-    d.set_item(
-        "intensity",
-        match c.intensity {
-            IntensityMode::Auto => "auto",
-            IntensityMode::Use => "use",
-            IntensityMode::Ignore => "ignore",
-        },
-    )?;
-    d.set_item("min_candidate_fraction", c.min_candidate_fraction)?;
-    d.set_item("whole_span", c.whole_span)?;
-    d.set_item(
-        "correction",
-        match c.correction {
-            Correction::Beam => "beam",
-            Correction::Index => "index",
-        },
-    )?;
-    Ok(d)
-}
-
-fn choice<T: Copy>(key: &str, v: &Bound<'_, PyAny>, opts: &[(&str, T)]) -> PyResult<T> {
-    let s: String = v.extract().map_err(|_| input_error(key, "a string", v.to_string()))?;
-    let names: Vec<String> = opts.iter().map(|(n, _)| format!("{n:?}")).collect();
-    opts.iter()
-        .find(|(n, _)| *n == s)
-        .map(|(_, t)| *t)
-        .ok_or_else(|| input_error(key, format!("one of {}", names.join(", ")), format!("{s:?}")))
-}
-
-fn config_from(config: Option<&Bound<'_, PyDict>>) -> PyResult<Config> {
-    let mut c = Config::default();
-    let Some(d) = config else { return Ok(c) };
-    for (k, v) in d.iter() {
-        let key: String = k.extract()?;
-        let num = |v: &Bound<'_, PyAny>| -> PyResult<f64> {
-            v.extract::<f64>().map_err(|_| input_error(&key, "a number", v.to_string()))
-        };
-        let int = |v: &Bound<'_, PyAny>| -> PyResult<usize> {
-            v.extract::<usize>().map_err(|_| input_error(&key, "an integer ≥ 0", v.to_string()))
-        };
-        match key.as_str() {
-            "before" => c.before = int(&v)?,
-            "after" => c.after = int(&v)?,
-            "min_count" => c.min_count = int(&v)?,
-            "threshold_m" => c.threshold_m = num(&v)?,
-            "jump_abs_m" => c.jump_abs_m = num(&v)?,
-            "jump_rel" => c.jump_rel = num(&v)?,
-            "intensity_step" => c.intensity_step = num(&v)?,
-            "intensity_ratio" => c.intensity_ratio = num(&v)?,
-            "transmission_ratio" => c.transmission_ratio = num(&v)?,
-            "column_margin_m" => c.column_margin_m = num(&v)?,
-            "min_candidate_fraction" => c.min_candidate_fraction = num(&v)?,
-            "whole_span" => {
-                c.whole_span = v.extract().map_err(|_| input_error(&key, "a bool", v.to_string()))?
-            }
-            "edge" => {
-                c.edge = choice(
-                    &key,
-                    &v,
-                    &[("auto", EdgeMode::Auto), ("truncate", EdgeMode::Truncate), ("wrap", EdgeMode::Wrap)],
-                )?
-            }
-            "intensity" => {
-                c.intensity = choice(
-                    &key,
-                    &v,
-                    &[
-                        ("auto", IntensityMode::Auto),
-                        ("use", IntensityMode::Use),
-                        ("ignore", IntensityMode::Ignore),
-                    ],
-                )?
-            }
-            "correction" => {
-                c.correction = choice(&key, &v, &[("beam", Correction::Beam), ("index", Correction::Index)])?
-            }
-            _ => {
-                return Err(input_error(
-                    "config",
-                    "keys of ring_variance_defaults()",
-                    format!("unknown key {key:?}"),
-                ))
-            }
-        }
-    }
+fn config_from(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<Config> {
+    let c: Config = with_overrides(py, &Config::default(), config.map(|d| d.as_any()), "config")?;
     c.validate().py_err()?;
     Ok(c)
 }
 
 /// The filter's default parameters as a dict.
 #[pyfunction]
-fn ring_variance_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    config_to_dict(py, &Config::default())
+fn ring_variance_defaults(py: Python<'_>) -> PyResult<Py<PyAny>> {
+    dict_of(py, &Config::default())
 }
 
 fn grid<'py, T: numpy::Element>(
@@ -146,7 +43,7 @@ fn grid<'py, T: numpy::Element>(
     Ok(PyArray2::from_owned_array(py, a))
 }
 
-fn detection_to_dict(py: Python<'_>, d: Detection) -> PyResult<Bound<'_, PyDict>> {
+fn detection_to_dict(py: Python<'_>, d: Output) -> PyResult<Bound<'_, PyDict>> {
     let (r, c) = (d.rings, d.columns);
     let out = PyDict::new(py);
     out.set_item("labels", grid(py, d.labels, r, c)?)?;
@@ -183,7 +80,7 @@ fn ring_variance_detect<'py>(
     frame: &Bound<'py, PyFrame>,
     config: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = config_from(config)?;
+    let cfg = config_from(py, config)?;
     let f: &Frame = &frame.get().inner;
     let d = py.detach(|| ring_variance::detect(f, &cfg)).py_err()?;
     detection_to_dict(py, d)
@@ -209,7 +106,7 @@ fn ring_variance_detect_many<'py>(
     frames: &Bound<'py, PyAny>,
     config: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyList>> {
-    let cfg = config_from(config)?;
+    let cfg = config_from(py, config)?;
     let held = frames_of(frames)?;
     let refs: Vec<&Frame> = held.iter().map(|f| &f.get().inner).collect();
     let dets = py.detach(|| ring_variance::detect_many(&refs, &cfg)).py_err()?;
@@ -229,7 +126,7 @@ fn ring_variance_calibrate<'py>(
     labels: &Bound<'py, PyAny>,
     config: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = config_from(config)?;
+    let cfg = config_from(py, config)?;
     let held = frames_of(frames)?;
     let mut labs: Vec<Vec<u8>> = Vec::new();
     for (i, l) in labels.try_iter()?.enumerate() {

@@ -9,7 +9,7 @@ use numpy::{IntoPyArray, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{array_of, to_vec};
+use crate::convert::{array_of, dict_of, to_vec, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
@@ -21,56 +21,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim_read_tum, m)?)?;
     m.add_function(wrap_pyfunction!(sim_default_depth_camera, m)?)?;
     m.add_function(wrap_pyfunction!(sim_write_tum, m)?)?;
+    register_families(m)?;
     Ok(())
-}
-
-fn json_of(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<String> {
-    let json = py.import("json")?;
-    json.call_method1("dumps", (obj,))
-        .and_then(|s| s.extract::<String>())
-        .map_err(|e| input_error(what, "a dict of JSON values", e.value(py).to_string()))
-}
-
-fn from_json<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> PyResult<T> {
-    serde_json::from_str(text)
-        .map_err(|e| input_error(what, "known parameter names with numeric values", e.to_string()))
-}
-
-fn dict_of(py: Python<'_>, value: &impl serde::Serialize) -> PyResult<Py<PyAny>> {
-    let text =
-        serde_json::to_string(value).map_err(|e| input_error("parameters", "serialisable", e.to_string()))?;
-    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
-}
-
-/// Apply a dict of overrides to a serialisable parameter struct (unknown keys are errors).
-fn with_overrides<T: serde::Serialize + serde::de::DeserializeOwned>(
-    py: Python<'_>,
-    base: &T,
-    overrides: Option<&Bound<'_, PyAny>>,
-    what: &str,
-) -> PyResult<T> {
-    let Some(o) = overrides else {
-        let text =
-            serde_json::to_string(base).map_err(|e| input_error(what, "serialisable", e.to_string()))?;
-        return from_json(&text, what);
-    };
-    let mut v = serde_json::to_value(base).map_err(|e| input_error(what, "serialisable", e.to_string()))?;
-    let ov: serde_json::Value = from_json(&json_of(py, o, what)?, what)?;
-    let (Some(vm), Some(om)) = (v.as_object_mut(), ov.as_object()) else {
-        return Err(input_error(what, "a dict", "another type"));
-    };
-    for (k, val) in om {
-        if !vm.contains_key(k) {
-            let known: Vec<&String> = vm.keys().collect();
-            return Err(input_error(
-                &format!("{what}[{k:?}]"),
-                format!("one of {known:?}"),
-                "an unknown parameter",
-            ));
-        }
-        vm.insert(k.clone(), val.clone());
-    }
-    serde_json::from_value(v).map_err(|e| input_error(what, "parameters of the right type", e.to_string()))
 }
 
 /// Poses from (N,4,4) homogeneous matrices or (N,7) `tx ty tz qx qy qz qw` rows.
@@ -372,4 +324,68 @@ fn depth_preset(name: &str) -> PyResult<DepthCamera> {
 #[pyo3(signature = (camera="640x480"))]
 fn sim_default_depth_camera(py: Python<'_>, camera: &str) -> PyResult<Py<PyAny>> {
     dict_of(py, &depth_preset(camera)?)
+}
+
+// ---- scene families (`glassrs_core::sim::families`) ----
+
+fn register_families(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(sim_family_names, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_family, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_family_trajectory, m)?)?;
+    Ok(())
+}
+
+/// Names of the scene families, and of those whose glass is flanked by opaque surfaces.
+#[pyfunction]
+fn sim_family_names() -> (Vec<&'static str>, Vec<&'static str>) {
+    (sim::families::NAMES.to_vec(), sim::families::FLANKED.to_vec())
+}
+
+/// One building of a family: a dict with `scene` (SimScene), `physics` (a dict for
+/// `simulate_lidar(physics=...)`), `sensor_params` (the receiver values of this draw), `mounting`
+/// (height_m, pitch_deg, roll_deg, speed_mps), `waypoints` ((K, 2) float64), `flanked` (bool) and
+/// `path_length_m`.
+#[pyfunction]
+fn sim_family<'py>(py: Python<'py>, name: &str, seed: u64) -> PyResult<Bound<'py, PyDict>> {
+    let fam = sim::families::family(name, seed).py_err()?;
+    let d = PyDict::new(py);
+    d.set_item("family", fam.family)?;
+    d.set_item("seed", fam.seed)?;
+    d.set_item("flanked", fam.flanked())?;
+    d.set_item("path_length_m", fam.path_length_m())?;
+    d.set_item("physics", dict_of(py, &fam.physics)?)?;
+    let r = fam.receiver;
+    let sp = PyDict::new(py);
+    sp.set_item("range_noise_m", r.range_noise_m)?;
+    sp.set_item("jitter_m", r.jitter_m)?;
+    sp.set_item("detect_threshold", r.detect_threshold)?;
+    d.set_item("sensor_params", sp)?;
+    let m = fam.mounting;
+    let md = PyDict::new(py);
+    md.set_item("height_m", m.height_m)?;
+    md.set_item("pitch_deg", m.pitch_deg)?;
+    md.set_item("roll_deg", m.roll_deg)?;
+    md.set_item("speed_mps", m.speed_mps)?;
+    d.set_item("mounting", md)?;
+    let k = fam.waypoints.len();
+    d.set_item("waypoints", arr(py, fam.waypoints.as_flattened().to_vec(), &[k, 2]))?;
+    d.set_item("scene", Bound::new(py, PySimScene { inner: fam.scene })?)?;
+    Ok(d)
+}
+
+/// The walk of a family's building: `frames` poses at `rate_hz`, as (timestamps (N,), poses
+/// (N, 4, 4)).
+#[pyfunction]
+#[pyo3(signature = (name, seed, frames, rate_hz=10.0))]
+fn sim_family_trajectory<'py>(
+    py: Python<'py>,
+    name: &str,
+    seed: u64,
+    frames: usize,
+    rate_hz: f64,
+) -> PyResult<TimedPoses<'py>> {
+    let fam = sim::families::family(name, seed).py_err()?;
+    let t = fam.trajectory(frames, rate_hz).py_err()?;
+    let n = t.timestamps.len();
+    Ok((arr(py, t.timestamps, &[n]), poses_to_py(py, &t.poses)))
 }

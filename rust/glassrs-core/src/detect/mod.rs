@@ -1,3 +1,90 @@
-//! Glass detectors: one folder per method.
+//! Glass detectors: one folder per method behind one interface.
+//!
+//! - [`Detection`]: the per-point result every detector returns (labels in the [`Label`]
+//!   taxonomy, glass probability, corrected and raw range, corrected x / y / z, reconstructed flag).
+//! - [`Detector`]: `detect(frame, pose)`; a method that keeps state across frames keeps it in
+//!   its detector value (`reset` forgets it).
+//! - [`METHODS`]: the registry, one line per method: its name (the CLI's `--method`), its module
+//!   (`glassrs.detect.<module>` in Python), its default parameters and its constructor from
+//!   parameters in their serde (JSON) form.
+//!
+//! Adding a method: its folder here with a `METHOD` constant, one line in [`METHODS`], its binding
+//! file, its Python module and its docs page.
+//!
+//! [`Label`]: crate::labels::Label
 
+pub mod intensity_structure;
 pub mod ring_variance;
+
+use crate::error::{Error, Result};
+use crate::frame::{Frame, Pose};
+
+/// Per-point result of a detector on one frame (layer 0 of the frame): every array holds
+/// `rings × columns` values, row-major, ring 0 lowest.
+#[derive(Debug, Clone, Default)]
+pub struct Detection {
+    pub rings: usize,
+    pub columns: usize,
+    /// [`crate::labels::Label`] ids.
+    pub labels: Vec<u8>,
+    /// Probability that the beam met glass (on the pane or through it).
+    pub glass_prob: Vec<f32>,
+    /// Corrected range, m: on the pane for reconstructed beams, else the raw range (NaN no return).
+    pub range: Vec<f32>,
+    /// Range as measured, m.
+    pub raw_range: Vec<f32>,
+    /// Corrected coordinates in the sensor frame, m.
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    pub z: Vec<f32>,
+    /// Whether the range was moved onto the pane.
+    pub reconstructed: Vec<bool>,
+}
+
+/// A glass detector.
+pub trait Detector: Send {
+    /// The registry name of its method.
+    fn name(&self) -> &'static str;
+    /// Detect glass in one frame; `pose` (sensor → world) where the method uses it.
+    fn detect(&mut self, frame: &Frame, pose: Option<&Pose>) -> Result<Detection>;
+    /// Forget the state kept across frames (none for single-frame methods).
+    fn reset(&mut self) {}
+}
+
+/// One entry of the registry.
+pub struct Method {
+    /// The name `--method` takes.
+    pub name: &'static str,
+    /// The Python module of the method: `glassrs.detect.<module>`.
+    pub module: &'static str,
+    /// One line on what it does.
+    pub summary: &'static str,
+    /// Its default parameters, in their serde form.
+    pub defaults: fn() -> serde_json::Value,
+    /// A detector from parameters in their serde form (missing keys take the defaults, unknown
+    /// keys are an error).
+    pub build: fn(&serde_json::Value) -> Result<Box<dyn Detector>>,
+}
+
+/// Every method, one line each.
+pub const METHODS: &[Method] = &[ring_variance::METHOD, intensity_structure::METHOD];
+
+/// The registry entry of `name`.
+pub fn method(name: &str) -> Result<&'static Method> {
+    METHODS.iter().find(|m| m.name == name).ok_or_else(|| {
+        let names: Vec<&str> = METHODS.iter().map(|m| m.name).collect();
+        Error::input("method", format!("one of {names:?}"), format!("{name:?}"))
+    })
+}
+
+/// Parameters of type `T` from their serde form, validated by `check`.
+pub fn parse_config<T: serde::de::DeserializeOwned>(
+    method: &str,
+    value: &serde_json::Value,
+    check: impl FnOnce(&T) -> Result<()>,
+) -> Result<T> {
+    let cfg: T = serde_json::from_value(value.clone())
+        .map_err(|e| Error::input(&format!("{method} config"), "known parameter names and types", e))?;
+    check(&cfg)?;
+    Ok(cfg)
+}

@@ -63,6 +63,7 @@ use std::mem::MaybeUninit;
 use std::ops::Range;
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::frame::Frame;
@@ -70,7 +71,8 @@ use crate::kernels::rolling::{self as stats, Edge, Window};
 use crate::labels::Label;
 
 /// Edge handling of a frame: decided from the frame, or forced.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum EdgeMode {
     /// Wrap for full rotations, truncate otherwise.
     Auto,
@@ -81,7 +83,8 @@ pub enum EdgeMode {
 }
 
 /// Whether filter 2 uses intensity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum IntensityMode {
     /// Use it unless every return of the frame has the same intensity (no intensity channel).
     Auto,
@@ -92,7 +95,8 @@ pub enum IntensityMode {
 }
 
 /// How through-glass ranges are corrected.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Correction {
     /// Each point moved along its beam onto the straight segment between the span's ends.
     Beam,
@@ -100,8 +104,10 @@ pub enum Correction {
     Index,
 }
 
-/// Parameters of the filter.
-#[derive(Debug, Clone, PartialEq)]
+/// Parameters of the filter (serde: the names of the fields, `#[serde(default)]`, unknown names
+/// rejected).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Config {
     /// Samples before the centre of the σ window (H).
     pub before: usize,
@@ -230,9 +236,10 @@ pub struct Span {
     pub candidate_fraction: f32,
 }
 
-/// Result of the filter on one frame; per-point arrays are `rings × columns` (layer 0).
+/// Result of the filter on one frame: the common [`Detection`](crate::detect::Detection) fields and
+/// the filter's own (σ, spans); per-point arrays are `rings × columns` (layer 0).
 #[derive(Debug, Clone)]
-pub struct Detection {
+pub struct Output {
     pub rings: usize,
     pub columns: usize,
     /// [`Label`] ids.
@@ -260,6 +267,55 @@ pub struct Detection {
     /// Whether filter 2 used intensity.
     pub used_intensity: bool,
 }
+
+impl From<Output> for crate::detect::Detection {
+    fn from(o: Output) -> Self {
+        crate::detect::Detection {
+            rings: o.rings,
+            columns: o.columns,
+            labels: o.labels,
+            glass_prob: o.glass_prob,
+            range: o.range,
+            raw_range: o.raw_range,
+            x: o.x,
+            y: o.y,
+            z: o.z,
+            reconstructed: o.reconstructed,
+        }
+    }
+}
+
+/// The filter behind the common interface (single-frame: no state, the pose is not used).
+#[derive(Debug, Clone, Default)]
+pub struct RingVariance {
+    pub config: Config,
+}
+
+impl crate::detect::Detector for RingVariance {
+    fn name(&self) -> &'static str {
+        METHOD.name
+    }
+
+    fn detect(
+        &mut self,
+        frame: &Frame,
+        _pose: Option<&crate::frame::Pose>,
+    ) -> Result<crate::detect::Detection> {
+        detect(frame, &self.config).map(Into::into)
+    }
+}
+
+/// The registry entry of the filter.
+pub const METHOD: crate::detect::Method = crate::detect::Method {
+    name: "ring",
+    module: "ring_variance",
+    summary: "ring-variance filter (Tibebu et al. 2021): range σ along each ring, span confirmation, range correction",
+    defaults: || serde_json::to_value(Config::default()).unwrap_or_default(),
+    build: |v| {
+        let config = crate::detect::parse_config("ring", v, Config::validate)?;
+        Ok(Box::new(RingVariance { config }))
+    },
+};
 
 /// Whether a frame covers a full rotation: not partial, and its azimuths sweep 360° (within 1.5
 /// column steps).
@@ -404,12 +460,12 @@ fn with_work<R>(f: impl FnOnce(&mut Work) -> R) -> R {
 }
 
 /// Run the filter on one frame (its rings in parallel).
-pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
+pub fn detect(frame: &Frame, cfg: &Config) -> Result<Output> {
     detect_one(frame, cfg, true)
 }
 
 /// [`detect`], its rings in parallel or not (frames already run in parallel).
-fn detect_one(frame: &Frame, cfg: &Config, parallel: bool) -> Result<Detection> {
+fn detect_one(frame: &Frame, cfg: &Config, parallel: bool) -> Result<Output> {
     cfg.validate()?;
     frame.validate()?;
     let (rings, cols) = (frame.rings, frame.columns);
@@ -424,7 +480,7 @@ fn detect_one(frame: &Frame, cfg: &Config, parallel: bool) -> Result<Detection> 
         IntensityMode::Auto => has_intensity(frame),
     };
     // (filled ring by ring in `detect_with`: allocated, not zeroed)
-    let det = Detection {
+    let det = Output {
         rings,
         columns: cols,
         labels: Vec::with_capacity(n),
@@ -491,10 +547,10 @@ fn detect_with(
     frame: &Frame,
     cfg: &Config,
     win: &Window,
-    mut det: Detection,
+    mut det: Output,
     w: &mut Work,
     parallel: bool,
-) -> Result<Detection> {
+) -> Result<Output> {
     // (a task that is never split runs on this thread)
     let min_len = if parallel { 1 } else { usize::MAX };
     let (rings, cols) = (frame.rings, frame.columns);
@@ -581,7 +637,7 @@ fn detect_with(
     // The spans confirmed across rings and the ratios by which their through-glass returns are
     // moved onto the panes; meanwhile, on another thread, the outputs' copies of the frame's range
     // (twice: corrected and raw) and coordinates, to which the moves are applied last.
-    let Detection { labels, glass_prob, spans, range: out_range, raw_range, x, y, z, reconstructed, .. } =
+    let Output { labels, glass_prob, spans, range: out_range, raw_range, x, y, z, reconstructed, .. } =
         &mut det;
     let confirm = || confirm_spans(frame, cfg, rho, per_ring, labels, glass_prob, spans, scale);
     let mut copy = || copy_frame(frame, [out_range, raw_range, x, y, z], reconstructed);
@@ -925,7 +981,7 @@ fn sort_rows(keys: &mut [i32], w: usize) {
 }
 
 /// Run the filter on many frames in parallel.
-pub fn detect_many(frames: &[&Frame], cfg: &Config) -> Result<Vec<Detection>> {
+pub fn detect_many(frames: &[&Frame], cfg: &Config) -> Result<Vec<Output>> {
     // the rings of a frame in parallel too only where there are fewer frames than threads
     let parallel = frames.len() < rayon::current_num_threads();
     frames.par_iter().map(|f| detect_one(f, cfg, parallel)).collect()
@@ -2377,7 +2433,7 @@ mod tests {
         (f, glass, pane_range)
     }
 
-    fn check_pane(d: &Detection, glass: &[bool], pane_range: &[f64], tol: f64) {
+    fn check_pane(d: &Output, glass: &[bool], pane_range: &[f64], tol: f64) {
         for i in 0..glass.len() {
             let (r, c) = (i / d.columns, i % d.columns);
             assert_eq!(d.labels[i] == Label::BehindGlass as u8, glass[i], "ring {r} column {c}");

@@ -1,0 +1,290 @@
+//! Reconstruction of framed glass (Ye et al. 2023, Sec. III-C-1): from the candidate, search the
+//! left and right boundaries along ∓x′ of G (a column whose returns lie on G over the pitch range
+//! [−λ2, λ1] of the sub-cloud), then the upper and lower boundaries along ±y′ from inside the left
+//! and right boundaries, take the common part, and move every beam inside onto G with Eq. 5.
+//! Returns on G inside are the pane (GLASS); returns beyond G passed through it (BEHIND_GLASS,
+//! reconstructed, raw range kept); returns before G are left alone (something in front).
+//! A side without a boundary within reach is open: the region ends there at the sub-cloud's extent.
+
+use nalgebra::Vector3;
+
+use super::candidates::{point, Peak};
+use super::config::Config;
+use super::structure::Features;
+use crate::frame::Frame;
+use crate::geometry::neighbourhood::{ring_window, Columns};
+use crate::geometry::plane::PlaneFrame;
+use crate::labels::Label;
+
+/// The pane region found on G, in G's (x′, y′), m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Region {
+    pub x_min: f64,
+    pub x_max: f64,
+    pub y_min: f64,
+    pub y_max: f64,
+    /// Which boundaries were found (left = −x′, right = +x′, top = +y′, bottom = −y′).
+    pub left: bool,
+    pub right: bool,
+    pub top: bool,
+    pub bottom: bool,
+    /// Beams moved onto G / returns labelled GLASS.
+    pub reconstructed: usize,
+    pub on_pane: usize,
+}
+
+impl Region {
+    /// Framed: both side boundaries found.
+    pub fn framed(&self) -> bool {
+        self.left && self.right
+    }
+}
+
+/// Per-point outputs the reconstruction writes into (layer 0, `rings × columns`).
+pub struct Outputs<'a> {
+    pub labels: &'a mut [u8],
+    pub prob: &'a mut [f32],
+    pub range: &'a mut [f32],
+    pub x: &'a mut [f32],
+    pub y: &'a mut [f32],
+    pub z: &'a mut [f32],
+    pub reconstructed: &'a mut [bool],
+}
+
+/// The nominal unit direction of (ring, column).
+#[inline]
+pub(crate) fn nominal_dir(frame: &Frame, ring: usize, col: usize) -> Vector3<f64> {
+    let (sa, ca) = (frame.azimuth_deg[col] as f64).to_radians().sin_cos();
+    let (se, ce) = (frame.elevation_deg[ring] as f64).to_radians().sin_cos();
+    Vector3::new(ce * ca, ce * sa, se)
+}
+
+struct Ctx<'a> {
+    frame: &'a Frame,
+    g: PlaneFrame,
+    n: Vector3<f64>,
+    d: f64,
+    cfg: &'a Config,
+    cos_cone: f64,
+    bright: f32,
+}
+
+impl Ctx<'_> {
+    /// Range along `dir` to G.
+    #[inline]
+    fn rho(&self, dir: &Vector3<f64>) -> Option<f64> {
+        let den = self.n.dot(dir);
+        (den > 1e-6).then(|| self.d / den)
+    }
+
+    /// (x′, y′) where the nominal beam of (ring, col) meets G.
+    #[inline]
+    fn hit(&self, ring: usize, col: usize) -> Option<(f64, f64)> {
+        let dir = nominal_dir(self.frame, ring, col);
+        let rho = self.rho(&dir)?;
+        let l = self.g.to_local(&(dir * rho));
+        Some((l.x, l.y))
+    }
+
+    /// Whether the return at `i` is boundary material: on G, bright enough, and not the glass's
+    /// own specular disc.
+    #[inline]
+    fn material(&self, i: usize) -> bool {
+        let Some(p) = point(self.frame, i) else { return false };
+        let r = self.frame.range[i] as f64;
+        let dir = p / r;
+        let Some(rho) = self.rho(&dir) else { return false };
+        if (r - rho).abs() > self.cfg.plane_tolerance_m {
+            return false;
+        }
+        let it = self.frame.intensity[i];
+        if (it as f64) < self.cfg.boundary_min_intensity {
+            return false;
+        }
+        !(it >= self.bright && self.n.dot(&dir) >= self.cos_cone)
+    }
+}
+
+/// Find the region of `peak`'s pane and write its labels and corrected ranges into `out`.
+pub fn reconstruct(
+    frame: &Frame,
+    cols: &Columns,
+    peak: &Peak,
+    feat: &Features,
+    cfg: &Config,
+    out: &mut Outputs<'_>,
+) -> Region {
+    let g = peak.frame;
+    let n = g.normal();
+    let ctx = Ctx {
+        frame,
+        g,
+        n,
+        d: n.dot(&g.origin),
+        cfg,
+        cos_cone: cfg.specular_cone_deg.to_radians().cos(),
+        bright: (0.5 * cfg.intensity_threshold) as f32,
+    };
+    let (r0, c0) = (peak.cand.ring, peak.cand.column);
+    let cols_n = frame.columns;
+    // sub-cloud extent on G (the candidate frame and G share the beam through the candidate)
+    let (mut sx0, mut sx1, mut sy0, mut sy1) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for l in &peak.local {
+        sx0 = sx0.min(l[0]);
+        sx1 = sx1.max(l[0]);
+        sy0 = sy0.min(l[1]);
+        sy1 = sy1.max(l[1]);
+    }
+    // the rings of the pitch rule
+    let el0 = frame.elevation_deg[r0] as f64;
+    let rings = ring_window(&frame.elevation_deg, el0, 0.0);
+    let lo = ring_window(&frame.elevation_deg, el0 - feat.lambda2_deg, 0.0).start.min(rings.start);
+    let hi = ring_window(&frame.elevation_deg, el0 + feat.lambda1_deg, 0.0).end.max(rings.end);
+    let pitch_rings = lo.min(r0)..hi.max(r0 + 1);
+    // which way along the columns x′ grows
+    let right_step: isize = match (ctx.hit(r0, c0), cols.offset(c0, 1).and_then(|c| ctx.hit(r0, c))) {
+        (Some((a, _)), Some((b, _))) if b < a => -1,
+        _ => 1,
+    };
+    // side search: returns (boundary found, x′ of the last column inside, that column)
+    let side = |step: isize, extent: f64| -> (bool, f64, usize) {
+        let mut last = (0.0, c0);
+        for k in 1..cols_n as isize / 2 {
+            let Some(col) = cols.offset(c0, step * k) else { break };
+            let Some((x, _)) = ctx.hit(r0, col) else { break };
+            if x.abs() > cfg.max_half_width_m {
+                break;
+            }
+            let (mut hits, mut total) = (0usize, 0usize);
+            for ring in pitch_rings.clone() {
+                total += 1;
+                if ctx.material(ring * cols_n + col) {
+                    hits += 1;
+                }
+            }
+            if total > 0 && hits as f64 >= cfg.boundary_coverage * total as f64 {
+                return (true, x, last.1);
+            }
+            last = (x, col);
+        }
+        let _ = last;
+        (false, extent, c0)
+    };
+    let (right, xr, cr) = side(right_step, sx1);
+    let (left, xl, cl) = side(-right_step, sx0);
+    // column of the open side's extent, for the vertical probes
+    let probe_of = |found: bool, c: usize, ext: f64, step: isize| -> usize {
+        if found {
+            return c;
+        }
+        let mut best = c0;
+        for k in 1..cols_n as isize / 2 {
+            let Some(col) = cols.offset(c0, step * k) else { break };
+            match ctx.hit(r0, col) {
+                Some((x, _)) if x.abs() <= ext.abs() => best = col,
+                _ => break,
+            }
+        }
+        best
+    };
+    let probes = [probe_of(left, cl, xl, -right_step), c0, probe_of(right, cr, xr, right_step)];
+    // vertical search at each probe column
+    let mut top_found = false;
+    let mut bot_found = false;
+    let mut y_top = f64::INFINITY;
+    let mut y_bot = f64::NEG_INFINITY;
+    for &col in &probes {
+        let mut ring = r0 + 1;
+        while ring < frame.rings {
+            let Some((_, y)) = ctx.hit(ring, col) else { break };
+            if y.abs() > cfg.max_half_height_m {
+                break;
+            }
+            if ctx.material(ring * cols_n + col) {
+                top_found = true;
+                y_top = y_top.min(y);
+                break;
+            }
+            ring += 1;
+        }
+        let mut ring = r0 as isize - 1;
+        while ring >= 0 {
+            let Some((_, y)) = ctx.hit(ring as usize, col) else { break };
+            if y.abs() > cfg.max_half_height_m {
+                break;
+            }
+            if ctx.material(ring as usize * cols_n + col) {
+                bot_found = true;
+                y_bot = y_bot.max(y);
+                break;
+            }
+            ring -= 1;
+        }
+    }
+    if !top_found {
+        y_top = sy1;
+    }
+    if !bot_found {
+        y_bot = sy0;
+    }
+    let mut reg = Region {
+        x_min: xl.min(0.0),
+        x_max: xr.max(0.0),
+        y_min: y_bot.min(0.0),
+        y_max: y_top.max(0.0),
+        left,
+        right,
+        top: top_found,
+        bottom: bot_found,
+        reconstructed: 0,
+        on_pane: 0,
+    };
+    // label and move the beams inside: the columns from the left to the right end
+    let prob = if reg.framed() { 0.95 } else { 0.8 };
+    let mut visit = |col: usize, reg: &mut Region| {
+        for ring in 0..frame.rings {
+            let i = ring * cols_n + col;
+            let Some(p) = point(frame, i) else { continue };
+            let r = frame.range[i] as f64;
+            let dir = p / r;
+            let Some(rho) = ctx.rho(&dir) else { continue };
+            let l = g.to_local(&(dir * rho));
+            // strictly inside (boundary beams stay what they are)
+            if !(l.x > reg.x_min && l.x < reg.x_max && l.y > reg.y_min && l.y < reg.y_max) {
+                if !(l.x.abs() < 1e-9 && l.y.abs() < 1e-9) {
+                    continue;
+                }
+            }
+            if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
+                continue; // already claimed by another pane
+            }
+            if r > rho + cfg.plane_tolerance_m {
+                out.labels[i] = Label::BehindGlass as u8;
+                out.reconstructed[i] = true;
+                out.range[i] = rho as f32;
+                let q = dir * rho;
+                out.x[i] = q.x as f32;
+                out.y[i] = q.y as f32;
+                out.z[i] = q.z as f32;
+                out.prob[i] = prob;
+                reg.reconstructed += 1;
+            } else if r >= rho - cfg.plane_tolerance_m && !ctx.material(i) {
+                out.labels[i] = Label::Glass as u8;
+                out.prob[i] = prob;
+                reg.on_pane += 1;
+            }
+        }
+    };
+    visit(c0, &mut reg);
+    for step in [right_step, -right_step] {
+        for k in 1..cols_n as isize / 2 {
+            let Some(col) = cols.offset(c0, step * k) else { break };
+            let Some((x, _)) = ctx.hit(r0, col) else { break };
+            if x <= reg.x_min || x >= reg.x_max {
+                break;
+            }
+            visit(col, &mut reg);
+        }
+    }
+    reg
+}
