@@ -13,6 +13,7 @@
 
 pub mod beam;
 pub mod depth;
+pub mod families;
 mod fastmath;
 pub mod file;
 pub mod lidar;
