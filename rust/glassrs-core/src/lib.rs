@@ -21,6 +21,7 @@ pub mod io;
 pub mod labels;
 pub mod maps;
 pub mod sim;
+pub mod stream;
 
 pub use error::{Error, Result};
 pub use frame::{Frame, Pose};

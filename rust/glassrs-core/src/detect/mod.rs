@@ -13,6 +13,8 @@
 //!
 //! [`Label`]: crate::labels::Label
 
+pub mod dual_return;
+pub mod fusion;
 pub mod intensity_structure;
 pub mod ring_variance;
 
@@ -67,7 +69,7 @@ pub struct Method {
 }
 
 /// Every method, one line each.
-pub const METHODS: &[Method] = &[ring_variance::METHOD, intensity_structure::METHOD];
+pub const METHODS: &[Method] = &[ring_variance::METHOD, intensity_structure::METHOD, dual_return::METHOD];
 
 /// The registry entry of `name`.
 pub fn method(name: &str) -> Result<&'static Method> {

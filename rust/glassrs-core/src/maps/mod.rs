@@ -1,6 +1,7 @@
 //! Maps: the log-odds occupancy grid and its map_server files.
 
 pub mod coverage;
+pub mod glass_map;
 pub mod grid;
 pub mod supplement;
 pub mod map_server;

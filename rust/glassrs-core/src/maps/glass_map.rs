@@ -1,0 +1,503 @@
+//! The persistent glass map: panes seen once are kept in the world frame, and every later beam
+//! that crosses a known pane is labelled BEHIND_GLASS and moved onto it, from any angle.
+//!
+//! - **Cells.** A 2-D grid in the world's x–y plane (row 0 = lowest y, as the occupancy grid) holds
+//!   a log-odds of "a pane stands here" and the height span (z min / max) of the pane points seen
+//!   in it. A point the fused detection puts on a pane — a GLASS return, or a BEHIND_GLASS return
+//!   moved onto the pane — adds `l_hit` to its cell. A beam that crosses a known pane and returns
+//!   from beyond it while no single-frame cue saw glass adds `l_miss` (< 0) to the crossed cell:
+//!   a pane that turns out to be open space (an open door, a false alarm) decays. Log-odds are
+//!   clamped to [`l_min`, `l_max`].
+//! - **Panes.** The known cells (log-odds > `l_known`) are grouped into 8-connected components;
+//!   each is fitted with straight segments (principal axis; a component whose cells lie farther
+//!   than `pane_tolerance_m` from its segment is split at its median along the axis, so curved
+//!   glass becomes a chain of segments). A pane carries its segment, its height span and its
+//!   confidence (the mean probability of its cells).
+//! - **Labelling.** Each column of a frame is a vertical fan of beams with one horizontal direction.
+//!   Its ray from the sensor's position is intersected with every pane segment; a return whose
+//!   horizontal distance lies more than `margin_m` beyond the nearest crossing, and whose beam
+//!   crosses it inside the pane's height span (± `z_margin_m`), is BEHIND_GLASS with the pane's
+//!   confidence, its range moved to the crossing; a return within `margin_m` of the crossing is on
+//!   the pane (GLASS).
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::detect::Detection;
+use crate::error::{Error, Result};
+use crate::frame::{Frame, Pose};
+use crate::labels::Label;
+
+/// Parameters of the glass map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Cell size, m.
+    pub resolution: f64,
+    /// Side of the square mapped area around the first pose, m.
+    pub size_m: f64,
+    /// Log-odds added to a cell per pane point seen in it.
+    pub l_hit: f32,
+    /// Log-odds added to a cell per beam that crossed it with no cue seeing glass (< 0).
+    pub l_miss: f32,
+    /// Clamp bounds.
+    pub l_min: f32,
+    pub l_max: f32,
+    /// A cell is part of a known pane above this log-odds.
+    pub l_known: f32,
+    /// Fewest cells of a pane.
+    pub min_cells: usize,
+    /// Largest distance of a pane's cells from its fitted segment before it is split, m.
+    pub pane_tolerance_m: f64,
+    /// A return this far beyond (before) the crossing is behind (on) the pane, m.
+    pub margin_m: f64,
+    /// Height tolerance around a pane's span, m.
+    pub z_margin_m: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            resolution: 0.1,
+            size_m: 100.0,
+            l_hit: 0.4,
+            l_miss: -0.05,
+            l_min: -1.0,
+            l_max: 6.0,
+            l_known: 1.5,
+            min_cells: 3,
+            pane_tolerance_m: 0.1,
+            margin_m: 0.15,
+            z_margin_m: 0.25,
+        }
+    }
+}
+
+impl Config {
+    /// Check every parameter.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |v: f64, what: &str| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::input(what, "a finite value > 0", v))
+            }
+        };
+        pos(self.resolution, "glass map resolution")?;
+        pos(self.size_m, "glass map size_m")?;
+        pos(self.pane_tolerance_m, "glass map pane_tolerance_m")?;
+        pos(self.margin_m, "glass map margin_m")?;
+        if !(self.z_margin_m.is_finite() && self.z_margin_m >= 0.0) {
+            return Err(Error::input("glass map z_margin_m", "a finite value ≥ 0", self.z_margin_m));
+        }
+        if !(self.l_hit > 0.0 && self.l_miss <= 0.0 && self.l_min < 0.0 && self.l_max > self.l_known) {
+            return Err(Error::input(
+                "glass map log-odds",
+                "l_hit > 0, l_miss ≤ 0, l_min < 0, l_max > l_known",
+                format!("{} {} {} {} {}", self.l_hit, self.l_miss, self.l_min, self.l_max, self.l_known),
+            ));
+        }
+        let cells = (self.size_m / self.resolution).ceil();
+        if cells > 20_000.0 {
+            return Err(Error::input("glass map size_m / resolution", "at most 20000 cells a side", cells));
+        }
+        Ok(())
+    }
+}
+
+/// A fitted pane: a vertical segment in the world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pane {
+    /// Ends of the segment (world x, y), m.
+    pub a: [f64; 2],
+    pub b: [f64; 2],
+    /// Height span of the pane points, m (world z).
+    pub z_min: f64,
+    pub z_max: f64,
+    /// Cells of the pane.
+    pub cells: usize,
+    /// Mean probability of its cells.
+    pub confidence: f32,
+}
+
+/// Per-point result of labelling a frame against the map.
+#[derive(Debug, Clone)]
+pub struct MapCue {
+    /// The detection (GLASS / BEHIND_GLASS from known panes, OPAQUE elsewhere).
+    pub detection: Detection,
+    /// Cell each BEHIND_GLASS point's beam crossed (index into the map's cells), else `u32::MAX`.
+    pub crossed: Vec<u32>,
+}
+
+/// The persistent glass map.
+#[derive(Debug, Clone)]
+pub struct GlassMap {
+    pub config: Config,
+    /// World x, y of the lower-left corner of cell (0, 0).
+    pub origin: [f64; 2],
+    pub width: usize,
+    pub height: usize,
+    /// Log-odds per cell, row-major.
+    pub log_odds: Vec<f32>,
+    z_lo: Vec<f32>,
+    z_hi: Vec<f32>,
+    /// Cells that ever had a hit (the only ones that can be part of a pane).
+    touched: Vec<u32>,
+    panes: Vec<Pane>,
+}
+
+impl GlassMap {
+    /// An empty map centred on (cx, cy).
+    pub fn new(config: Config, cx: f64, cy: f64) -> Result<GlassMap> {
+        config.validate()?;
+        let side = (config.size_m / config.resolution).ceil() as usize;
+        let half = side as f64 * config.resolution / 2.0;
+        Ok(GlassMap {
+            origin: [cx - half, cy - half],
+            width: side,
+            height: side,
+            log_odds: vec![0.0; side * side],
+            z_lo: vec![f32::INFINITY; side * side],
+            z_hi: vec![f32::NEG_INFINITY; side * side],
+            touched: Vec::new(),
+            panes: Vec::new(),
+            config,
+        })
+    }
+
+    /// The fitted panes (refitted by [`GlassMap::observe`]).
+    pub fn panes(&self) -> &[Pane] {
+        &self.panes
+    }
+
+    /// Probability per cell, row-major (0.5 where nothing was seen).
+    pub fn probability(&self) -> Vec<f32> {
+        self.log_odds.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect()
+    }
+
+    fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
+        let j = ((x - self.origin[0]) / self.config.resolution).floor();
+        let i = ((y - self.origin[1]) / self.config.resolution).floor();
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.height && (j as usize) < self.width)
+            .then(|| i as usize * self.width + j as usize)
+    }
+
+    fn centre(&self, k: usize) -> [f64; 2] {
+        let r = self.config.resolution;
+        [
+            self.origin[0] + ((k % self.width) as f64 + 0.5) * r,
+            self.origin[1] + ((k / self.width) as f64 + 0.5) * r,
+        ]
+    }
+
+    /// Label the returns of `frame` (layer 0) seen from `pose` against the known panes.
+    pub fn label(&self, frame: &Frame, pose: &Pose) -> MapCue {
+        let n = frame.layer_len();
+        let (rings, cols) = (frame.rings, frame.columns);
+        let mut d = Detection {
+            rings,
+            columns: cols,
+            labels: frame.range[..n]
+                .iter()
+                .map(|r| if r.is_nan() { Label::None as u8 } else { Label::Opaque as u8 })
+                .collect(),
+            glass_prob: vec![0.0; n],
+            range: frame.range[..n].to_vec(),
+            raw_range: frame.range[..n].to_vec(),
+            x: frame.x[..n].to_vec(),
+            y: frame.y[..n].to_vec(),
+            z: frame.z[..n].to_vec(),
+            reconstructed: vec![false; n],
+        };
+        let mut crossed = vec![u32::MAX; n];
+        if self.panes.is_empty() {
+            return MapCue { detection: d, crossed };
+        }
+        let o = pose.translation.vector;
+        let rot = pose.rotation;
+        let (margin, zm) = (self.config.margin_m, self.config.z_margin_m);
+        for c in 0..cols {
+            // the column's horizontal direction in the world (from its azimuth; every ring of a
+            // column shares it)
+            let az = (frame.azimuth_deg[c] as f64).to_radians();
+            let w = rot * nalgebra::Vector3::new(az.cos(), az.sin(), 0.0);
+            let h = (w.x * w.x + w.y * w.y).sqrt();
+            if h < 1e-9 {
+                continue;
+            }
+            let (dx, dy) = (w.x / h, w.y / h);
+            // nearest pane crossing along the ray
+            let mut best: Option<(f64, &Pane)> = None;
+            for p in &self.panes {
+                if let Some(t) = ray_segment(o.x, o.y, dx, dy, p.a, p.b) {
+                    if best.is_none_or(|(bt, _)| t < bt) {
+                        best = Some((t, p));
+                    }
+                }
+            }
+            let Some((t, pane)) = best else { continue };
+            let cell = self.cell_of(o.x + t * dx, o.y + t * dy).map_or(u32::MAX, |k| k as u32);
+            for r in 0..rings {
+                let i = r * cols + c;
+                let range = frame.range[i];
+                if !range.is_finite() {
+                    continue;
+                }
+                let wp =
+                    pose * nalgebra::Point3::new(frame.x[i] as f64, frame.y[i] as f64, frame.z[i] as f64);
+                let (hx, hy) = (wp.x - o.x, wp.y - o.y);
+                let hd = (hx * hx + hy * hy).sqrt();
+                if hd < t - margin || hd <= 0.0 {
+                    continue; // the return lies before the pane
+                }
+                let s = t / hd; // share of the beam before the crossing
+                let zc = o.z + s * (wp.z - o.z);
+                if zc < pane.z_min - zm || zc > pane.z_max + zm {
+                    continue; // passes above or below the pane
+                }
+                d.glass_prob[i] = pane.confidence;
+                if hd <= t + margin {
+                    d.labels[i] = Label::Glass as u8;
+                } else {
+                    d.labels[i] = Label::BehindGlass as u8;
+                    d.reconstructed[i] = true;
+                    let sf = s as f32;
+                    d.range[i] = range * sf;
+                    d.x[i] *= sf;
+                    d.y[i] *= sf;
+                    d.z[i] *= sf;
+                    crossed[i] = cell;
+                }
+            }
+        }
+        MapCue { detection: d, crossed }
+    }
+
+    /// Update the map from a frame's fused detection seen from `pose`: pane points add `l_hit`,
+    /// beams that crossed a known pane (`cue.crossed`) with no single-frame cue seeing glass
+    /// (`cue_glass[i]` false) add `l_miss`; then the panes are refitted.
+    pub fn observe(&mut self, fused: &Detection, pose: &Pose, cue: Option<&MapCue>, cue_glass: &[bool]) {
+        let cfg = self.config.clone();
+        for i in 0..fused.labels.len() {
+            let l = fused.labels[i];
+            let on_pane =
+                l == Label::Glass as u8 || (l == Label::BehindGlass as u8 && fused.reconstructed[i]);
+            if !on_pane || !fused.range[i].is_finite() {
+                continue;
+            }
+            let wp = pose * nalgebra::Point3::new(fused.x[i] as f64, fused.y[i] as f64, fused.z[i] as f64);
+            let Some(k) = self.cell_of(wp.x, wp.y) else { continue };
+            if self.z_lo[k] == f32::INFINITY {
+                self.touched.push(k as u32);
+            }
+            self.log_odds[k] = (self.log_odds[k] + cfg.l_hit).min(cfg.l_max);
+            self.z_lo[k] = self.z_lo[k].min(wp.z as f32);
+            self.z_hi[k] = self.z_hi[k].max(wp.z as f32);
+        }
+        if let Some(cue) = cue {
+            for (i, &k) in cue.crossed.iter().enumerate() {
+                if k != u32::MAX && !cue_glass.get(i).copied().unwrap_or(false) {
+                    let k = k as usize;
+                    self.log_odds[k] = (self.log_odds[k] + cfg.l_miss).max(cfg.l_min);
+                }
+            }
+        }
+        self.refit();
+    }
+
+    /// Group the known cells into panes and fit their segments.
+    fn refit(&mut self) {
+        let known: Vec<usize> = self
+            .touched
+            .iter()
+            .map(|&k| k as usize)
+            .filter(|&k| self.log_odds[k] > self.config.l_known)
+            .collect();
+        let index: HashMap<usize, usize> = known.iter().enumerate().map(|(n, &k)| (k, n)).collect();
+        let mut seen = vec![false; known.len()];
+        let mut panes = Vec::new();
+        let w = self.width as i64;
+        for s in 0..known.len() {
+            if seen[s] {
+                continue;
+            }
+            seen[s] = true;
+            let mut comp = vec![known[s]];
+            let mut q = 0;
+            while q < comp.len() {
+                let k = comp[q] as i64;
+                q += 1;
+                let (i, j) = (k / w, k % w);
+                for di in -1..=1i64 {
+                    for dj in -1..=1i64 {
+                        let (ni, nj) = (i + di, j + dj);
+                        if ni < 0 || nj < 0 || ni >= self.height as i64 || nj >= w {
+                            continue;
+                        }
+                        if let Some(&m) = index.get(&((ni * w + nj) as usize)) {
+                            if !seen[m] {
+                                seen[m] = true;
+                                comp.push(known[m]);
+                            }
+                        }
+                    }
+                }
+            }
+            self.fit(&comp, 0, &mut panes);
+        }
+        self.panes = panes;
+    }
+
+    fn fit(&self, cells: &[usize], depth: usize, out: &mut Vec<Pane>) {
+        if cells.len() < self.config.min_cells {
+            return;
+        }
+        let pts: Vec<[f64; 2]> = cells.iter().map(|&k| self.centre(k)).collect();
+        let n = pts.len() as f64;
+        let (mx, my) = (pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n);
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for p in &pts {
+            let (dx, dy) = (p[0] - mx, p[1] - my);
+            sxx += dx * dx;
+            sxy += dx * dy;
+            syy += dy * dy;
+        }
+        let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+        let (ux, uy) = (theta.cos(), theta.sin());
+        let along: Vec<f64> = pts.iter().map(|p| (p[0] - mx) * ux + (p[1] - my) * uy).collect();
+        let off = pts.iter().map(|p| (-(p[0] - mx) * uy + (p[1] - my) * ux).abs()).fold(0.0, f64::max);
+        if off > self.config.pane_tolerance_m && depth < 6 && cells.len() >= 2 * self.config.min_cells {
+            let mut sorted = along.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mid = sorted[sorted.len() / 2];
+            let lo: Vec<usize> =
+                cells.iter().zip(&along).filter(|(_, &t)| t < mid).map(|(&k, _)| k).collect();
+            let hi: Vec<usize> =
+                cells.iter().zip(&along).filter(|(_, &t)| t >= mid).map(|(&k, _)| k).collect();
+            if !lo.is_empty() && !hi.is_empty() {
+                self.fit(&lo, depth + 1, out);
+                self.fit(&hi, depth + 1, out);
+                return;
+            }
+        }
+        let half = self.config.resolution / 2.0;
+        let t0 = along.iter().copied().fold(f64::INFINITY, f64::min) - half;
+        let t1 = along.iter().copied().fold(f64::NEG_INFINITY, f64::max) + half;
+        let z_min = cells.iter().map(|&k| self.z_lo[k]).fold(f32::INFINITY, f32::min) as f64;
+        let z_max = cells.iter().map(|&k| self.z_hi[k]).fold(f32::NEG_INFINITY, f32::max) as f64;
+        let conf =
+            cells.iter().map(|&k| 1.0 / (1.0 + (-self.log_odds[k]).exp())).sum::<f32>() / cells.len() as f32;
+        out.push(Pane {
+            a: [mx + t0 * ux, my + t0 * uy],
+            b: [mx + t1 * ux, my + t1 * uy],
+            z_min,
+            z_max,
+            cells: cells.len(),
+            confidence: conf,
+        });
+    }
+}
+
+/// Distance along the ray (ox, oy) + t·(dx, dy), t > 0, to the segment a–b, if it crosses it.
+fn ray_segment(ox: f64, oy: f64, dx: f64, dy: f64, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
+    let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+    let den = dx * ey - dy * ex;
+    if den.abs() < 1e-12 {
+        return None; // parallel
+    }
+    let (ax, ay) = (a[0] - ox, a[1] - oy);
+    let t = (ax * ey - ay * ex) / den;
+    let u = (ax * dy - ay * dx) / den;
+    (t > 1e-6 && (0.0..=1.0).contains(&u)).then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A one-ring frame looking along +x from the origin, columns at the given azimuths, every
+    /// return at `range`.
+    fn fan(az: &[f32], range: f32) -> Frame {
+        Frame::from_ranges(vec![range; az.len()], az.to_vec(), vec![0.0]).unwrap()
+    }
+
+    fn pane_points(map: &mut GlassMap, x: f32, n: usize) {
+        // a GLASS detection of points on the plane x = `x`, y in [-1, 1], seen from the origin
+        let az: Vec<f32> =
+            (0..n).map(|k| (-1.0f32 + 2.0 * k as f32 / (n - 1) as f32).atan2(x).to_degrees()).collect();
+        let f = fan(&az, 1.0);
+        let mut d = map.label(&f, &Pose::identity()).detection;
+        for (c, a) in az.iter().enumerate() {
+            let r = x / a.to_radians().cos();
+            d.range[c] = r;
+            d.x[c] = x;
+            d.y[c] = r * a.to_radians().sin();
+            d.labels[c] = Label::Glass as u8;
+        }
+        for _ in 0..8 {
+            map.observe(&d, &Pose::identity(), None, &[]);
+        }
+    }
+
+    #[test]
+    fn a_pane_seen_once_labels_later_beams_from_any_angle() {
+        let mut map = GlassMap::new(Config::default(), 0.0, 0.0).unwrap();
+        pane_points(&mut map, 2.0, 41);
+        assert_eq!(map.panes().len(), 1);
+        let p = &map.panes()[0];
+        // the fitted segment lies on x = 2 (cell centres: within half a cell)
+        assert!((p.a[0] - 2.05).abs() < 0.06 && (p.b[0] - 2.05).abs() < 0.06, "{p:?}");
+        assert!(p.a[1].min(p.b[1]) < -0.9 && p.a[1].max(p.b[1]) > 0.9);
+        // a later beam at 20° to the normal, returning from 5 m away, crosses the pane
+        let f = fan(&[20.0, 80.0], 5.0);
+        let cue = map.label(&f, &Pose::identity());
+        assert_eq!(cue.detection.labels, [Label::BehindGlass as u8, Label::Opaque as u8]);
+        // moved onto the crossing: horizontal distance to x = 2.05 along the beam
+        let want = 2.05 / 20f64.to_radians().cos();
+        assert!((cue.detection.range[0] as f64 - want).abs() < 0.06, "{} vs {want}", cue.detection.range[0]);
+        assert!(cue.detection.reconstructed[0] && cue.crossed[0] != u32::MAX);
+        // a return in front of the pane is left alone
+        let near = map.label(&fan(&[0.0], 1.0), &Pose::identity());
+        assert_eq!(near.detection.labels, [Label::Opaque as u8]);
+    }
+
+    #[test]
+    fn a_pane_crossed_without_evidence_decays() {
+        let mut map = GlassMap::new(Config::default(), 0.0, 0.0).unwrap();
+        pane_points(&mut map, 2.0, 41);
+        let az: Vec<f32> = (-60..=60).map(|k| k as f32 * 0.5).collect(); // the whole pane, ±30°
+        let f = fan(&az, 6.0);
+        for _ in 0..400 {
+            let cue = map.label(&f, &Pose::identity());
+            let fused = Detection { labels: vec![Label::Opaque as u8; az.len()], ..cue.detection.clone() };
+            map.observe(&fused, &Pose::identity(), Some(&cue), &vec![false; az.len()]);
+            if map.panes().is_empty() {
+                return;
+            }
+        }
+        panic!("the pane never decayed");
+    }
+
+    #[test]
+    fn curved_glass_is_a_chain_of_segments_and_bad_config_is_named() {
+        let mut map = GlassMap::new(Config::default(), 0.0, 0.0).unwrap();
+        // a quarter circle of radius 3 m
+        let mut d = map.label(&fan(&[0.0; 91], 3.0), &Pose::identity()).detection;
+        for k in 0..91 {
+            let a = (k as f32).to_radians();
+            (d.x[k], d.y[k], d.z[k]) = (3.0 * a.cos(), 3.0 * a.sin(), 0.0);
+            d.labels[k] = Label::Glass as u8;
+        }
+        for _ in 0..8 {
+            map.observe(&d, &Pose::identity(), None, &[]);
+        }
+        assert!(map.panes().len() >= 4, "{} segments", map.panes().len());
+        for p in map.panes() {
+            let mid = [(p.a[0] + p.b[0]) / 2.0, (p.a[1] + p.b[1]) / 2.0];
+            assert!(((mid[0].hypot(mid[1])) - 3.0).abs() < 0.15);
+        }
+        let e = GlassMap::new(Config { resolution: 0.0, ..Config::default() }, 0.0, 0.0).unwrap_err();
+        assert!(e.to_string().contains("resolution"));
+    }
+}
