@@ -10,6 +10,7 @@ mod detect;
 mod errors;
 mod frame;
 mod grid;
+mod intensity_structure;
 mod io;
 mod ring_variance;
 mod sensors;
@@ -34,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     stats::register(m)?;
     detect::register(m)?;
     ring_variance::register(m)?;
+    intensity_structure::register(m)?;
     grid::register(m)?;
     depth::register(m)?;
     coverage::register(m)?;

@@ -94,7 +94,7 @@ impl Default for Config {
             div_threshold: 70.0,
             radius_m: 0.3,
             height_m: 0.2,
-            cell_m: 0.05,
+            cell_m: 0.08,
             refine_plane: true,
             sectors: 36,
             max_peak_sectors: 1.0,

@@ -281,7 +281,11 @@ pub fn calibrate(frames: &[&Frame], labels: &[&[u8]], cfg: &Config) -> Result<Ca
     for (f, l) in frames.iter().zip(labels) {
         f.validate()?;
         if l.len() != f.layer_len() {
-            return Err(Error::input("labels", format!("{} values (rings × columns)", f.layer_len()), l.len()));
+            return Err(Error::input(
+                "labels",
+                format!("{} values (rings × columns)", f.layer_len()),
+                l.len(),
+            ));
         }
         let mut best = f64::NEG_INFINITY;
         for i in 0..f.layer_len() {
@@ -300,7 +304,11 @@ pub fn calibrate(frames: &[&Frame], labels: &[&[u8]], cfg: &Config) -> Result<Ca
         }
     }
     if glass_peaks.is_empty() {
-        return Err(Error::input("labels", "GLASS returns nearer than distance_threshold_m in some frame", "none"));
+        return Err(Error::input(
+            "labels",
+            "GLASS returns nearer than distance_threshold_m in some frame",
+            "none",
+        ));
     }
     let mut sorted = glass_peaks.clone();
     sorted.sort_by(f64::total_cmp);

@@ -158,7 +158,13 @@ impl PlaneStore {
 
     /// Move the beams of `frame` (pose sensor → world) that cross a stored curve inside its band
     /// onto it; returns the beams reconstructed.
-    pub fn reconstruct(&self, frame: &Frame, pose: &Isometry3<f64>, cfg: &Config, out: &mut Outputs<'_>) -> usize {
+    pub fn reconstruct(
+        &self,
+        frame: &Frame,
+        pose: &Isometry3<f64>,
+        cfg: &Config,
+        out: &mut Outputs<'_>,
+    ) -> usize {
         let o = pose.translation.vector;
         let inv = pose.inverse();
         let mut moved = 0;
@@ -179,10 +185,14 @@ impl PlaneStore {
                 }
             }
             let centre = {
-                let (sx, sy) = az.iter().fold((0.0, 0.0), |(a, b), v| (a + v.to_radians().cos(), b + v.to_radians().sin()));
+                let (sx, sy) = az
+                    .iter()
+                    .fold((0.0, 0.0), |(a, b), v| (a + v.to_radians().cos(), b + v.to_radians().sin()));
                 sy.atan2(sx).to_degrees()
             };
-            let half = az.iter().map(|a| ((a - centre + 540.0).rem_euclid(360.0) - 180.0).abs()).fold(0.0, f64::max) + 0.5;
+            let half =
+                az.iter().map(|a| ((a - centre + 540.0).rem_euclid(360.0) - 180.0).abs()).fold(0.0, f64::max)
+                    + 0.5;
             if half > 90.0 {
                 continue; // the sensor stands on the curve's chord: no single-sided bearing interval
             }

@@ -36,7 +36,8 @@ pub fn features(peak: &Peak, cfg: &Config, hist: &mut Vec<u32>) -> Features {
     let local = &peak.local;
     histogram(local.iter().map(|l| (l[0], l[1])), cfg.sectors, hist);
     let (r, l) = side_peaks(hist);
-    let off = |k: Option<usize>, axis: f64| k.map_or(f64::INFINITY, |k| sectors_from_axis(k, cfg.sectors, axis));
+    let off =
+        |k: Option<usize>, axis: f64| k.map_or(f64::INFINITY, |k| sectors_from_axis(k, cfg.sectors, axis));
     let n = local.len();
     let (mut s1, mut s2) = (0.0, 0.0);
     let (mut top, mut bot) = (0usize, 0usize);
