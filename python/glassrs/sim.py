@@ -35,6 +35,10 @@ __all__ = [
     "default_depth_camera",
     "default_physics",
     "default_sensor",
+    "Family",
+    "family",
+    "family_names",
+    "flanked_families",
     "list_scenes",
     "load_scene",
     "random_scene",
@@ -483,3 +487,79 @@ def _check_finite(v: Any, path: str) -> None:
     elif isinstance(v, list):
         for i, x in enumerate(v):
             _check_finite(x, f"{path}[{i}]")
+
+
+# ---- scene families: parametric buildings for judging detectors (docs/eval.md) ----
+
+
+def family_names() -> list[str]:
+    """Names of the scene families (see docs/eval.md for what each one draws)."""
+    return list(_core.sim_family_names()[0])
+
+
+def flanked_families() -> list[str]:
+    """The families whose glass is flanked by opaque surfaces along the scan line."""
+    return list(_core.sim_family_names()[1])
+
+
+@dataclass
+class Family:
+    """One building of a scene family, drawn by seed: the scene, the walk of the sensor through it,
+    its mounting and the glass physics and receiver values of this draw."""
+
+    name: str
+    seed: int
+    scene: Scene
+    #: glass / metal physics of this draw (a ``physics=`` dict for :meth:`Scene.simulate`)
+    physics: dict[str, Any]
+    #: receiver values of this draw (range noise, jitter, detection threshold)
+    sensor_params: dict[str, Any]
+    #: ``height_m``, ``pitch_deg``, ``roll_deg``, ``speed_mps``
+    mounting: dict[str, float]
+    #: (K, 2) floor waypoints of the walk, walked back and forth
+    waypoints: npt.NDArray[np.float64]
+    flanked: bool
+    path_length_m: float
+
+    def trajectory(
+        self, frames: int, rate_hz: float = 10.0
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(timestamps (N,), poses (N, 4, 4) sensor → world) of ``frames`` frames at ``rate_hz``."""
+        if int(frames) < 0:
+            raise InputError(f"frames: expected ≥ 0, got {frames}")
+        return _core.sim_family_trajectory(self.name, self.seed, int(frames), float(rate_hz))
+
+    def simulate(
+        self, sensor: str = "VLP-16", frames: int = 40, return_mode: str = "strongest"
+    ) -> tuple[list[Frame], Truth]:
+        """Simulate ``frames`` frames along the walk with this draw's physics (seeded by the
+        family's seed)."""
+        ts, poses = self.trajectory(frames)
+        return self.scene.simulate(
+            sensor,
+            poses,
+            seed=self.seed,
+            timestamps=ts,
+            return_mode=return_mode,
+            physics=self.physics,
+            sensor_params=self.sensor_params,
+        )
+
+
+def family(name: str, seed: int) -> Family:
+    """The building of family ``name`` (:func:`family_names`) drawn with ``seed``. Seeds 0–99 are
+    for tuning, seeds ≥ 1000 for reporting."""
+    if not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise InputError(f"seed: expected an integer in [0, 2**64), got {seed!r}")
+    d = _core.sim_family(str(name), int(seed))
+    return Family(
+        name=str(d["family"]),
+        seed=int(d["seed"]),
+        scene=Scene(d["scene"]),
+        physics=dict(d["physics"]),
+        sensor_params=dict(d["sensor_params"]),
+        mounting={k: float(v) for k, v in d["mounting"].items()},
+        waypoints=np.asarray(d["waypoints"], np.float64),
+        flanked=bool(d["flanked"]),
+        path_length_m=float(d["path_length_m"]),
+    )

@@ -63,9 +63,13 @@ pub(crate) fn glazed_wall(
     let yaw = dir[1].atan2(dir[0]).to_degrees();
     let at = |s: f64| [a[0] + dir[0] * s, a[1] + dir[1] * s];
     let target = g.u(w.pane_w.0, w.pane_w.1);
-    let bays = ((len / (target + w.mullion_w)).round() as usize).max(1);
-    let bay = len / bays as f64;
     let joint = if w.mullion_w > 0.0 { w.mullion_w } else { g.u(0.003, 0.005) };
+    // as many bays as keep the panes inside the width range (a run too short for the smallest
+    // pane is one pane)
+    let fewest = ((len / (w.pane_w.1 + joint)).ceil() as usize).max(1);
+    let most = ((len / (w.pane_w.0 + joint)).floor() as usize).max(fewest);
+    let bays = ((len / (target + joint)).round() as usize).clamp(fewest, most);
+    let bay = len / bays as f64;
     if w.mullion_w > 0.0 {
         for i in 0..=bays {
             let s = (i as f64 * bay).clamp(0.5 * w.mullion_w, len - 0.5 * w.mullion_w);

@@ -1,0 +1,85 @@
+"""``glassrs eval``: score a detector on scene families drawn by seed (the judge).
+
+Every scene goes through the real packet path (simulate → encode → decode → detect) and is scored
+against the simulator's truth; the table gives, per family and pooled, the point level
+(through-glass and glass-surface returns detected, other returns rejected, returns flagged, RMSD
+of corrected ranges), the glass level (R_f, R_g, R_c) and the grid level (true glass cells occupied,
+free cells wrongly occupied). Seeds 0–99 tune, seeds ≥ 1000 report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "eval",
+        help="score a detector on scene families of real buildings (per family and pooled)",
+        description="Score a detection method on simulated buildings drawn by seed from scene families, "
+        "through the real packet path, against the simulator's ground truth. Seeds 0-99 are for "
+        "tuning, seeds >= 1000 for reporting. --list-families prints the families.",
+    )
+    p.add_argument("--method", default="ring", help="detection method of the registry (default ring)")
+    p.add_argument("--families", default="all", help="comma list of families, or 'all' (default)")
+    p.add_argument(
+        "--seeds", default="1000-1019", help="seeds A-B (inclusive), A, or a comma list (default 1000-1019)"
+    )
+    p.add_argument("--frames", type=int, default=40, help="frames per scene (default 40 = 4 s at 10 Hz)")
+    p.add_argument("--sensor", default="VLP-16", help="VLP-16 (default) or RS-16")
+    p.add_argument("--config", metavar="CONFIG", help="the method's config file (JSON / TOML)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    p.add_argument("--no-grid", action="store_true", help="skip the grid-level metrics (faster)")
+    p.add_argument("--json", type=Path, metavar="OUT.json", help="write the tables and every scene's counts")
+    p.add_argument("--list-families", action="store_true", help="print the families, one per line")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import sim
+    from ..detect import load_config, methods
+    from ..eval import SENSORS, evaluate, parse_seeds
+
+    if args.list_families:
+        flanked = set(sim.flanked_families())
+        for name in sim.family_names():
+            print(f"{name}{'  (flanked)' if name in flanked else ''}")
+        return 0
+    names = sim.family_names()
+    fams = names if args.families == "all" else [f.strip() for f in args.families.split(",") if f.strip()]
+    bad = [f for f in fams if f not in names]
+    if bad or not fams:
+        raise InputError(f"--families: expected 'all' or names among {names}, got {args.families!r}")
+    reg = methods()
+    if args.method not in reg:
+        raise InputError(f"--method: expected one of {sorted(reg)}, got {args.method!r}")
+    try:
+        seeds = parse_seeds(args.seeds, "--seeds")
+    except InputError as e:
+        raise InputError(str(e)) from None
+    if args.frames < 1:
+        raise InputError(f"--frames: expected an integer ≥ 1, got {args.frames}")
+    if args.sensor not in SENSORS:
+        raise InputError(f"--sensor: expected one of {list(SENSORS)}, got {args.sensor!r}")
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers: expected ≥ 1, got {args.workers}")
+    config = dict(load_config(args.config, args.method)) if args.config else None
+    report = evaluate(
+        args.method,
+        fams,
+        seeds,
+        frames=args.frames,
+        sensor=args.sensor,
+        config=config,
+        workers=args.workers,
+        grid=not args.no_grid,
+    )
+    print(report.table())
+    if args.json:
+        report.save_json(args.json)
+        print(f"wrote {args.json}", file=sys.stderr)
+    return 1 if report.errors else 0
