@@ -85,6 +85,8 @@ fn output_to_dict(py: Python<'_>, o: Output) -> PyResult<Bound<'_, PyDict>> {
     pk.set_item("lambda1_deg", PyArray1::from_vec(py, f(&|x| x.lambda1_deg)))?;
     pk.set_item("lambda2_deg", PyArray1::from_vec(py, f(&|x| x.lambda2_deg)))?;
     pk.set_item("points", PyArray1::from_vec(py, f(&|x| x.points as f64)))?;
+    pk.set_item("bright_points", PyArray1::from_vec(py, f(&|x| x.bright_points as f64)))?;
+    pk.set_item("aspect", PyArray1::from_vec(py, f(&|x| x.aspect)))?;
     out.set_item("peaks", pk)?;
     // accepted planes: origin, normal, x′ axis, extent on G
     let pl = PyDict::new(py);

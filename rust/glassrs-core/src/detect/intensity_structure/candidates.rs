@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 
-use super::config::Config;
+use super::config::{CellStatistic, Config};
 use crate::frame::Frame;
 use crate::geometry::field::{divergence_at, Grid};
 use crate::geometry::neighbourhood::{ring_window, Columns};
@@ -99,6 +99,7 @@ pub fn select(frame: &Frame, cfg: &Config, out: &mut Vec<Candidate>) -> usize {
 pub struct Scratch {
     grid: Option<Grid>,
     fit: Vec<Vector3<f64>>,
+    count: Vec<u32>,
 }
 
 /// Lines 15–25 for one candidate: plane, sub-cloud, intensity matrix, divergence. Returns the
@@ -137,8 +138,29 @@ pub fn evaluate(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &
     // most the ring spacing at this range, the rest 0 (no echo)
     let grid = s.grid.get_or_insert_with(|| Grid::new(r, cfg.cell_m));
     grid.reset(r, cfg.cell_m);
-    for (k, l) in local.iter().enumerate() {
-        grid.put_max(l[0], l[1], frame.intensity[subcloud[k] as usize] as f64);
+    match cfg.cell_statistic {
+        CellStatistic::Max => {
+            for (k, l) in local.iter().enumerate() {
+                grid.put_max(l[0], l[1], frame.intensity[subcloud[k] as usize] as f64);
+            }
+        }
+        CellStatistic::Mean => {
+            s.count.clear();
+            s.count.resize(grid.v.len(), 0);
+            for (k, l) in local.iter().enumerate() {
+                if let Some((i, j)) = grid.cell_of(l[0], l[1]) {
+                    let c = i * grid.n + j;
+                    let it = frame.intensity[subcloud[k] as usize] as f64;
+                    grid.v[c] = if s.count[c] == 0 { it } else { grid.v[c] + it };
+                    s.count[c] += 1;
+                }
+            }
+            for (v, &c) in grid.v.iter_mut().zip(&s.count) {
+                if c > 0 {
+                    *v /= c as f64;
+                }
+            }
+        }
     }
     let spacing = ring_spacing_deg(&frame.elevation_deg).to_radians().tan() * c.range;
     let gap = ((spacing / cfg.cell_m).ceil() as usize).max(1);
@@ -149,7 +171,7 @@ pub fn evaluate(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &
     let mut frame_out = f;
     if cfg.refine_plane {
         s.fit.clear();
-        let level = 0.5 * cfg.intensity_threshold.max(1.0);
+        let level = cfg.bright_level * cfg.intensity_threshold.max(1.0);
         for (k, l) in local.iter().enumerate() {
             let i = subcloud[k] as usize;
             if l[2].abs() <= cfg.plane_tolerance_m && frame.intensity[i] as f64 >= level {

@@ -5,6 +5,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
+/// How the intensity matrix combines the returns falling into one cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CellStatistic {
+    /// The paper's choice: the brightest return of the cell.
+    Max,
+    /// The mean of the cell's returns: a single speckled return (log-normal receiver noise) no
+    /// longer makes a peak of its own, while glass's specular disc stays bright as a whole.
+    Mean,
+}
+
 /// Parameters (serde: the field names, `#[serde(default)]`, unknown names rejected).
 ///
 /// Intensities are on the sensor's own scale: VLP-16 calibrated reflectivity (100 = white diffuse,
@@ -32,6 +43,11 @@ pub struct Config {
     pub height_m: f64,
     /// Cell size of the intensity matrix on the plane G, m.
     pub cell_m: f64,
+    /// How a cell of the intensity matrix combines its returns.
+    pub cell_statistic: CellStatistic,
+    /// Returns of the sub-cloud at least this share of IntensityThreshold and within
+    /// `plane_tolerance_m` of G are the bright part (the specular disc of glass).
+    pub bright_level: f64,
     /// Fit the plane to the sub-cloud's bright points on G (the specular disc is centred on the
     /// normal's foot) instead of keeping the paper's normal along the candidate's beam.
     pub refine_plane: bool,
@@ -52,6 +68,11 @@ pub struct Config {
     pub max_pitch_deg: f64,
     /// Point-cloud scale: the sub-cloud holds at least this many points.
     pub min_points: usize,
+    /// The bright part holds at least this many returns (one speckled return is no disc).
+    pub min_bright_points: usize,
+    /// Shape of the bright part: the ratio of its spreads σx′ / σy′ is at least this (a pillar or
+    /// a frame bar seen head-on is a vertical stripe; glass is a disc or an ellipse). 0 disables.
+    pub min_aspect: f64,
     // ---- Reconstruction ----
     /// A return lies on G when its range along the beam is within this of G's, m.
     pub plane_tolerance_m: f64,
@@ -95,6 +116,8 @@ impl Default for Config {
             radius_m: 0.3,
             height_m: 0.2,
             cell_m: 0.08,
+            cell_statistic: CellStatistic::Mean,
+            bright_level: 0.5,
             refine_plane: true,
             sectors: 36,
             max_peak_sectors: 1.0,
@@ -103,6 +126,8 @@ impl Default for Config {
             min_pitch_deg: 1.0,
             max_pitch_deg: 20.0,
             min_points: 12,
+            min_bright_points: 6,
+            min_aspect: 0.3,
             plane_tolerance_m: 0.05,
             boundary_min_intensity: 3.0,
             specular_cone_deg: 12.0,
@@ -156,6 +181,10 @@ impl Config {
                 self.cell_m,
             ));
         }
+        if !(self.bright_level.is_finite() && self.bright_level > 0.0) {
+            return Err(Error::input("bright_level", "a finite value > 0", self.bright_level));
+        }
+        non_negative("min_aspect", self.min_aspect)?;
         if !(4..=360).contains(&self.sectors) {
             return Err(Error::input("sectors", "4 … 360", self.sectors));
         }

@@ -142,7 +142,7 @@ impl IntensityStructure {
         };
         for c in &cands {
             let Some(pk) = candidates::evaluate(frame, &cols, c, cfg, &mut scratch) else { continue };
-            let feat = structure::features(&pk, cfg, &mut hist);
+            let feat = structure::features(&pk, &frame.intensity, cfg, &mut hist);
             let stage = if cfg.use_intensity && pk.divergence < cfg.div_threshold {
                 Stage::Divergence
             } else if cfg.use_structure && !structure::passes(&feat, cfg) {

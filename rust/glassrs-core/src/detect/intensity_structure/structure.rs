@@ -29,11 +29,38 @@ pub struct Features {
     pub lambda2_deg: f64,
     /// Points in the sub-cloud.
     pub points: usize,
+    /// Returns in its bright part (the specular disc) and the ratio σx′ / σy′ of their spreads
+    /// (∞ when they lie on one ring).
+    pub bright_points: usize,
+    pub aspect: f64,
 }
 
 /// The features of `peak`'s sub-cloud (coordinates in its candidate frame).
-pub fn features(peak: &Peak, cfg: &Config, hist: &mut Vec<u32>) -> Features {
+pub fn features(peak: &Peak, intensity: &[f32], cfg: &Config, hist: &mut Vec<u32>) -> Features {
     let local = &peak.local;
+    let level = (cfg.bright_level * cfg.intensity_threshold) as f32;
+    let (mut nb, mut bx, mut by, mut bxx, mut byy) = (0usize, 0.0, 0.0, 0.0, 0.0);
+    for (k, l) in local.iter().enumerate() {
+        if l[2].abs() <= cfg.plane_tolerance_m && intensity[peak.subcloud[k] as usize] >= level {
+            nb += 1;
+            bx += l[0];
+            by += l[1];
+            bxx += l[0] * l[0];
+            byy += l[1] * l[1];
+        }
+    }
+    let aspect = if nb > 1 {
+        let m = nb as f64;
+        let vx = (bxx / m - (bx / m).powi(2)).max(0.0);
+        let vy = (byy / m - (by / m).powi(2)).max(0.0);
+        if vy > 0.0 {
+            (vx / vy).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    } else {
+        0.0
+    };
     histogram(local.iter().map(|l| (l[0], l[1])), cfg.sectors, hist);
     let (r, l) = side_peaks(hist);
     let off =
@@ -76,6 +103,8 @@ pub fn features(peak: &Peak, cfg: &Config, hist: &mut Vec<u32>) -> Features {
         lambda1_deg: if n > 0 && local[top][1] > 0.0 { pitch(top) } else { 0.0 },
         lambda2_deg: if n > 0 && local[bot][1] < 0.0 { pitch(bot) } else { 0.0 },
         points: n,
+        bright_points: nb,
+        aspect,
     }
 }
 
@@ -87,6 +116,8 @@ pub fn passes(f: &Features, cfg: &Config) -> bool {
         && (cfg.min_pitch_deg..=cfg.max_pitch_deg).contains(&f.lambda1_deg)
         && (cfg.min_pitch_deg..=cfg.max_pitch_deg).contains(&f.lambda2_deg)
         && f.points >= cfg.min_points
+        && f.bright_points >= cfg.min_bright_points
+        && f.aspect >= cfg.min_aspect
 }
 
 #[cfg(test)]
@@ -102,7 +133,7 @@ mod tests {
             cand: Candidate { ring: 0, column: 0, index: 0, p, intensity: 200.0, range: 1.5 },
             frame: PlaneFrame::along_beam(p).unwrap(),
             divergence: 100.0,
-            subcloud: vec![0; local.len()],
+            subcloud: (0..local.len() as u32).collect(),
             local,
         }
     }
@@ -121,7 +152,9 @@ mod tests {
             }
         }
         let mut h = Vec::new();
-        let f = features(&peak(glass.clone()), &cfg, &mut h);
+        let bright = vec![200.0f32; 4096];
+        let f = features(&peak(glass.clone()), &bright, &cfg, &mut h);
+        assert!(f.bright_points == glass.len() && f.aspect > 0.8 && f.aspect < 1.25, "{f:?}");
         assert!(passes(&f, &cfg), "{f:?}");
         // λ1 = atan(3 · 0.052 / 1.5)
         assert!((f.lambda1_deg - (0.156f64 / 1.5).atan().to_degrees()).abs() < 1e-9);
@@ -138,11 +171,12 @@ mod tests {
                 pillar.push([c as f64 * 0.0052, r as f64 * 0.052, 0.0]);
             }
         }
-        let f = features(&peak(pillar), &cfg, &mut h);
+        let f = features(&peak(pillar), &bright, &cfg, &mut h);
         assert!(f.right_off > 3.0 && f.left_off > 3.0, "{f:?}");
+        assert!(f.aspect < 0.2, "{f:?}");
         assert!(!passes(&f, &cfg));
         // too few points
-        let f = features(&peak(glass[..5].to_vec()), &cfg, &mut h);
+        let f = features(&peak(glass[..5].to_vec()), &bright, &cfg, &mut h);
         assert!(!passes(&f, &cfg));
     }
 }
