@@ -47,6 +47,7 @@ __all__ = [
     "CBAM",
     "EBLCNet",
     "LCFI",
+    "Pipeline",
     "RDM",
     "StageOutputs",
     "count_parameters",
@@ -63,7 +64,11 @@ BACKBONES: dict[str, tuple[int, int, int, int]] = {
     "resnet50": (256, 512, 1024, 2048),
     "resnet101": (256, 512, 1024, 2048),
     "resnext101_32x8d": (256, 512, 1024, 2048),
+    "mobilenet_v3_small": (16, 24, 48, 576),
+    "mobilenet_v3_large": (24, 40, 112, 960),
 }
+#: MobileNetV3: indices of the feature blocks whose outputs are the four levels.
+_MOBILE_TAPS = {"mobilenet_v3_small": (1, 3, 8, 12), "mobilenet_v3_large": (3, 6, 12, 16)}
 
 
 def _cbr(
@@ -77,8 +82,6 @@ def _cbr(
 
 
 def _up(x: Tensor, like: Tensor) -> Tensor:
-    if x.shape[-2:] == like.shape[-2:]:
-        return x
     return F.interpolate(x, size=like.shape[-2:], mode="bilinear", align_corners=True)
 
 
@@ -265,12 +268,15 @@ def _dilate_basic_layer(layer: nn.Sequential, dilation: int, previous: int) -> N
 
 
 class Backbone(nn.Module):
-    """A torchvision ResNet / ResNeXt trunk with the given output stride (8, 16 or 32).
+    """A torchvision trunk with the given output stride; ``forward`` returns four levels at
+    strides 4, 8 and (without dilation) 16, 32.
 
-    Layers 3 and 4 trade their stride for dilation (torchvision's ``replace_stride_with_dilation``;
-    for ResNet-18's basic blocks the same is done on the convolutions). ``forward`` returns the
-    outputs of layer 1 (stride 4), 2, 3 and 4. ``pretrained`` is a local file of torchvision's
-    ImageNet weights for that architecture (its ``fc`` is ignored).
+    ResNet / ResNeXt (output stride 8, 16 or 32): layers 3 and 4 trade their stride for dilation
+    (torchvision's ``replace_stride_with_dilation``; for ResNet-18's basic blocks the same is done on
+    the convolutions); the levels are the outputs of layers 1 to 4. MobileNetV3 (output stride 16 or
+    32, torchvision's ``dilated``): the outputs of the last blocks at strides 4, 8, 16 and of the
+    last layer. ``pretrained`` is a local file of torchvision's ImageNet weights for that
+    architecture (its classifier is ignored).
     """
 
     def __init__(self, name: str = "resnet50", output_stride: int = 8, pretrained: str | Path | None = None):
@@ -279,13 +285,25 @@ class Backbone(nn.Module):
 
         if name not in BACKBONES:
             raise InputError(f"backbone: expected one of {sorted(BACKBONES)}, got {name!r}")
-        if output_stride not in (8, 16, 32):
-            raise InputError(f"output_stride: expected 8, 16 or 32, got {output_stride}")
+        mobile = name.startswith("mobilenet")
+        strides = (16, 32) if mobile else (8, 16, 32)
+        if output_stride not in strides:
+            raise InputError(f"output_stride: expected one of {strides} for {name}, got {output_stride}")
         self.name = name
         self.output_stride = output_stride
         self.channels = BACKBONES[name]
-        dil = {8: [False, True, True], 16: [False, False, True], 32: [False, False, False]}[output_stride]
-        if name == "resnet18":
+        head = "classifier." if mobile else "fc."
+        net: nn.Module
+        if mobile:
+            ctor = tvm.mobilenet_v3_small if name == "mobilenet_v3_small" else tvm.mobilenet_v3_large
+            net = ctor(weights=None, dilated=output_stride == 16)
+            # torchvision builds MobileNetV3's batch norms with momentum 0.01 (its long ImageNet
+            # schedule); 0.1, as everywhere else in the network, lets the running statistics follow
+            # short fine-tuning runs
+            for mod in net.modules():
+                if isinstance(mod, nn.BatchNorm2d):
+                    mod.momentum = 0.1
+        elif name == "resnet18":
             net = tvm.resnet18(weights=None)
             if output_stride <= 16:
                 _dilate_basic_layer(
@@ -294,6 +312,7 @@ class Backbone(nn.Module):
             if output_stride == 8:
                 _dilate_basic_layer(net.layer3, 2, 1)
         else:
+            dil = {8: [False, True, True], 16: [False, False, True], 32: [False, False, False]}[output_stride]
             ctor = {
                 "resnet50": tvm.resnet50,
                 "resnet101": tvm.resnet101,
@@ -301,8 +320,8 @@ class Backbone(nn.Module):
             }
             net = ctor[name](weights=None, replace_stride_with_dilation=dil)
         if pretrained is not None:
-            state = {k: v for k, v in load_state_file(pretrained).items() if not k.startswith("fc.")}
-            own = {k for k in net.state_dict() if not k.startswith("fc.")}
+            state = {k: v for k, v in load_state_file(pretrained).items() if not k.startswith(head)}
+            own = {k for k in net.state_dict() if not k.startswith(head)}
             missing, unexpected = sorted(own - state.keys()), sorted(state.keys() - own)
             if missing or unexpected:
                 raise FormatError(
@@ -315,10 +334,27 @@ class Backbone(nn.Module):
                 raise FormatError(
                     f"pretrained: {pretrained} has tensors of other shapes than {name}: {e}"
                 ) from e
-        self.stem = nn.Sequential(net.conv1, net.bn1, net.relu, net.maxpool)
-        self.layer1, self.layer2, self.layer3, self.layer4 = net.layer1, net.layer2, net.layer3, net.layer4
+        self.taps: tuple[int, ...] = ()
+        if mobile:
+            self.features = net.features
+            self.taps = _MOBILE_TAPS[name]
+        else:
+            self.stem = nn.Sequential(net.conv1, net.bn1, net.relu, net.maxpool)
+            self.layer1, self.layer2, self.layer3, self.layer4 = (
+                net.layer1,
+                net.layer2,
+                net.layer3,
+                net.layer4,
+            )
 
     def forward(self, x: Tensor) -> list[Tensor]:
+        if self.taps:
+            outs = []
+            for i, layer in enumerate(self.features):
+                x = layer(x)
+                if i in self.taps:
+                    outs.append(x)
+            return outs
         x = self.stem(x)
         l1 = self.layer1(x)
         l2 = self.layer2(l1)
@@ -437,3 +473,15 @@ class EBLCNet(nn.Module):
     def probability(self, x: Tensor) -> Tensor:
         """(B, H, W) glass probability of the last stage."""
         return torch.softmax(self.logits(x), dim=1)[:, 1]
+
+
+class Pipeline(nn.Module):
+    """The network as ``glassrs seg export`` writes it: (B, 3, H, W) float in [0, 1] → (B, H, W)
+    glass probability of the last stage (softmax of its two-class logits)."""
+
+    def __init__(self, model: EBLCNet):
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.model.probability(x)
