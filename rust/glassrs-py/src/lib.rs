@@ -16,6 +16,7 @@ mod ring_variance;
 mod sensors;
 mod sim;
 mod stats;
+mod stream;
 
 /// Rust allocations of the extension (frame buffers above all) come from mimalloc: it keeps freed
 /// pages mapped for reuse, where the system allocator hands them back to the OS and every new
@@ -34,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     stats::register(m)?;
     detect::register(m)?;
+    stream::register(m)?;
     ring_variance::register(m)?;
     intensity_structure::register(m)?;
     grid::register(m)?;

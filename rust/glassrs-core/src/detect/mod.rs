@@ -44,7 +44,7 @@ pub struct Detection {
 }
 
 /// A glass detector.
-pub trait Detector: Send {
+pub trait Detector: Send + Sync {
     /// The registry name of its method.
     fn name(&self) -> &'static str;
     /// Detect glass in one frame; `pose` (sensor → world) where the method uses it.

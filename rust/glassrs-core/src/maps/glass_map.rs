@@ -142,6 +142,11 @@ pub struct GlassMap {
     pub log_odds: Vec<f32>,
     z_lo: Vec<f32>,
     z_hi: Vec<f32>,
+    /// Sum of the x, y offsets (from the cell's centre) of the pane points seen in each cell, and
+    /// their count: the panes are fitted through these means, finer than the cells.
+    sum_dx: Vec<f32>,
+    sum_dy: Vec<f32>,
+    hits: Vec<u32>,
     /// Cells that ever had a hit (the only ones that can be part of a pane).
     touched: Vec<u32>,
     panes: Vec<Pane>,
@@ -160,6 +165,9 @@ impl GlassMap {
             log_odds: vec![0.0; side * side],
             z_lo: vec![f32::INFINITY; side * side],
             z_hi: vec![f32::NEG_INFINITY; side * side],
+            sum_dx: vec![0.0; side * side],
+            sum_dy: vec![0.0; side * side],
+            hits: vec![0; side * side],
             touched: Vec::new(),
             panes: Vec::new(),
             config,
@@ -181,6 +189,23 @@ impl GlassMap {
         let i = ((y - self.origin[1]) / self.config.resolution).floor();
         (i >= 0.0 && j >= 0.0 && (i as usize) < self.height && (j as usize) < self.width)
             .then(|| i as usize * self.width + j as usize)
+    }
+
+    /// The cell of the 3 × 3 around (x, y) with the highest log-odds (the pane's own cell where the
+    /// crossing falls on a cell border).
+    fn pane_cell_near(&self, x: f64, y: f64) -> Option<usize> {
+        let r = self.config.resolution;
+        let mut best: Option<usize> = None;
+        for di in [-1.0, 0.0, 1.0] {
+            for dj in [-1.0, 0.0, 1.0] {
+                if let Some(k) = self.cell_of(x + dj * r, y + di * r) {
+                    if best.is_none_or(|b| self.log_odds[k] > self.log_odds[b]) {
+                        best = Some(k);
+                    }
+                }
+            }
+        }
+        best
     }
 
     fn centre(&self, k: usize) -> [f64; 2] {
@@ -237,7 +262,7 @@ impl GlassMap {
                 }
             }
             let Some((t, pane)) = best else { continue };
-            let cell = self.cell_of(o.x + t * dx, o.y + t * dy).map_or(u32::MAX, |k| k as u32);
+            let cell = self.pane_cell_near(o.x + t * dx, o.y + t * dy).map_or(u32::MAX, |k| k as u32);
             for r in 0..rings {
                 let i = r * cols + c;
                 let range = frame.range[i];
@@ -292,6 +317,10 @@ impl GlassMap {
                 self.touched.push(k as u32);
             }
             self.log_odds[k] = (self.log_odds[k] + cfg.l_hit).min(cfg.l_max);
+            let c = self.centre(k);
+            self.sum_dx[k] += (wp.x - c[0]) as f32;
+            self.sum_dy[k] += (wp.y - c[1]) as f32;
+            self.hits[k] += 1;
             self.z_lo[k] = self.z_lo[k].min(wp.z as f32);
             self.z_hi[k] = self.z_hi[k].max(wp.z as f32);
         }
@@ -353,7 +382,13 @@ impl GlassMap {
         if cells.len() < self.config.min_cells {
             return;
         }
-        let pts: Vec<[f64; 2]> = cells.iter().map(|&k| self.centre(k)).collect();
+        let pts: Vec<[f64; 2]> = cells
+            .iter()
+            .map(|&k| {
+                let (c, n) = (self.centre(k), self.hits[k].max(1) as f64);
+                [c[0] + self.sum_dx[k] as f64 / n, c[1] + self.sum_dy[k] as f64 / n]
+            })
+            .collect();
         let n = pts.len() as f64;
         let (mx, my) = (pts.iter().map(|p| p[0]).sum::<f64>() / n, pts.iter().map(|p| p[1]).sum::<f64>() / n);
         let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
@@ -446,16 +481,16 @@ mod tests {
         pane_points(&mut map, 2.0, 41);
         assert_eq!(map.panes().len(), 1);
         let p = &map.panes()[0];
-        // the fitted segment lies on x = 2 (cell centres: within half a cell)
-        assert!((p.a[0] - 2.05).abs() < 0.06 && (p.b[0] - 2.05).abs() < 0.06, "{p:?}");
+        // the fitted segment lies on x = 2 (through the mean of the points of each cell)
+        assert!((p.a[0] - 2.0).abs() < 1e-3 && (p.b[0] - 2.0).abs() < 1e-3, "{p:?}");
         assert!(p.a[1].min(p.b[1]) < -0.9 && p.a[1].max(p.b[1]) > 0.9);
         // a later beam at 20° to the normal, returning from 5 m away, crosses the pane
         let f = fan(&[20.0, 80.0], 5.0);
         let cue = map.label(&f, &Pose::identity());
         assert_eq!(cue.detection.labels, [Label::BehindGlass as u8, Label::Opaque as u8]);
-        // moved onto the crossing: horizontal distance to x = 2.05 along the beam
-        let want = 2.05 / 20f64.to_radians().cos();
-        assert!((cue.detection.range[0] as f64 - want).abs() < 0.06, "{} vs {want}", cue.detection.range[0]);
+        // moved onto the crossing: horizontal distance to x = 2 along the beam
+        let want = 2.0 / 20f64.to_radians().cos();
+        assert!((cue.detection.range[0] as f64 - want).abs() < 1e-3, "{} vs {want}", cue.detection.range[0]);
         assert!(cue.detection.reconstructed[0] && cue.crossed[0] != u32::MAX);
         // a return in front of the pane is left alone
         let near = map.label(&fan(&[0.0], 1.0), &Pose::identity());

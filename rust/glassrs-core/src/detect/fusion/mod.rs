@@ -6,9 +6,12 @@
 //! witnesses (noisy-OR): the fused probability is `p = 1 − Π_c (1 − e_c)`, so one confident cue is
 //! enough and two weak ones add up, and a cue that sees nothing never vetoes the others — each cue
 //! has its blind spots (no range jump, no bright return, no second echo, no map yet).
-//! Where `p > threshold` the point takes the label of the cue with the largest evidence, and its
-//! corrected range and coordinates from the most confident cue that moved it onto the pane (a
-//! BEHIND_GLASS point no cue moved keeps its raw range). Elsewhere it is OPAQUE (NONE without a
+//! Where `p > threshold` the point takes the label of the first cue in [`Config::precedence`]
+//! that labels it glass, and its corrected range and coordinates from the first cue in that order
+//! that moved it onto the pane (a BEHIND_GLASS point no cue moved keeps its raw range): the cues
+//! that measure the pane in this very frame (the two echoes of a pulse, the pane's own returns,
+//! the span's ends) come before the map, which only knows where the pane was seen before, to a
+//! cell. Cues not in the list follow, by evidence. Elsewhere the point is OPAQUE (NONE without a
 //! return), with its raw range.
 
 use std::collections::BTreeMap;
@@ -27,11 +30,18 @@ pub struct Config {
     pub threshold: f32,
     /// Reliability of each cue by name, in [0, 1]; cues not named have 1.
     pub weights: BTreeMap<String, f32>,
+    /// Cues by name, the most precise first: the first that labels a glass point glass gives its
+    /// label, the first that moved it gives its corrected range.
+    pub precedence: Vec<String>,
 }
 
 impl Default for Config {
     fn default() -> Self {
-        Config { threshold: 0.5, weights: BTreeMap::new() }
+        Config {
+            threshold: 0.5,
+            weights: BTreeMap::new(),
+            precedence: ["dual", "structure", "ring", "confmap", "map"].map(String::from).to_vec(),
+        }
     }
 }
 
@@ -89,6 +99,11 @@ pub fn fuse(cues: &[(&str, &Detection)], cfg: &Config) -> Result<Fused> {
         }
     }
     let weights: Vec<f32> = cues.iter().map(|(name, _)| cfg.weight(name)).collect();
+    // rank of each cue: its place in the precedence list, else after all of them
+    let rank: Vec<usize> = cues
+        .iter()
+        .map(|(name, _)| cfg.precedence.iter().position(|p| p == name).unwrap_or(cfg.precedence.len()))
+        .collect();
     let mut out = Detection {
         rings: first.rings,
         columns: first.columns,
@@ -104,19 +119,25 @@ pub fn fuse(cues: &[(&str, &Detection)], cfg: &Config) -> Result<Fused> {
     let mut source = vec![NO_CUE; n];
     for i in 0..n {
         let mut keep = 1.0f32; // Π (1 − e_c)
-        let (mut best, mut best_e) = (NO_CUE, 0.0f32);
-        let (mut moved, mut moved_e) = (NO_CUE, 0.0f32);
+                               // the best cue so far by (rank, −evidence)
+        let (mut best, mut best_key) = (NO_CUE, (usize::MAX, 0.0f32));
+        let (mut moved, mut moved_key) = (NO_CUE, (usize::MAX, 0.0f32));
+        let better = |k: (usize, f32), than: (usize, f32)| k.0 < than.0 || (k.0 == than.0 && k.1 > than.1);
         for (c, (_, d)) in cues.iter().enumerate() {
             if !is_glass(d.labels[i]) {
                 continue;
             }
             let e = (weights[c] * d.glass_prob[i]).clamp(0.0, 1.0);
             keep *= 1.0 - e;
-            if e > best_e {
-                (best, best_e) = (c as u8, e);
+            if e <= 0.0 {
+                continue;
             }
-            if d.reconstructed[i] && e > moved_e {
-                (moved, moved_e) = (c as u8, e);
+            let key = (rank[c], e);
+            if better(key, best_key) {
+                (best, best_key) = (c as u8, key);
+            }
+            if d.reconstructed[i] && better(key, moved_key) {
+                (moved, moved_key) = (c as u8, key);
             }
         }
         let p = 1.0 - keep;
@@ -170,7 +191,7 @@ mod tests {
     fn noisy_or_of_the_cues() {
         let a = det(&[1, 3, 3, 1], &[0.4, 0.6, 0.3, 0.1], &[None, Some(2.0), Some(2.5), None]);
         let b = det(&[1, 1, 3, 2], &[0.2, 0.1, 0.4, 0.9], &[None, None, None, None]);
-        let f = fuse(&[("a", &a), ("b", &b)], &Config::default()).unwrap();
+        let f = fuse(&[("a", &a), ("b", &b)], &Config::default()).unwrap(); // neither in the precedence list
         let p = &f.detection.glass_prob;
         assert_eq!(p[0], 0.0); // neither says glass
         assert!((p[1] - 0.6).abs() < 1e-6);
@@ -183,6 +204,13 @@ mod tests {
         assert_eq!(f.detection.range[2], 2.5);
         assert_eq!(f.detection.reconstructed, [false, true, true, false]);
         assert_eq!(f.detection.x, [4.0, 2.0, 2.5, 4.0]);
+        // the precedence list picks the label and the correction before the evidence does
+        let cfg = Config { precedence: vec!["b".into(), "a".into()], ..Config::default() };
+        let m = det(&[2, 3, 3, 3], &[0.99, 0.99, 0.99, 0.99], &[None, Some(1.0), Some(1.0), Some(1.0)]);
+        let f = fuse(&[("a", &a), ("map", &m), ("b", &b)], &cfg).unwrap();
+        assert_eq!(f.detection.labels, [2, 3, 3, 2]);
+        assert_eq!(f.source, [1, 0, 2, 2]);
+        assert_eq!(f.detection.range, [4.0, 2.0, 2.5, 4.0]); // point 3 is GLASS: no correction
     }
 
     #[test]
