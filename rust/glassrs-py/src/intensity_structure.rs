@@ -87,6 +87,7 @@ fn output_to_dict(py: Python<'_>, o: Output) -> PyResult<Bound<'_, PyDict>> {
     pk.set_item("points", PyArray1::from_vec(py, f(&|x| x.points as f64)))?;
     pk.set_item("bright_points", PyArray1::from_vec(py, f(&|x| x.bright_points as f64)))?;
     pk.set_item("aspect", PyArray1::from_vec(py, f(&|x| x.aspect)))?;
+    pk.set_item("rim_share", PyArray1::from_vec(py, f(&|x| x.rim_share)))?;
     out.set_item("peaks", pk)?;
     // accepted planes: origin, normal, x′ axis, extent on G
     let pl = PyDict::new(py);

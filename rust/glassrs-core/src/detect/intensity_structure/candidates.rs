@@ -37,6 +37,11 @@ pub struct Peak {
     pub subcloud: Vec<u32>,
     /// Their local (x′, y′, z′) coordinates in the (unrefined) candidate frame.
     pub local: Vec<[f64; 3]>,
+    /// Of the beams whose crossing of G lies in the cylinder's rim (radius `rim_inner`·R … R),
+    /// the share that returned from G itself with at least `boundary_min_intensity`: about 0
+    /// around glass's specular disc (the beams there pass through the pane), about 1 on a wall
+    /// or a metal panel.
+    pub rim_share: f64,
 }
 
 /// Position of a point of layer 0, if it has a return.
@@ -120,12 +125,40 @@ pub fn evaluate(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &
     let windows = cols.window(c.column, col_half);
     let mut subcloud = Vec::new();
     let mut local = Vec::new();
+    let n = f.normal();
+    let (rim2, r2) = ((cfg.rim_inner * r).powi(2), r * r);
+    let (mut rim_beams, mut rim_hits) = (0usize, 0usize);
     for ring in rings {
         let base = ring * frame.columns;
+        let (se, ce) = (frame.elevation_deg[ring] as f64).to_radians().sin_cos();
         for w in windows.iter() {
             for col in w.clone() {
                 let i = base + col;
-                let Some(p) = point(frame, i) else { continue };
+                // the rim: where does this beam cross G?
+                let pt = point(frame, i);
+                let dir = match pt {
+                    Some(p) => p / frame.range[i] as f64,
+                    None => {
+                        let (sa, ca) = (frame.azimuth_deg[col] as f64).to_radians().sin_cos();
+                        Vector3::new(ce * ca, ce * sa, se)
+                    }
+                };
+                let den = n.dot(&dir);
+                if den > 1e-6 {
+                    let g = f.to_local(&(dir * (c.range / den)));
+                    let q = g.x * g.x + g.y * g.y;
+                    if q >= rim2 && q <= r2 {
+                        rim_beams += 1;
+                        if let Some(p) = pt {
+                            if f.to_local(&p).z.abs() <= cfg.plane_tolerance_m
+                                && frame.intensity[i] as f64 >= cfg.boundary_min_intensity
+                            {
+                                rim_hits += 1;
+                            }
+                        }
+                    }
+                }
+                let Some(p) = pt else { continue };
                 let l = f.to_local(&p);
                 if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
                     subcloud.push(i as u32);
@@ -197,7 +230,8 @@ pub fn evaluate(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &
             }
         }
     }
-    Some(Peak { cand: *c, frame: frame_out, divergence, subcloud, local })
+    let rim_share = if rim_beams > 0 { rim_hits as f64 / rim_beams as f64 } else { 1.0 };
+    Some(Peak { cand: *c, frame: frame_out, divergence, subcloud, local, rim_share })
 }
 
 /// The median elevation step between neighbouring rings, degrees (2° on a VLP-16 / RS-16).
@@ -271,12 +305,14 @@ mod tests {
         assert!(cands.len() <= 5 && cands[1..].iter().all(|c| c.intensity < 110.0));
         let pk = evaluate(&glass, &cols, &cands[0], &cfg, &mut s).unwrap();
         assert!(pk.divergence > cfg.div_threshold, "glass divergence {}", pk.divergence);
+        assert!(pk.rim_share < 0.01, "glass rim {}", pk.rim_share);
         // the refined plane is the wall x = 1.5
         assert!((pk.frame.normal() - Vector3::x()).norm() < 0.02, "{:?}", pk.frame.normal());
         select(&white, &cfg, &mut cands);
         assert!(!cands.is_empty());
         let pk = evaluate(&white, &cols, &cands[0], &cfg, &mut s).unwrap();
         assert!(pk.divergence < 5.0, "white wall divergence {}", pk.divergence);
+        assert!(pk.rim_share > 0.99, "wall rim {}", pk.rim_share);
         // every sub-cloud point lies in the cylinder
         for l in &pk.local {
             assert!(l[0].hypot(l[1]) <= cfg.radius_m + 1e-12 && l[2].abs() <= 0.5 * cfg.height_m + 1e-12);

@@ -73,6 +73,11 @@ pub struct Config {
     /// Shape of the bright part: the ratio of its spreads σx′ / σy′ is at least this (a pillar or
     /// a frame bar seen head-on is a vertical stripe; glass is a disc or an ellipse). 0 disables.
     pub min_aspect: f64,
+    /// Inner radius of the rim of the cylinder, as a share of R.
+    pub rim_inner: f64,
+    /// At most this share of the beams crossing G in the rim may return from G itself (glass
+    /// passes them; a wall or a metal panel, bright near its normal too, does not). 1 disables.
+    pub max_rim_share: f64,
     // ---- Reconstruction ----
     /// A return lies on G when its range along the beam is within this of G's, m.
     pub plane_tolerance_m: f64,
@@ -128,6 +133,8 @@ impl Default for Config {
             min_points: 12,
             min_bright_points: 6,
             min_aspect: 0.3,
+            rim_inner: 0.7,
+            max_rim_share: 0.5,
             plane_tolerance_m: 0.05,
             boundary_min_intensity: 3.0,
             specular_cone_deg: 12.0,
@@ -185,6 +192,12 @@ impl Config {
             return Err(Error::input("bright_level", "a finite value > 0", self.bright_level));
         }
         non_negative("min_aspect", self.min_aspect)?;
+        if !(0.0..1.0).contains(&self.rim_inner) {
+            return Err(Error::input("rim_inner", "a value in [0, 1)", self.rim_inner));
+        }
+        if !(0.0..=1.0).contains(&self.max_rim_share) {
+            return Err(Error::input("max_rim_share", "a value in [0, 1]", self.max_rim_share));
+        }
         if !(4..=360).contains(&self.sectors) {
             return Err(Error::input("sectors", "4 … 360", self.sectors));
         }

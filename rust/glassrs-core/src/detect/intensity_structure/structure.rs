@@ -33,6 +33,8 @@ pub struct Features {
     /// (∞ when they lie on one ring).
     pub bright_points: usize,
     pub aspect: f64,
+    /// See [`Peak::rim_share`].
+    pub rim_share: f64,
 }
 
 /// The features of `peak`'s sub-cloud (coordinates in its candidate frame).
@@ -105,6 +107,7 @@ pub fn features(peak: &Peak, intensity: &[f32], cfg: &Config, hist: &mut Vec<u32
         points: n,
         bright_points: nb,
         aspect,
+        rim_share: peak.rim_share,
     }
 }
 
@@ -118,6 +121,7 @@ pub fn passes(f: &Features, cfg: &Config) -> bool {
         && f.points >= cfg.min_points
         && f.bright_points >= cfg.min_bright_points
         && f.aspect >= cfg.min_aspect
+        && f.rim_share <= cfg.max_rim_share
 }
 
 #[cfg(test)]
@@ -134,6 +138,7 @@ mod tests {
             frame: PlaneFrame::along_beam(p).unwrap(),
             divergence: 100.0,
             subcloud: (0..local.len() as u32).collect(),
+            rim_share: 0.0,
             local,
         }
     }
