@@ -198,8 +198,8 @@ class _Progress:
     """One line with iteration, loss, speed and time left: rewritten in place on a terminal,
     printed every ``every`` iterations elsewhere."""
 
-    def __init__(self, total: int, stream: TextIO | None, every: int = 10):
-        self.total, self.stream, self.every = total, stream, every
+    def __init__(self, total: int, stream: TextIO | None, batch: int, every: int = 10):
+        self.total, self.stream, self.every, self.batch = total, stream, every, batch
         self.tty = bool(stream is not None and hasattr(stream, "isatty") and stream.isatty())
 
     def __call__(self, it: int, loss: float, ips: float, lr: float, done: bool = False) -> None:
@@ -207,7 +207,7 @@ class _Progress:
             return
         if not (self.tty or done or it % self.every == 0):
             return
-        left = (self.total - it) / max(ips, 1e-9) if ips > 0 else math.nan
+        left = (self.total - it) * self.batch / ips if ips > 0 else math.nan
         eta = f"{int(left // 60)}:{int(left % 60):02d}" if math.isfinite(left) else "?"
         bar_n = 24
         filled = int(bar_n * it / self.total)
@@ -222,12 +222,9 @@ class _Progress:
         self.stream.flush()
 
 
-def _loader(ds: SegFolder, batch: int, gen: torch.Generator) -> Any:
-    from torch.utils.data import DataLoader
-
-    return DataLoader(
-        ds, batch_size=batch, shuffle=True, drop_last=len(ds) >= batch, generator=gen, num_workers=0
-    )
+def _batch(ds: SegFolder, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+    items = [ds[i] for i in idx]
+    return torch.stack([x for x, _ in items]), torch.stack([m for _, m in items])
 
 
 def train(
@@ -240,7 +237,8 @@ def train(
 ) -> tuple[EBLCNet, TrainResult]:
     """Trains EBLCNet on the pairs (or a data folder) and writes checkpoints into ``out``.
 
-    ``resume``: continue the run in ``out`` from its last checkpoint (same configuration).
+    ``resume``: continue the run in ``out`` from its last checkpoint (same configuration). An
+    interrupted run (Ctrl-C) writes a checkpoint of the iterations done before it stops.
     """
     pairs = find_pairs(data) if isinstance(data, (str, Path)) else list(data)
     if cfg.iterations < 1:
@@ -271,6 +269,7 @@ def train(
     ds = SegFolder(
         pairs, cfg.model.input_size, train=True, flip=cfg.flip, blur=cfg.blur, cache=cfg.cache, seed=cfg.seed
     )
+    st: dict[str, Any] = {}
     if resume and out_dir is not None:
         spath = out_dir / STATE
         if not spath.is_file():
@@ -286,8 +285,15 @@ def train(
             raise FormatError(f"resume: {spath} is not a training state of this run: {e}") from e
         if start >= cfg.iterations:
             raise InputError(f"resume: the run already has {start} of {cfg.iterations} iterations")
+    # the epoch's order and the position in it are part of the state, so a resumed run draws the
+    # same batches as one that was never stopped
+    perm: list[int] = []
+    pos = 0
+    if resume:
+        perm, pos = [int(i) for i in st.get("perm", [])], int(st.get("pos", 0))
+    per_batch = min(cfg.batch, len(ds))
     loss_fn = EdgeLoss(cfg.loss_weights, cfg.edge_width)
-    bar = _Progress(cfg.iterations, progress)
+    bar = _Progress(cfg.iterations, progress, per_batch)
     losses: list[float] = []
     it = start
     t0 = time.perf_counter()
@@ -303,14 +309,18 @@ def train(
             "generator": gen.get_state(),
             "torch_rng": torch.get_rng_state(),
             "python_rng": _list_state(ds._rng.getstate()),
+            "perm": perm,
+            "pos": pos,
         }
         torch.save(state, out_dir / (STATE + ".tmp"))
         (out_dir / (STATE + ".tmp")).replace(out_dir / STATE)
 
-    while it < cfg.iterations:
-        for x, m in _loader(ds, cfg.batch, gen):
-            if it >= cfg.iterations:
-                break
+    try:
+        while it < cfg.iterations:
+            if pos + per_batch > len(perm):  # a new epoch (the last incomplete batch is dropped)
+                perm, pos = torch.randperm(len(ds), generator=gen).tolist(), 0
+            x, m = _batch(ds, perm[pos : pos + per_batch])
+            pos += per_batch
             lr = _poly(cfg.lr, it, cfg.iterations, cfg.poly_power)
             for g in opt.param_groups:
                 g["lr"] = lr
@@ -331,6 +341,9 @@ def train(
             bar(it, lv, ips, lr, done=it == cfg.iterations)
             if cfg.checkpoint_every and it % cfg.checkpoint_every == 0 and it < cfg.iterations:
                 checkpoint()
+    except KeyboardInterrupt:
+        checkpoint()  # the iterations done so far, resumable
+        raise
     checkpoint()
     secs = time.perf_counter() - t0
     model.eval()
