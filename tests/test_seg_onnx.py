@@ -1,0 +1,62 @@
+"""ONNX export of EBLCNet matches torch to 1e-4 on onnxruntime, at the training size and at others."""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("torchvision")
+pytest.importorskip("onnx")
+pytest.importorskip("onnxruntime")
+
+import glassrs  # noqa: E402
+from glassrs.seg import OnnxSegmenter, Segmenter  # noqa: E402
+from glassrs.seg.data import find_pairs, read_image  # noqa: E402
+from glassrs.seg.models import EBLCNet  # noqa: E402
+from glassrs.seg.onnx import export  # noqa: E402
+from glassrs.seg.train import ModelConfig, save_checkpoint  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    torch.manual_seed(0)
+    cfg = ModelConfig(backbone="resnet18", stages=2, width=32, skip=16, output_stride=16, input_size=96)
+    m = EBLCNet(cfg.backbone, cfg.stages, width=cfg.width, skip=cfg.skip, output_stride=cfg.output_stride)
+    # a few training-mode passes give the batch norms non-trivial running statistics
+    m.train()
+    with torch.no_grad():
+        for _ in range(3):
+            m(torch.rand(2, 3, 96, 96))
+    d = tmp_path_factory.mktemp("ckpt")
+    save_checkpoint(m.eval(), d, cfg)
+    return d
+
+
+def test_export_matches_torch(checkpoint, tmp_path):
+    info = export(checkpoint, tmp_path / "m.onnx")
+    assert info["max_abs_diff"] < 1e-4 and info["size"] == 96
+    sess = OnnxSegmenter.load(tmp_path / "m.onnx")
+    assert sess.size == 96 and sess.model_config["backbone"] == "resnet18"
+    seg = Segmenter.load(checkpoint)
+    # a batch of two at an odd size: the graph has dynamic batch, height and width
+    x = np.random.default_rng(1).random((2, 3, 75, 101), dtype=np.float32)
+    with torch.inference_mode():
+        ref = seg.model.probability(torch.from_numpy(x)).numpy()
+    assert np.abs(sess.run(x) - ref).max() < 1e-4
+
+
+def test_onnx_segmenter_predicts_like_segmenter(checkpoint, tmp_path, shared_data):
+    export(checkpoint, tmp_path / "m.onnx", check=False)
+    sess = OnnxSegmenter.load(tmp_path / "m.onnx", threads=1)
+    seg = Segmenter.load(checkpoint)
+    rgb = read_image(find_pairs(shared_data("msd_mirrornet"))[0].image)
+    a, b = seg.predict(rgb), sess.predict(rgb)
+    assert a.shape == b.shape == rgb.shape[:2] and b.dtype == np.float32
+    assert np.abs(a - b).max() < 1e-4
+
+
+def test_onnx_errors(tmp_path):
+    with pytest.raises(glassrs.SourceError, match="no such file"):
+        OnnxSegmenter.load(tmp_path / "absent.onnx")
+    (tmp_path / "junk.onnx").write_bytes(b"junk")
+    with pytest.raises(glassrs.FormatError, match="not a loadable ONNX"):
+        OnnxSegmenter.load(tmp_path / "junk.onnx")
