@@ -354,3 +354,65 @@ class Pipeline:
     def glass_map(self) -> dict[str, Any] | None: ...
     def grid(self) -> dict[str, Any] | None: ...
     def reset(self) -> None: ...
+
+# ---- depth repair, planar scan, map supplementation (depth.rs) ----
+def depth_repair(
+    depth: npt.NDArray[Any],
+    mask: npt.NDArray[np.uint8] | None = None,
+    *,
+    median_max_hole_px: int = 64,
+    replace_glass_depth: bool = True,
+    mask_margin_px: int = 0,
+    max_search_px: int = 0,
+    idw_power: float = 0.0,
+) -> tuple[npt.NDArray[Any], dict[str, int]]: ...
+def depth_to_scan(
+    depth: npt.NDArray[Any],
+    intrinsics: tuple[float, float, float, float],
+    pose: npt.ArrayLike,
+    *,
+    z_min: float,
+    z_max: float,
+    range_max: float,
+    depth_scale: float,
+    range_min: float = 0.0,
+    angle_min: float | None = None,
+    angle_max: float | None = None,
+    angle_increment: float | None = None,
+) -> dict[str, Any]: ...
+def map_supplement(
+    cells: npt.NDArray[np.int8],
+    resolution: float,
+    origin: tuple[float, float],
+    scan_origin: tuple[float, float],
+    angle_min: float,
+    angle_increment: float,
+    ranges: npt.ArrayLike,
+    *,
+    epsilon_m: float = 0.1,
+    rho: float = 0.5,
+    max_range_m: float = 4.0,
+    occupied_value: int = 100,
+) -> dict[str, int]: ...
+
+# ---- coverage paths and map metrics (coverage.rs) ----
+def coverage_plan(
+    cells: npt.NDArray[np.int8],
+    resolution: float,
+    origin: tuple[float, float],
+    *,
+    robot_radius: float = 0.2,
+    lane_spacing: float = 0.0,
+    start: tuple[float, float] | None = None,
+    unknown_is_obstacle: bool = True,
+) -> dict[str, Any]: ...
+def coverage_evaluate(
+    path: npt.ArrayLike,
+    cells: npt.NDArray[np.int8],
+    truth: npt.NDArray[np.int8],
+    resolution: float,
+    origin: tuple[float, float],
+    *,
+    robot_radius: float = 0.2,
+    unknown_is_obstacle: bool = True,
+) -> dict[str, Any]: ...

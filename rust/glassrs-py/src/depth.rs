@@ -59,7 +59,7 @@ fn stats_dict<'py>(py: Python<'py>, s: depth::RepairStats) -> PyResult<Bound<'py
 
 /// Repair a uint16 or float32 depth image inside a glass mask; returns (repaired, stats).
 #[pyfunction]
-#[pyo3(signature = (depth, mask=None, *, median_max_hole_px=64, replace_glass_depth=true, mask_margin_px=0, max_search_px=0))]
+#[pyo3(signature = (depth, mask=None, *, median_max_hole_px=64, replace_glass_depth=true, mask_margin_px=0, max_search_px=0, idw_power=0.0))]
 fn depth_repair<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
@@ -68,8 +68,13 @@ fn depth_repair<'py>(
     replace_glass_depth: bool,
     mask_margin_px: usize,
     max_search_px: usize,
+    idw_power: f32,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
-    let p = RepairParams { median_max_hole_px, replace_glass_depth, mask_margin_px, max_search_px };
+    if !(idw_power.is_finite() && idw_power >= 0.0) {
+        return Err(input_error("idw_power", "a finite value ≥ 0 (0 = Eq. 4)", idw_power));
+    }
+    let p =
+        RepairParams { median_max_hole_px, replace_glass_depth, mask_margin_px, max_search_px, idw_power };
     macro_rules! run {
         ($a:expr, $t:ty) => {{
             let d = contiguous($a)?;

@@ -78,6 +78,8 @@ pub struct RepairParams {
     pub mask_margin_px: usize,
     /// Boundary depths farther than this many pixels are not used (0 = no limit).
     pub max_search_px: usize,
+    /// 0: the four sides combined by Eq. 4; p > 0: by inverse-distance weights d^−p instead.
+    pub idw_power: f32,
 }
 
 impl Default for RepairParams {
@@ -87,6 +89,7 @@ impl Default for RepairParams {
             replace_glass_depth: true,
             mask_margin_px: 0,
             max_search_px: 0,
+            idw_power: 0.0,
         }
     }
 }
@@ -166,7 +169,7 @@ pub fn repair<T: DepthPixel>(
     }
 
     if !void.is_empty() {
-        let (vs, vf) = void_fill(&mut w, &void, width, height, params.max_search_px);
+        let (vs, vf) = void_fill(&mut w, &void, width, height, params.max_search_px, params.idw_power);
         stats.void_pixels = vs;
         stats.void_filled = vf;
     }
@@ -349,6 +352,36 @@ fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: 
     filled
 }
 
+/// The fill of one void pixel from its (depth, distance) up, down, left, right (distance 0 = none):
+/// Eq. 4 for `power` 0, else inverse-distance weights d^−power.
+#[inline]
+fn combine(sides: [(f32, f32); 4], power: f32) -> f32 {
+    if power > 0.0 {
+        let (mut num, mut den) = (0f32, 0f32);
+        for (v, d) in sides {
+            if d > 0.0 {
+                let w = d.powf(-power);
+                num += w * v;
+                den += w;
+            }
+        }
+        return if den > 0.0 { num / den } else { 0.0 };
+    }
+    let [(pw, dw), (ps, ds), (pa, da), (pd, dd)] = sides;
+    let (v, sv) = pair(pw, dw, ps, ds);
+    let (h, sh) = pair(pa, da, pd, dd);
+    // Eq. 4: each axis weighted by the other's span
+    if sh > 0.0 && sv > 0.0 {
+        (sh * v + sv * h) / (sh + sv)
+    } else if sh > 0.0 {
+        h
+    } else if sv > 0.0 {
+        v
+    } else {
+        0.0
+    }
+}
+
 /// Side of a pair: (depth, distance), distance 0 = none.
 #[inline]
 fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
@@ -363,31 +396,41 @@ fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
 
 /// Fill every void pixel from the nearest valid depths up / down / left / right (Eq. 4). Returns
 /// (void pixels, filled).
-fn void_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_search: usize) -> (usize, usize) {
+fn void_fill(
+    w: &mut [f32],
+    void: &[u8],
+    width: usize,
+    height: usize,
+    max_search: usize,
+    power: f32,
+) -> (usize, usize) {
     let lim = if max_search == 0 { f32::INFINITY } else { max_search as f32 };
     let strips = width.div_ceil(STRIP);
     // vertical pass per strip of columns: (value, span) of the up–down interpolation at each pixel
     let wr: &[f32] = w;
-    let vert: Vec<(Vec<f32>, Vec<f32>)> = (0..strips)
+    let vert: Vec<[Vec<f32>; 4]> = (0..strips)
         .into_par_iter()
         .map(|s| {
             let j0 = s * STRIP;
             let sw = STRIP.min(width - j0);
-            let mut val = vec![0f32; sw * height];
-            let mut dist = vec![0f32; sw * height];
+            // up value, up distance, down value, down distance (distance 0 = none)
+            let mut uv = vec![0f32; sw * height];
+            let mut ud = vec![0f32; sw * height];
+            let mut dv = vec![0f32; sw * height];
+            let mut dd = vec![0f32; sw * height];
             let mut last_v = vec![0f32; sw];
             let mut last_i = vec![-1i64; sw];
             for i in 0..height {
                 let row = &wr[i * width + j0..i * width + j0 + sw];
                 let vrow = &void[i * width + j0..i * width + j0 + sw];
-                let (vo, dd) = (&mut val[i * sw..(i + 1) * sw], &mut dist[i * sw..(i + 1) * sw]);
+                let (vo, dst) = (&mut uv[i * sw..(i + 1) * sw], &mut ud[i * sw..(i + 1) * sw]);
                 for c in 0..sw {
                     if vrow[c] != 0 {
                         if last_i[c] >= 0 {
                             let d = (i as i64 - last_i[c]) as f32;
                             if d <= lim {
                                 vo[c] = last_v[c];
-                                dd[c] = d;
+                                dst[c] = d;
                             }
                         }
                     } else if row[c] > 0.0 {
@@ -400,27 +443,23 @@ fn void_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_search
             for i in (0..height).rev() {
                 let row = &wr[i * width + j0..i * width + j0 + sw];
                 let vrow = &void[i * width + j0..i * width + j0 + sw];
-                let (vo, dd) = (&mut val[i * sw..(i + 1) * sw], &mut dist[i * sw..(i + 1) * sw]);
+                let (vo, dst) = (&mut dv[i * sw..(i + 1) * sw], &mut dd[i * sw..(i + 1) * sw]);
                 for c in 0..sw {
                     if vrow[c] != 0 {
-                        let (mut b, mut db) = (0.0, 0.0);
                         if last_i[c] >= 0 {
                             let d = (last_i[c] - i as i64) as f32;
                             if d <= lim {
-                                b = last_v[c];
-                                db = d;
+                                vo[c] = last_v[c];
+                                dst[c] = d;
                             }
                         }
-                        let (v, sp) = pair(vo[c], dd[c], b, db);
-                        vo[c] = v;
-                        dd[c] = sp;
                     } else if row[c] > 0.0 {
                         last_v[c] = row[c];
                         last_i[c] = i as i64;
                     }
                 }
             }
-            (val, dist)
+            [uv, ud, dv, dd]
         })
         .collect();
     // horizontal pass per row, combined with the vertical interpolation
@@ -458,21 +497,14 @@ fn void_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_search
                         b = rv;
                         db = (ri - j as i64) as f32;
                     }
-                    let (h, sh) = pair(left_v[j], left_d[j], b, db);
                     let s = j / STRIP;
                     let sw = STRIP.min(width - s * STRIP);
                     let k = i * sw + (j - s * STRIP);
-                    let (v, sv) = (vert[s].0[k], vert[s].1[k]);
-                    // Eq. 4: each axis weighted by the other's span
-                    let out = if sh > 0.0 && sv > 0.0 {
-                        (sh * v + sv * h) / (sh + sv)
-                    } else if sh > 0.0 {
-                        h
-                    } else if sv > 0.0 {
-                        v
-                    } else {
-                        0.0
-                    };
+                    let vs = &vert[s];
+                    let out = combine(
+                        [(vs[0][k], vs[1][k]), (vs[2][k], vs[3][k]), (left_v[j], left_d[j]), (b, db)],
+                        power,
+                    );
                     if out > 0.0 {
                         nf += 1;
                     }
