@@ -59,13 +59,18 @@ def main() -> None:
     t = time.perf_counter()
     run_scene(args.method, args.family, 1000, args.frames, grid=False)
     t_nogrid = time.perf_counter() - t
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     run_scene(args.method, args.family, 1000, args.frames, grid=True)
-    t_all = time.perf_counter() - t
+    t_all, cpu = time.perf_counter() - t, time.process_time() - c
     print(
         f"one scene here: simulate {t_sim:.2f} s, encode+decode {t_dec:.2f} s, detect {t_det:.2f} s, "
-        f"whole scene {t_nogrid:.2f} s without the grid level, {t_all:.2f} s with it "
-        f"({_core.__version__})"
+        f"whole scene {t_nogrid:.2f} s without the grid level, {t_all:.2f} s with it, "
+        f"{cpu:.2f} s CPU ({_core.__version__})"
+    )
+    print(
+        f"CPU-bound estimate on {os.cpu_count()} idle cores: {args.seeds} × {cpu:.2f} s / "
+        f"{os.cpu_count()} = {args.seeds * cpu / (os.cpu_count() or 1):.1f} s; load average now "
+        f"{os.getloadavg()[0]:.1f}"
     )
 
 

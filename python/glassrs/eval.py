@@ -53,6 +53,8 @@ __all__ = [
 TUNING_SEEDS = range(0, 100)
 REPORTING_SEEDS = range(1000, 1020)
 SENSORS = ("VLP-16", "RS-16")
+#: The grid level maps every GRID_EVERY-th frame (0.2 s apart at 10 Hz: the walk moves 6–30 cm).
+GRID_EVERY = 2
 
 #: A detector: a registry name, or a picklable zero-argument factory of a detector object.
 MethodLike = str | Callable[[], Any]
@@ -296,7 +298,7 @@ def run_scene(
             truth.glass_range_m[i],
             truth.pane_id[i],
         )
-        if grid:
+        if grid and i % GRID_EVERY == 0:
             corrected.append(tuple(np.asarray(a)[:, :c] for a in (d.x, d.y, d.z)))
             s = sim_frames[i]
             pts, op = truth_points(
@@ -305,7 +307,7 @@ def run_scene(
             ends.append(pts)
             on_pane.append(op)
     if grid:
-        counts = counts + grid_counts(corrected, ends, on_pane, list(truth.poses))
+        counts = counts + grid_counts(corrected, ends, on_pane, list(truth.poses[::GRID_EVERY]))
     return SceneResult(family, seed, frames, counts, time.perf_counter() - t0)
 
 

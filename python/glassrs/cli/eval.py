@@ -57,10 +57,7 @@ def run(args: argparse.Namespace) -> int:
     reg = methods()
     if args.method not in reg:
         raise InputError(f"--method: expected one of {sorted(reg)}, got {args.method!r}")
-    try:
-        seeds = parse_seeds(args.seeds, "--seeds")
-    except InputError as e:
-        raise InputError(str(e)) from None
+    seeds = parse_seeds(args.seeds, "--seeds")
     if args.frames < 1:
         raise InputError(f"--frames: expected an integer ≥ 1, got {args.frames}")
     if args.sensor not in SENSORS:
