@@ -18,11 +18,22 @@ from typing import Any
 
 import numpy as np
 
-from ._core import OccupancyGrid
-from .errors import InputError
-from .trajectory import pose_at, quat_to_matrix, read_tum
+from .._core import OccupancyGrid
+from ..errors import InputError
+from ..trajectory import pose_at, quat_to_matrix, read_tum
 
-__all__ = ["OccupancyGrid", "grid_from_frames", "pose_at", "read_tum", "quat_to_matrix"]
+from .map_server import OccupancyMap, load_map, save_keepout
+
+__all__ = [
+    "OccupancyGrid",
+    "OccupancyMap",
+    "grid_from_frames",
+    "load_map",
+    "pose_at",
+    "quat_to_matrix",
+    "read_tum",
+    "save_keepout",
+]
 
 
 def grid_from_frames(

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 
 /// A grid prepared for ray casting: its geometry and the clearance of every cell.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct RayCaster {
     /// Columns (x) and rows (y); row 0 is the lowest y.
     pub width: usize,
@@ -25,6 +25,22 @@ pub struct RayCaster {
     /// World pose of the lower-left corner of cell (0, 0): x, y (m) and yaw (rad).
     pub origin: [f64; 3],
     clearance: Vec<u16>,
+    /// The (sin, cos) of the last call's beam angles, keyed by their bit patterns: a scanner casts
+    /// the same angles again and again.
+    dirs: std::sync::Mutex<Option<CachedDirections>>,
+}
+
+impl Clone for RayCaster {
+    fn clone(&self) -> Self {
+        RayCaster {
+            width: self.width,
+            height: self.height,
+            resolution: self.resolution,
+            origin: self.origin,
+            clearance: self.clearance.clone(),
+            dirs: std::sync::Mutex::new(None),
+        }
+    }
 }
 
 impl RayCaster {
@@ -55,6 +71,7 @@ impl RayCaster {
             resolution,
             origin,
             clearance: chebyshev_clearance(occupied, width, height),
+            dirs: std::sync::Mutex::new(None),
         })
     }
 
@@ -84,8 +101,21 @@ impl RayCaster {
     /// The traversal in grid units: origin (gx, gy) in cells, unit direction (dx, dy), `max_t` in
     /// cells. Returns the entry parameter of the first occupied cell, or `max_t`.
     fn cast_grid(&self, gx: f64, gy: f64, dx: f64, dy: f64, max_t: f64) -> f64 {
+        match self.start(gx, gy, dx, dy, max_t) {
+            Err(t) => t,
+            Ok(mut r) => loop {
+                if let Some(t) = self.step(&mut r) {
+                    return t;
+                }
+            },
+        }
+    }
+
+    /// A ray's state at its first cell inside the grid, or its result when it never gets there.
+    #[inline]
+    fn start(&self, gx: f64, gy: f64, dx: f64, dy: f64, max_t: f64) -> std::result::Result<Ray, f64> {
         if !(gx.is_finite() && gy.is_finite() && max_t > 0.0) {
-            return if max_t > 0.0 { max_t } else { 0.0 };
+            return Err(if max_t > 0.0 { max_t } else { 0.0 });
         }
         let (w, h) = (self.width as f64, self.height as f64);
         // enter the grid's box if the origin lies outside it (slab test)
@@ -95,7 +125,7 @@ impl RayCaster {
             for (o, d, hi) in [(gx, dx, w), (gy, dy, h)] {
                 if d == 0.0 {
                     if !(o >= 0.0 && o < hi) {
-                        return max_t;
+                        return Err(max_t);
                     }
                 } else {
                     let (a, b) = ((0.0 - o) / d, (hi - o) / d);
@@ -104,29 +134,31 @@ impl RayCaster {
                 }
             }
             if t0 >= t1 {
-                return max_t;
+                return Err(max_t);
             }
             t = t0;
         }
+        // a zero component becomes a tiny one of either sign: its crossings then lie beyond any
+        // range, and the steps need no branch per axis
+        let dx = if dx == 0.0 { 1e-300 } else { dx };
+        let dy = if dy == 0.0 { 1e-300 } else { dy };
         let sx: i64 = if dx > 0.0 { 1 } else { -1 };
         let sy: i64 = if dy > 0.0 { 1 } else { -1 };
-        let idx = if dx != 0.0 { 1.0 / dx } else { f64::INFINITY };
-        let idy = if dy != 0.0 { 1.0 / dy } else { f64::INFINITY };
         let (wi, hi) = (self.width as i64, self.height as i64);
-        let clamp_cell = |v: f64, lim: i64| (v.floor() as i64).clamp(0, lim - 1);
-        let (mut cx, mut cy) = if t == 0.0 {
-            (gx.floor() as i64, gy.floor() as i64)
+        let clamp_cell = |v: f64, lim: i64| ifloor(v).clamp(0, lim - 1);
+        let (cx, cy) = if t == 0.0 {
+            (ifloor(gx), ifloor(gy))
         } else {
             // on the box's side: the cell the ray enters
             let (px, py) = (gx + t * dx, gy + t * dy);
-            let cx = if (px - 0.0).abs() < 1e-9 * w.max(1.0) && dx > 0.0 {
+            let cx = if px.abs() < 1e-9 * w.max(1.0) && dx > 0.0 {
                 0
             } else if (px - w).abs() < 1e-9 * w.max(1.0) && dx < 0.0 {
                 wi - 1
             } else {
                 clamp_cell(px, wi)
             };
-            let cy = if (py - 0.0).abs() < 1e-9 * h.max(1.0) && dy > 0.0 {
+            let cy = if py.abs() < 1e-9 * h.max(1.0) && dy > 0.0 {
                 0
             } else if (py - h).abs() < 1e-9 * h.max(1.0) && dy < 0.0 {
                 hi - 1
@@ -135,42 +167,117 @@ impl RayCaster {
             };
             (cx, cy)
         };
-        loop {
-            if t >= max_t {
-                return max_t;
+        Ok(Ray {
+            gx,
+            gy,
+            dx,
+            dy,
+            idx: 1.0 / dx,
+            idy: 1.0 / dy,
+            sx,
+            sy,
+            // the side of the free square a ray leaves through: cx + k (moving +x) or cx − k + 1
+            hx: (1 - sx) / 2,
+            hy: (1 - sy) / 2,
+            cx,
+            cy,
+            t,
+            max_t,
+        })
+    }
+
+    /// One step: the result when the ray is in an occupied cell (its entry parameter), past
+    /// `max_t` or out of the grid (`max_t`); else it leaves its cell's free square through the side
+    /// it crosses first and enters the next cell.
+    #[inline(always)]
+    fn step(&self, r: &mut Ray) -> Option<f64> {
+        let (cx, cy) = (r.cx, r.cy);
+        if r.t >= r.max_t || (cx as u64) >= self.width as u64 || (cy as u64) >= self.height as u64 {
+            return Some(r.max_t);
+        }
+        let k = self.clearance[cy as usize * self.width + cx as usize] as i64;
+        if k == 0 {
+            return Some(r.t);
+        }
+        // the free square: columns cx−k+1 … cx+k−1, rows cy−k+1 … cy+k−1; both exits are
+        // computed and one selected
+        let tx = ((cx + r.sx * k + r.hx) as f64 - r.gx) * r.idx;
+        let ty = ((cy + r.sy * k + r.hy) as f64 - r.gy) * r.idy;
+        let xstep = tx <= ty;
+        let tn = if xstep { tx } else { ty };
+        let t = if tn > r.t { tn } else { r.t };
+        let ny = ifloor(r.gy + t * r.dy).clamp(cy - k + 1, cy + k - 1);
+        let nx = ifloor(r.gx + t * r.dx).clamp(cx - k + 1, cx + k - 1);
+        r.cx = if xstep { cx + r.sx * k } else { nx };
+        r.cy = if xstep { ny } else { cy + r.sy * k };
+        r.t = t;
+        None
+    }
+
+    /// The ranges (cells) of many beams from one grid point, [`LANES`] beams in flight at a time:
+    /// a step's chain of dependent operations (load, convert, multiply, floor, index) is long, and
+    /// independent beams side by side keep the CPU busy while each waits.
+    fn cast_interleaved(&self, gx: f64, gy: f64, dirs: &[(f64, f64)], max_t: f64, out: &mut [f64]) {
+        const LANES: usize = 8;
+        let n = dirs.len();
+        let idle = Ray {
+            gx,
+            gy,
+            dx: 1.0,
+            dy: 1.0,
+            idx: 1.0,
+            idy: 1.0,
+            sx: 1,
+            sy: 1,
+            hx: 0,
+            hy: 0,
+            cx: 0,
+            cy: 0,
+            t: 0.0,
+            max_t,
+        };
+        let mut rays = [idle; LANES];
+        let mut beam = [usize::MAX; LANES];
+        let mut next = 0usize;
+        // the next beam that needs steps, its result written at once when it needs none
+        let fetch = |next: &mut usize, out: &mut [f64]| -> Option<(usize, Ray)> {
+            while *next < n {
+                let k = *next;
+                *next += 1;
+                let (dx, dy) = dirs[k];
+                match self.start(gx, gy, dx, dy, max_t) {
+                    Err(t) => out[k] = t,
+                    Ok(r) => return Some((k, r)),
+                }
             }
-            if cx < 0 || cy < 0 || cx >= wi || cy >= hi {
-                return max_t;
+            None
+        };
+        let mut live = 0usize;
+        for l in 0..LANES {
+            if let Some((k, r)) = fetch(&mut next, out) {
+                rays[l] = r;
+                beam[l] = k;
+                live += 1;
             }
-            let k = self.clearance[cy as usize * self.width + cx as usize] as i64;
-            if k == 0 {
-                return t;
-            }
-            // the free square: columns cx−k+1 … cx+k−1, rows cy−k+1 … cy+k−1
-            let tx = if dx > 0.0 {
-                ((cx + k) as f64 - gx) * idx
-            } else if dx < 0.0 {
-                ((cx - k + 1) as f64 - gx) * idx
-            } else {
-                f64::INFINITY
-            };
-            let ty = if dy > 0.0 {
-                ((cy + k) as f64 - gy) * idy
-            } else if dy < 0.0 {
-                ((cy - k + 1) as f64 - gy) * idy
-            } else {
-                f64::INFINITY
-            };
-            if tx <= ty {
-                t = tx.max(t);
-                cx += sx * k;
-                let ny = (gy + t * dy).floor() as i64;
-                cy = ny.clamp(cy - k + 1, cy + k - 1);
-            } else {
-                t = ty.max(t);
-                cy += sy * k;
-                let nx = (gx + t * dx).floor() as i64;
-                cx = nx.clamp(cx - k + 1, cx + k - 1);
+        }
+        while live > 0 {
+            for l in 0..LANES {
+                if beam[l] == usize::MAX {
+                    continue;
+                }
+                if let Some(t) = self.step(&mut rays[l]) {
+                    out[beam[l]] = t;
+                    match fetch(&mut next, out) {
+                        Some((k, r)) => {
+                            rays[l] = r;
+                            beam[l] = k;
+                        }
+                        None => {
+                            beam[l] = usize::MAX;
+                            live -= 1;
+                        }
+                    }
+                }
             }
         }
     }
@@ -194,22 +301,49 @@ impl RayCaster {
             return Ok(out);
         }
         let max_t = max_range / self.resolution;
+        // the beams' directions once (rotated by each pose's yaw below: no sin/cos per beam)
+        let dirs = self.directions(angles);
         let cast_row = |p: &[f64; 3], dst: &mut [f32], a0: usize| {
             let (gx, gy) = self.to_grid(p[0], p[1]);
-            for (k, o) in dst.iter_mut().enumerate() {
-                let (s, c) = (p[2] + angles[a0 + k] - self.origin[2]).sin_cos();
-                *o = ((self.cast_grid(gx, gy, c, s, max_t) * self.resolution).min(max_range)) as f32;
+            let (ps, pc) = (p[2] - self.origin[2]).sin_cos();
+            let d: Vec<(f64, f64)> =
+                dirs[a0..a0 + dst.len()].iter().map(|&(s, c)| (pc * c - ps * s, ps * c + pc * s)).collect();
+            let mut t = vec![0f64; dst.len()];
+            self.cast_interleaved(gx, gy, &d, max_t, &mut t);
+            for (o, t) in dst.iter_mut().zip(t) {
+                *o = ((t * self.resolution).min(max_range)) as f32;
             }
         };
-        if poses.len() >= rayon::current_num_threads() * 2 {
+        if rayon::current_num_threads() == 1 || poses.len() * b < 2048 {
+            for (p, row) in poses.iter().zip(out.chunks_mut(b)) {
+                cast_row(p, row, 0);
+            }
+        } else if poses.len() >= rayon::current_num_threads() * 2 {
             out.par_chunks_mut(b).zip(poses.par_iter()).for_each(|(dst, p)| cast_row(p, dst, 0));
         } else {
-            const CHUNK: usize = 256;
+            // one pose's beams in as many chunks as there are threads
+            let chunk = b.div_ceil(rayon::current_num_threads()).max(256);
             for (p, row) in poses.iter().zip(out.chunks_mut(b)) {
-                row.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, dst)| cast_row(p, dst, ci * CHUNK));
+                row.par_chunks_mut(chunk).enumerate().for_each(|(ci, dst)| cast_row(p, dst, ci * chunk));
             }
         }
         Ok(out)
+    }
+
+    /// (sin, cos) of each angle, from the cache when the angles are those of the last call.
+    fn directions(&self, angles: &[f64]) -> std::sync::Arc<Vec<(f64, f64)>> {
+        let mut guard = match self.dirs.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        };
+        if let Some((bits, d)) = guard.as_ref() {
+            if bits.len() == angles.len() && bits.iter().zip(angles).all(|(b, a)| *b == a.to_bits()) {
+                return d.clone();
+            }
+        }
+        let d = std::sync::Arc::new(angles.iter().map(|a| a.sin_cos()).collect::<Vec<_>>());
+        *guard = Some((angles.iter().map(|a| a.to_bits()).collect(), d.clone()));
+        d
     }
 
     /// The first occupied cell (row, column) the beam enters, and the range to it (m); None when
@@ -244,6 +378,36 @@ impl RayCaster {
         }
         None
     }
+}
+
+/// Beam angles (as bit patterns) and their (sin, cos).
+type CachedDirections = (Vec<u64>, std::sync::Arc<Vec<(f64, f64)>>);
+
+/// A ray in flight (grid units).
+#[derive(Debug, Clone, Copy)]
+struct Ray {
+    gx: f64,
+    gy: f64,
+    dx: f64,
+    dy: f64,
+    idx: f64,
+    idy: f64,
+    sx: i64,
+    sy: i64,
+    hx: i64,
+    hy: i64,
+    cx: i64,
+    cy: i64,
+    t: f64,
+    max_t: f64,
+}
+
+/// ⌊v⌋ as an integer without a libm call (x86-64's baseline has no rounding instruction): the
+/// truncation, one less for negative non-integers. Values beyond ±2^62 saturate.
+#[inline(always)]
+fn ifloor(v: f64) -> i64 {
+    let i = v as i64;
+    i - ((i as f64) > v) as i64
 }
 
 /// Chebyshev distance (in cells) of every cell to the nearest occupied cell: two passes of the
@@ -304,6 +468,7 @@ mod tests {
     use super::*;
 
     /// Brute force: the smallest entry parameter over every occupied cell's box (slab test).
+    #[allow(clippy::too_many_arguments)]
     fn brute(occ: &[bool], w: usize, h: usize, gx: f64, gy: f64, dx: f64, dy: f64, max_t: f64) -> f64 {
         let mut best = max_t;
         for i in 0..h {
@@ -369,6 +534,19 @@ mod tests {
                 let got = rc.cast_grid(gx, gy, dx, dy, 80.0);
                 let want = brute(&occ, w, h, gx, gy, dx, dy, 80.0);
                 assert!((got - want).abs() < 1e-9, "trial {trial}: {got} vs {want} from ({gx}, {gy}) at {a}");
+            }
+            // many beams from many poses (the interleaved path), in metres
+            let poses: Vec<[f64; 3]> =
+                (0..5).map(|_| [rnd() * w as f64 * 0.05, rnd() * h as f64 * 0.05, rnd() * 6.0]).collect();
+            let angles: Vec<f64> = (0..700).map(|k| -2.0 + k as f64 * 0.0057).collect();
+            let got = rc.cast_many(&poses, &angles, 4.0).unwrap();
+            for (pi, p) in poses.iter().enumerate() {
+                for (ai, a) in angles.iter().enumerate() {
+                    let th = p[2] + a;
+                    let want = brute(&occ, w, h, p[0] / 0.05, p[1] / 0.05, th.cos(), th.sin(), 80.0) * 0.05;
+                    let g = got[pi * angles.len() + ai] as f64;
+                    assert!((g - want.min(4.0)).abs() < 1e-5, "{g} vs {want}");
+                }
             }
         }
     }
