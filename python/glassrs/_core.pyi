@@ -13,16 +13,22 @@ __all__ = [
     "PacketDecoder",
     "PcapFrames",
     "Pipeline",
+    "RayCaster",
     "SimScene",
     "UdpReceiver",
     "__version__",
+    "cell_normals",
+    "costmap_values",
     "decode_scan",
     "default_calibration",
     "detect_methods",
     "elevation_table",
     "encode_packets",
     "label_names",
+    "occupancy_to_pgm",
     "organize_cloud",
+    "pgm_to_occupancy",
+    "read_pgm",
     "ring_variance_calibrate",
     "ring_variance_defaults",
     "ring_variance_detect",
@@ -39,6 +45,7 @@ __all__ = [
     "sim_write_tum",
     "stream_defaults",
     "write_pcap",
+    "write_pgm",
 ]
 
 __version__: str
@@ -156,6 +163,29 @@ class OccupancyGrid:
     def log_odds(self) -> npt.NDArray[np.float32]: ...
     def probability(self) -> npt.NDArray[np.float32]: ...
     def cell(self, x: float, y: float) -> tuple[int, int] | None: ...
+    def integrate_scan(
+        self,
+        ranges: npt.ArrayLike,
+        angle_min: float,
+        angle_increment: float,
+        pose: tuple[float, float, float],
+        *,
+        range_min: float = 0.0,
+        max_range: float = ...,
+    ) -> int: ...
+    def integrate_planar(
+        self,
+        x: npt.ArrayLike,
+        y: npt.ArrayLike,
+        z: npt.ArrayLike,
+        pose: npt.ArrayLike,
+        *,
+        z_min: float = ...,
+        z_max: float = 1e9,
+        max_range: float = ...,
+    ) -> int: ...
+    def occupancy(self) -> npt.NDArray[np.int8]: ...
+    def traverse(self, x0: float, y0: float, x1: float, y1: float) -> npt.NDArray[np.int64]: ...
     def integrate(
         self,
         x: npt.ArrayLike,
@@ -416,3 +446,43 @@ def coverage_evaluate(
     robot_radius: float = 0.2,
     unknown_is_obstacle: bool = True,
 ) -> dict[str, Any]: ...
+
+# --- maps: ray casting, map_server pixels, normals ---
+
+@final
+class RayCaster:
+    """Exact expected-range ray casting on an occupancy grid."""
+
+    def __new__(
+        cls, occupied: npt.ArrayLike, resolution: float, origin: tuple[float, float, float]
+    ) -> RayCaster: ...
+    def cast(
+        self, poses: npt.ArrayLike, angles: npt.ArrayLike, max_range: float
+    ) -> npt.NDArray[np.float32]: ...
+    def clearance(self) -> npt.NDArray[np.uint16]: ...
+
+def read_pgm(path: str | PathLike[str]) -> tuple[npt.NDArray[np.uint16], int]: ...
+def write_pgm(path: str | PathLike[str], pixels: npt.ArrayLike) -> None: ...
+def pgm_to_occupancy(
+    pixels: npt.ArrayLike,
+    maxval: int = 255,
+    *,
+    mode: str = "trinary",
+    negate: bool = False,
+    occupied_thresh: float = 0.65,
+    free_thresh: float = 0.196,
+) -> npt.NDArray[np.int8]: ...
+def occupancy_to_pgm(
+    data: npt.ArrayLike,
+    *,
+    mode: str = "trinary",
+    negate: bool = False,
+    occupied_thresh: float = 0.65,
+    free_thresh: float = 0.196,
+) -> npt.NDArray[np.uint8]: ...
+def costmap_values(
+    data: npt.ArrayLike, *, lethal_threshold: int = 100, trinary: bool = False
+) -> npt.NDArray[np.uint8]: ...
+def cell_normals(
+    occupied: npt.ArrayLike, free: npt.ArrayLike, radius: int = 3
+) -> npt.NDArray[np.float32]: ...

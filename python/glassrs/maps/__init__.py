@@ -21,7 +21,6 @@ import numpy as np
 from .._core import OccupancyGrid
 from ..errors import InputError
 from ..trajectory import pose_at, quat_to_matrix, read_tum
-
 from .map_server import OccupancyMap, load_map, save_keepout
 
 __all__ = [
