@@ -95,7 +95,7 @@ class IntensityStructureDetector:
     glass planes in the world and the Bézier curves that join them (``store()``; ``reset()``
     forgets them). ``Detection.extra`` holds ``candidates`` (returns past both thresholds),
     ``peaks`` (the candidates after the cone suppression, with divergence, features and the
-    ``stage`` reached: 0 divergence failed, 1 structure failed, 2 glass), ``planes`` (the accepted
+    ``stage`` reached: 0 divergence failed, 1 structure failed, 2 glass, 3 region not a pane), ``planes`` (the accepted
     planes of the frame, sensor frame) and ``curve_reconstructed``."""
 
     name = "structure"

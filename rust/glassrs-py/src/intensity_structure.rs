@@ -74,6 +74,7 @@ fn output_to_dict(py: Python<'_>, o: Output) -> PyResult<Bound<'_, PyDict>> {
         Stage::Divergence => 0i64,
         Stage::Structure => 1,
         Stage::Glass => 2,
+        Stage::Region => 3,
     };
     pk.set_item("stage", PyArray1::from_vec(py, p.iter().map(|q| stage(q.stage)).collect()))?;
     let f = |g: &dyn Fn(&is::structure::Features) -> f64| -> Vec<f64> {

@@ -94,6 +94,9 @@ pub struct Config {
     pub max_half_width_m: f64,
     /// Boundary search along ±y′ reaches at most this far, m.
     pub max_half_height_m: f64,
+    /// A region is a pane when at least this share of its returns passed through G or are the
+    /// glass's own (dim) echo on G; the rest (bright surface on G, objects before it) are solid.
+    pub min_pane_share: f64,
     // ---- Frameless and curved glass across frames (needs poses) ----
     /// Stored plane origins farther than this from a new one are not joined to it, m.
     pub link_distance_m: f64,
@@ -141,6 +144,7 @@ impl Default for Config {
             boundary_coverage: 0.6,
             max_half_width_m: 3.0,
             max_half_height_m: 2.0,
+            min_pane_share: 0.6,
             link_distance_m: 1.0,
             merge_distance_m: 0.05,
             max_planes: 4096,
@@ -230,6 +234,9 @@ impl Config {
         }
         positive("max_half_width_m", self.max_half_width_m)?;
         positive("max_half_height_m", self.max_half_height_m)?;
+        if !(0.0..=1.0).contains(&self.min_pane_share) {
+            return Err(Error::input("min_pane_share", "a value in [0, 1]", self.min_pane_share));
+        }
         positive("link_distance_m", self.link_distance_m)?;
         non_negative("merge_distance_m", self.merge_distance_m)?;
         positive("curve_range_m", self.curve_range_m)?;

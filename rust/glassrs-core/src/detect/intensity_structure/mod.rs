@@ -43,6 +43,8 @@ pub enum Stage {
     Divergence,
     /// Failed a local-structure requirement.
     Structure,
+    /// Its region on G failed the pane test ([`Config::min_pane_share`]).
+    Region,
     /// Accepted as glass.
     Glass,
 }
@@ -163,6 +165,12 @@ impl IntensityStructure {
                 continue;
             }
             let region = reconstruct::reconstruct(frame, &cols, &pk, &feat, cfg, &mut out);
+            if region.rejected {
+                if let Some(last) = peaks.last_mut() {
+                    last.stage = Stage::Region;
+                }
+                continue;
+            }
             planes.push(GlassPlane {
                 ring: c.ring,
                 column: c.column,

@@ -31,6 +31,8 @@ pub struct Region {
     /// Beams moved onto G / returns labelled GLASS.
     pub reconstructed: usize,
     pub on_pane: usize,
+    /// The region failed the pane test (`min_pane_share`): nothing was labelled.
+    pub rejected: bool,
 }
 
 impl Region {
@@ -238,44 +240,40 @@ pub fn reconstruct(
         bottom: bot_found,
         reconstructed: 0,
         on_pane: 0,
+        rejected: false,
     };
-    // label and move the beams inside: the columns from the left to the right end
+    // the beams inside, from the left to the right end: decided first, applied when the region
+    // looks like a pane (most of its returns passed through G or are glass's own echo)
     let prob = if reg.framed() { 0.95 } else { 0.8 };
-    let mut visit = |col: usize, reg: &mut Region| {
-        for ring in 0..frame.rings {
-            let i = ring * cols_n + col;
-            let Some(p) = point(frame, i) else { continue };
-            let r = frame.range[i] as f64;
-            let dir = p / r;
-            let Some(rho) = ctx.rho(&dir) else { continue };
-            let l = g.to_local(&(dir * rho));
-            // strictly inside (boundary beams stay what they are)
-            if !(l.x > reg.x_min && l.x < reg.x_max && l.y > reg.y_min && l.y < reg.y_max) {
-                if !(l.x.abs() < 1e-9 && l.y.abs() < 1e-9) {
+    let mut moves: Vec<(usize, f64, Vector3<f64>)> = Vec::new(); // (index, range, direction); range 0 = on the pane
+    let mut solid = 0usize;
+    let visit =
+        |col: usize, reg: &Region, moves: &mut Vec<(usize, f64, Vector3<f64>)>, solid: &mut usize| {
+            for ring in 0..frame.rings {
+                let i = ring * cols_n + col;
+                let Some(p) = point(frame, i) else { continue };
+                let r = frame.range[i] as f64;
+                let dir = p / r;
+                let Some(rho) = ctx.rho(&dir) else { continue };
+                let l = g.to_local(&(dir * rho));
+                // strictly inside (boundary beams stay what they are); the candidate's own beam too
+                let inside = l.x > reg.x_min && l.x < reg.x_max && l.y > reg.y_min && l.y < reg.y_max;
+                if !inside && !(i == peak.cand.index) {
                     continue;
                 }
+                if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
+                    continue; // already claimed by another pane
+                }
+                if r > rho + cfg.plane_tolerance_m {
+                    moves.push((i, rho, dir));
+                } else if r >= rho - cfg.plane_tolerance_m && !ctx.material(i) {
+                    moves.push((i, 0.0, dir));
+                } else {
+                    *solid += 1;
+                }
             }
-            if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
-                continue; // already claimed by another pane
-            }
-            if r > rho + cfg.plane_tolerance_m {
-                out.labels[i] = Label::BehindGlass as u8;
-                out.reconstructed[i] = true;
-                out.range[i] = rho as f32;
-                let q = dir * rho;
-                out.x[i] = q.x as f32;
-                out.y[i] = q.y as f32;
-                out.z[i] = q.z as f32;
-                out.prob[i] = prob;
-                reg.reconstructed += 1;
-            } else if r >= rho - cfg.plane_tolerance_m && !ctx.material(i) {
-                out.labels[i] = Label::Glass as u8;
-                out.prob[i] = prob;
-                reg.on_pane += 1;
-            }
-        }
-    };
-    visit(c0, &mut reg);
+        };
+    visit(c0, &reg, &mut moves, &mut solid);
     for step in [right_step, -right_step] {
         for k in 1..cols_n as isize / 2 {
             let Some(col) = cols.offset(c0, step * k) else { break };
@@ -283,7 +281,28 @@ pub fn reconstruct(
             if x <= reg.x_min || x >= reg.x_max {
                 break;
             }
-            visit(col, &mut reg);
+            visit(col, &reg, &mut moves, &mut solid);
+        }
+    }
+    let pass = moves.len() as f64;
+    if pass < cfg.min_pane_share * (pass + solid as f64) {
+        reg.rejected = true;
+        return reg;
+    }
+    for (i, rho, dir) in moves {
+        out.prob[i] = prob;
+        if rho > 0.0 {
+            out.labels[i] = Label::BehindGlass as u8;
+            out.reconstructed[i] = true;
+            out.range[i] = rho as f32;
+            let q = dir * rho;
+            out.x[i] = q.x as f32;
+            out.y[i] = q.y as f32;
+            out.z[i] = q.z as f32;
+            reg.reconstructed += 1;
+        } else {
+            out.labels[i] = Label::Glass as u8;
+            reg.on_pane += 1;
         }
     }
     reg
