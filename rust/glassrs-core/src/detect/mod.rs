@@ -13,6 +13,7 @@
 //!
 //! [`Label`]: crate::labels::Label
 
+pub mod confidence;
 pub mod dual_return;
 pub mod fusion;
 pub mod intensity_structure;

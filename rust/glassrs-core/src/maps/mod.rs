@@ -7,3 +7,4 @@ pub mod supplement;
 pub mod map_server;
 pub mod normals;
 pub mod raycast;
+pub mod scene_map;
