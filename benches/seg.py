@@ -6,7 +6,6 @@ Run: ``python benches/seg.py --threads 1`` (``--variants`` picks some, ``--runs`
 from __future__ import annotations
 
 import argparse
-import platform
 import tempfile
 import time
 from pathlib import Path
@@ -30,6 +29,21 @@ VARIANTS = {
     "mv3s-2c-w64-os16": ("mobilenet_v3_small", 2, 64, 16, 16),
 }
 DEFAULT = ["r50-1c", "r101-2c", "r18-2c-w128-os16", "mv3l-2c-w128-os16", "mv3s-2c-w64-os16"]
+
+
+def cpu_name() -> str:
+    """The CPU's model name (from /proc/cpuinfo on Linux), else the platform's word for it."""
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or platform.machine()
 
 
 def timed(fn, runs: int, warmup: int, sync=None) -> tuple[float, float]:
@@ -62,7 +76,7 @@ def main() -> None:
         torch.set_num_threads(a.threads)
     names = sorted(VARIANTS) if "all" in a.variants else a.variants
     dev = torch.device(a.device)
-    cpu = platform.processor() or platform.machine()
+    cpu = cpu_name()
     where = (
         torch.cuda.get_device_name(dev)
         if dev.type == "cuda"

@@ -149,13 +149,15 @@ def add_parser(sub: Any) -> None:
     b = s.add_parser(
         "bench",
         help="milliseconds per image",
-        description="Time the network on random --size×--size images: a checkpoint or .onnx (--model), or "
+        description="Time the network on random --size×--size images (default: the model's training size, "
+        "416 for a variant): a checkpoint or .onnx (--model), or "
         "an untrained variant (--backbone, --stages, …; weights do not change the time). Warm-up runs "
         "first, then the median and the minimum of --runs timed runs. With --onnx the variant is also "
         "exported and timed on onnxruntime.",
     )
     b.add_argument("--model", type=Path, default=None, help="checkpoint folder or .onnx file")
     net_args(b)
+    b.set_defaults(size=None)  # the model's own size, 416 for a variant
     b.add_argument("--runs", type=int, default=5)
     b.add_argument("--warmup", type=int, default=2)
     b.add_argument("--batch", type=int, default=1)
@@ -356,6 +358,20 @@ def run_predict(args: argparse.Namespace) -> int:
     return 0
 
 
+def cpu_name() -> str:
+    """The CPU's model name (from /proc/cpuinfo on Linux), else the platform's word for it."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def _time(fn: Any, runs: int, warmup: int, sync: Any = None) -> list[float]:
     for _ in range(max(0, warmup)):
         fn()
@@ -372,21 +388,25 @@ def _time(fn: Any, runs: int, warmup: int, sync: Any = None) -> list[float]:
 
 
 def run_bench(args: argparse.Namespace) -> int:
-    import platform
+    size = args.size
 
     def report(what: str, device: str, ts: list[float]) -> None:
         per = [t / args.batch for t in ts]
         print(
-            f"{what}: {np.median(per):.1f} ms per {args.size}×{args.size} image (median of {len(per)}, "
+            f"{what}: {np.median(per):.1f} ms per {size}×{size} image (median of {len(per)}, "
             f"min {min(per):.1f}; batch {args.batch}) on {device}"
         )
 
-    x = np.random.default_rng(0).random((args.batch, 3, args.size, args.size), dtype=np.float32)
+    def batch() -> np.ndarray:
+        return np.random.default_rng(0).random((args.batch, 3, size, size), dtype=np.float32)
+
     if args.model is not None and args.model.suffix == ".onnx":
         from ..seg.onnx import OnnxSegmenter
 
         o = OnnxSegmenter.load(args.model, threads=args.threads)
-        report(f"onnxruntime {args.model}", f"CPU {platform.processor() or platform.machine()}",
+        size = size or o.size or 416
+        x = batch()
+        report(f"onnxruntime {args.model}", f"CPU {cpu_name()}",
                _time(lambda: o.run(x), args.runs, args.warmup))  # fmt: skip
         return 0
     import torch
@@ -397,14 +417,17 @@ def run_bench(args: argparse.Namespace) -> int:
 
     if args.model is not None:
         model, cfg, _ = load_checkpoint(args.model, "cpu")
+        size = size or cfg.input_size
         what = str(args.model)
     else:
+        size = args.size = size or 416
         cfg = _model_config(args)
         model = build_model(cfg).eval()
         what = f"{cfg.backbone} {cfg.stages}C width {cfg.width} os {cfg.output_stride}"
     what += f" ({count_parameters(model) / 1e6:.1f} M parameters)"
     dev = torch.device(args.device)
     model = model.to(dev).eval()
+    x = batch()
     xt = torch.from_numpy(x).to(dev)
     if args.half:
         if dev.type != "cuda":
@@ -414,7 +437,7 @@ def run_bench(args: argparse.Namespace) -> int:
     if dev.type == "cuda":
         dname = torch.cuda.get_device_name(dev)
     else:
-        dname = f"CPU {platform.processor() or platform.machine()}, {torch.get_num_threads()} threads"
+        dname = f"CPU {cpu_name()}, {torch.get_num_threads()} threads"
 
     def step() -> None:
         with torch.inference_mode():
@@ -433,7 +456,7 @@ def run_bench(args: argparse.Namespace) -> int:
             save_checkpoint(model.float().cpu(), d, cfg)
             export(d, Path(d) / "m.onnx", check=False)
             o = OnnxSegmenter.load(Path(d) / "m.onnx", threads=args.threads)
-            report(f"onnxruntime {what}", f"CPU, {args.threads or 'default'} threads",
+            report(f"onnxruntime {what}", f"CPU {cpu_name()}, {args.threads or 'default'} threads",
                    _time(lambda: o.run(x), args.runs, args.warmup))  # fmt: skip
     return 0
 
