@@ -227,4 +227,4 @@ def test_cli_lists_families_and_runs(tmp_path, capsys):
     assert d["method"] == "ring" and d["seeds"] == [1000, 1001] and len(d["scenes"]) == 4
     rows = {r["family"]: r for r in d["table"]}
     assert rows["glass_door"]["counts"]["frames"] == 6
-    assert np.isnan(rows["hard_negatives"]["rates"]["through_glass_detected"])
+    assert rows["hard_negatives"]["rates"]["through_glass_detected"] is None  # no glass: null

@@ -193,7 +193,18 @@ class EvalReport:
         }
 
     def save_json(self, path: str | os.PathLike[str]) -> None:
-        Path(path).write_text(json.dumps(self.as_dict(), indent=1, allow_nan=True) + "\n")
+        """Write :meth:`as_dict` as JSON (shares of empty groups, NaN, as null)."""
+        Path(path).write_text(json.dumps(_no_nan(self.as_dict()), indent=1, allow_nan=False) + "\n")
+
+
+def _no_nan(v: Any) -> Any:
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _no_nan(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_no_nan(x) for x in v]
+    return v
 
 
 def _seed_text(seeds: Sequence[int]) -> str:
