@@ -247,32 +247,31 @@ pub fn reconstruct(
     let prob = if reg.framed() { 0.95 } else { 0.8 };
     let mut moves: Vec<(usize, f64, Vector3<f64>)> = Vec::new(); // (index, range, direction); range 0 = on the pane
     let mut solid = 0usize;
-    let visit =
-        |col: usize, reg: &Region, moves: &mut Vec<(usize, f64, Vector3<f64>)>, solid: &mut usize| {
-            for ring in 0..frame.rings {
-                let i = ring * cols_n + col;
-                let Some(p) = point(frame, i) else { continue };
-                let r = frame.range[i] as f64;
-                let dir = p / r;
-                let Some(rho) = ctx.rho(&dir) else { continue };
-                let l = g.to_local(&(dir * rho));
-                // strictly inside (boundary beams stay what they are); the candidate's own beam too
-                let inside = l.x > reg.x_min && l.x < reg.x_max && l.y > reg.y_min && l.y < reg.y_max;
-                if !inside && !(i == peak.cand.index) {
-                    continue;
-                }
-                if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
-                    continue; // already claimed by another pane
-                }
-                if r > rho + cfg.plane_tolerance_m {
-                    moves.push((i, rho, dir));
-                } else if r >= rho - cfg.plane_tolerance_m && !ctx.material(i) {
-                    moves.push((i, 0.0, dir));
-                } else {
-                    *solid += 1;
-                }
+    let visit = |col: usize, reg: &Region, moves: &mut Vec<(usize, f64, Vector3<f64>)>, solid: &mut usize| {
+        for ring in 0..frame.rings {
+            let i = ring * cols_n + col;
+            let Some(p) = point(frame, i) else { continue };
+            let r = frame.range[i] as f64;
+            let dir = p / r;
+            let Some(rho) = ctx.rho(&dir) else { continue };
+            let l = g.to_local(&(dir * rho));
+            // strictly inside (boundary beams stay what they are); the candidate's own beam too
+            let inside = l.x > reg.x_min && l.x < reg.x_max && l.y > reg.y_min && l.y < reg.y_max;
+            if !inside && !(i == peak.cand.index) {
+                continue;
             }
-        };
+            if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
+                continue; // already claimed by another pane
+            }
+            if r > rho + cfg.plane_tolerance_m {
+                moves.push((i, rho, dir));
+            } else if r >= rho - cfg.plane_tolerance_m && !ctx.material(i) {
+                moves.push((i, 0.0, dir));
+            } else {
+                *solid += 1;
+            }
+        }
+    };
     visit(c0, &reg, &mut moves, &mut solid);
     for step in [right_step, -right_step] {
         for k in 1..cols_n as isize / 2 {
