@@ -1,21 +1,23 @@
 """``glassrs demo`` end to end on a short run: every output exists and agrees with the ground truth."""
 
 import numpy as np
-import pytest
 from glassrs.cli import main
 
 
 def test_demo_writes_every_output(tmp_path, capsys):
-    pytest.importorskip("glassrs.sim")
-    assert main(["demo", "--frames", "2", "--seed", "3", "--out", str(tmp_path)]) == 0
+    assert main(["demo", "--frames", "4", "--seed", "3", "--out", str(tmp_path), "--no-rerun"]) == 0
     out = capsys.readouterr().out
     for name in (
         "capture.pcap",
         "truth.npz",
         "detections.npz",
-        "map_raw.pgm",
-        "map_raw.yaml",
-        "map_corrected.pgm",
+        "map.pgm",
+        "map.yaml",
+        "keepout.yaml",
+        "glass_map.npz",
+        "stats.json",
+        "map_before.png",
+        "map_after.png",
     ):
         assert (tmp_path / name).stat().st_size > 0, name
     truth = np.load(tmp_path / "truth.npz")
@@ -26,7 +28,8 @@ def test_demo_writes_every_output(tmp_path, capsys):
     both = np.isfinite(raw) & np.isfinite(truth["range_m"])
     assert both.sum() > 0.9 * np.isfinite(truth["range_m"]).sum()
     assert np.max(np.abs(raw[both] - truth["range_m"][both])) <= 0.0021
-    assert "detected" in out and "RMSD" in out
+    assert "fused" in out and "latency" in out
+    assert (tmp_path / "map_after.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_demo_rejects_zero_frames(tmp_path):

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "Detector",
     "Frame",
     "OccupancyGrid",
     "PacketDecoder",
@@ -125,6 +126,15 @@ def rolling_stats(
 # detect
 def detect_methods() -> list[dict[str, Any]]: ...
 def label_names() -> list[tuple[int, str]]: ...
+@final
+class Detector:
+    """Any detector of the registry, by name."""
+
+    def __new__(cls, method: str, params: dict[str, Any] | None = None) -> Detector: ...
+    @property
+    def name(self) -> str: ...
+    def detect(self, frame: Frame, pose: npt.ArrayLike | None = None) -> dict[str, Any]: ...
+    def reset(self) -> None: ...
 
 # ring variance
 def ring_variance_defaults() -> dict[str, Any]: ...

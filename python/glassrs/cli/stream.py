@@ -21,7 +21,8 @@ pane), a glass-aware occupancy grid and a persistent glass map.
 
 SOURCE is a pcap / pcapng capture, a ROS 1 .bag, a ROS 2 bag folder, udp://HOST:PORT (a live
 sensor), or sim:SCENE (a built-in simulated scene, streamed through the real packet path:
-simulated, encoded to sensor packets and decoded; see `glassrs sim --list`).
+simulated, encoded to sensor packets and decoded; see `glassrs sim --list`; with --out the
+capture and the truth are kept as capture.pcap and truth.npz).
 
 Poses (sensor -> world) come from --poses (a TUM file), from the simulator for sim: sources, or,
 with --odometry, from KISS-ICP LiDAR odometry run on the points not labelled behind glass. Without
@@ -96,6 +97,7 @@ def _sim_source(name: str, args: argparse.Namespace, scratch: Path) -> tuple[Any
     frames, truth = sim.scene(name).simulate(sensor, frames=args.frames, seed=args.seed)
     cap = scratch / "capture.pcap"
     write_pcap(cap, frames, sensor)
+    truth.save_npz(scratch / "truth.npz")
     decoded = list(glassrs.open(str(cap)))
     if len(decoded) != len(frames):
         raise InputError(f"sim:{name}: expected {len(frames)} decoded frames, got {len(decoded)}")
@@ -118,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     truth = None
     pose_list: list[Any] | None = None
     if args.source.startswith("sim:"):
-        frames, pose_list, truth = _sim_source(args.source[4:], args, scratch)
+        frames, pose_list, truth = _sim_source(args.source[4:], args, out if out is not None else scratch)
     else:
         kw: dict[str, Any] = {}
         if args.sensor:

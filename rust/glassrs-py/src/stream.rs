@@ -1,6 +1,5 @@
 //! Bindings: stream (the per-frame pipeline, its glass map and its occupancy grid).
 
-use glassrs_core::detect::Detection;
 use glassrs_core::stream::{Config, Pipeline};
 use numpy::ndarray::Array2;
 use numpy::PyArray2;
@@ -32,19 +31,6 @@ fn grid<'py, T: numpy::Element>(
     let a =
         Array2::from_shape_vec((r, c), v).map_err(|e| input_error("result", "a rows×columns array", e))?;
     Ok(PyArray2::from_owned_array(py, a))
-}
-
-fn detection_dict<'py>(py: Python<'py>, d: Detection, out: &Bound<'py, PyDict>) -> PyResult<()> {
-    let (r, c) = (d.rings, d.columns);
-    out.set_item("labels", grid(py, d.labels, r, c)?)?;
-    out.set_item("glass_prob", grid(py, d.glass_prob, r, c)?)?;
-    out.set_item("range_m", grid(py, d.range, r, c)?)?;
-    out.set_item("raw_range_m", grid(py, d.raw_range, r, c)?)?;
-    out.set_item("x", grid(py, d.x, r, c)?)?;
-    out.set_item("y", grid(py, d.y, r, c)?)?;
-    out.set_item("z", grid(py, d.z, r, c)?)?;
-    out.set_item("reconstructed", grid(py, d.reconstructed, r, c)?)?;
-    Ok(())
 }
 
 /// The per-frame pipeline: every cue, their fusion, the glass map and the occupancy grid.
@@ -94,7 +80,6 @@ impl PyPipeline {
         let f = &frame.get().inner;
         let inner = &mut self.inner;
         let r = py.detach(|| inner.process(f, pose.as_ref())).py_err()?;
-        let out = PyDict::new(py);
         let (rings, cols) = (r.fused.detection.rings, r.fused.detection.columns);
         let n = rings * cols;
         let k = r.cues.len();
@@ -112,11 +97,12 @@ impl PyPipeline {
             .map_err(|e| input_error("cue_prob", "cues×rings×columns", e))?;
         let range = numpy::ndarray::Array3::from_shape_vec((k, rings, cols), range)
             .map_err(|e| input_error("cue_range", "cues×rings×columns", e))?;
+        let source = r.fused.source;
+        let out = crate::detect::detection_dict(py, r.fused.detection)?;
         out.set_item("cue_labels", numpy::PyArray3::from_owned_array(py, labels))?;
         out.set_item("cue_range", numpy::PyArray3::from_owned_array(py, range))?;
         out.set_item("cue_prob", numpy::PyArray3::from_owned_array(py, prob))?;
-        out.set_item("source", grid(py, r.fused.source, rings, cols)?)?;
-        detection_dict(py, r.fused.detection, &out)?;
+        out.set_item("source", grid(py, source, rings, cols)?)?;
         let t = PyDict::new(py);
         for (name, s) in r.timings {
             t.set_item(name, s)?;

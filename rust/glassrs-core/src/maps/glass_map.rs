@@ -4,7 +4,8 @@
 //! - **Cells.** A 2-D grid in the world's x–y plane (row 0 = lowest y, as the occupancy grid) holds
 //!   a log-odds of "a pane stands here" and the height span (z min / max) of the pane points seen
 //!   in it. A point the fused detection puts on a pane — a GLASS return, or a BEHIND_GLASS return
-//!   moved onto the pane — adds `l_hit` to its cell. A beam that crosses a known pane and returns
+//!   moved onto the pane — adds `l_hit` to its cell when a single-frame cue saw it as glass (the map
+//!   never learns from its own labels). A beam that crosses a known pane and returns
 //!   from beyond it while no single-frame cue saw glass adds `l_miss` (< 0) to the crossed cell:
 //!   a pane that turns out to be open space (an open door, a false alarm) decays. Log-odds are
 //!   clamped to [`l_min`, `l_max`].
@@ -62,7 +63,7 @@ impl Default for Config {
             resolution: 0.1,
             size_m: 100.0,
             l_hit: 0.4,
-            l_miss: -0.05,
+            l_miss: -0.15,
             l_min: -1.0,
             l_max: 6.0,
             l_known: 1.5,
@@ -299,16 +300,20 @@ impl GlassMap {
         MapCue { detection: d, crossed }
     }
 
-    /// Update the map from a frame's fused detection seen from `pose`: pane points add `l_hit`,
-    /// beams that crossed a known pane (`cue.crossed`) with no single-frame cue seeing glass
-    /// (`cue_glass[i]` false) add `l_miss`; then the panes are refitted.
+    /// Update the map from a frame's fused detection seen from `pose`: pane points that a
+    /// single-frame cue saw as glass (`cue_glass[i]`) add `l_hit`, beams that crossed a known pane
+    /// (`cue.crossed`) with no single-frame cue seeing glass add `l_miss`; then the panes are
+    /// refitted.
     pub fn observe(&mut self, fused: &Detection, pose: &Pose, cue: Option<&MapCue>, cue_glass: &[bool]) {
         let cfg = self.config.clone();
         for i in 0..fused.labels.len() {
             let l = fused.labels[i];
             let on_pane =
                 l == Label::Glass as u8 || (l == Label::BehindGlass as u8 && fused.reconstructed[i]);
-            if !on_pane || !fused.range[i].is_finite() {
+            // the map learns from the single-frame cues only, never from its own labels (a pane
+            // put on a wall by a false alarm would otherwise feed itself with the wall's returns)
+            let seen = cue_glass.get(i).copied().unwrap_or(false);
+            if !on_pane || !seen || !fused.range[i].is_finite() {
                 continue;
             }
             let wp = pose * nalgebra::Point3::new(fused.x[i] as f64, fused.y[i] as f64, fused.z[i] as f64);
@@ -471,7 +476,7 @@ mod tests {
             d.labels[c] = Label::Glass as u8;
         }
         for _ in 0..8 {
-            map.observe(&d, &Pose::identity(), None, &[]);
+            map.observe(&d, &Pose::identity(), None, &vec![true; d.labels.len()]);
         }
     }
 
@@ -525,7 +530,7 @@ mod tests {
             d.labels[k] = Label::Glass as u8;
         }
         for _ in 0..8 {
-            map.observe(&d, &Pose::identity(), None, &[]);
+            map.observe(&d, &Pose::identity(), None, &vec![true; d.labels.len()]);
         }
         assert!(map.panes().len() >= 4, "{} segments", map.panes().len());
         for p in map.panes() {

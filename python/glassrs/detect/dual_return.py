@@ -1,0 +1,53 @@
+"""The dual-return gap cue: where the two echoes of a pulse lie more than ``min_gap_m`` (5 cm)
+apart, the nearer came from the glass surface and the farther from what lies behind it.
+
+A dual-return frame (``frame.returns == 2``: layer 0 strongest, layer 1 last or second strongest)
+is labelled on layer 0: GLASS where its echo is the nearer one, BEHIND_GLASS where it is the farther
+one — then moved onto the pane (the nearer echo's range along the same beam) and flagged
+reconstructed. Single-return frames give no evidence (every return OPAQUE, probability 0). See
+``docs/stream.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from .. import _core
+from . import Detection, MethodConfig
+
+__all__ = ["Config", "Detector", "DualReturnDetector"]
+
+
+class Config(MethodConfig):
+    """Parameters of the cue: ``min_gap_m``, ``max_gap_m``, ``probability`` (the core's)."""
+
+    method = "dual"
+
+
+class DualReturnDetector:
+    """The cue with one config (single-frame: no state, no pose)."""
+
+    name = "dual"
+
+    def __init__(self, config: Config | dict[str, Any] | None = None, **overrides: Any) -> None:
+        self.config = Config({**(dict(config) if config is not None else {}), **overrides})
+        self._core = _core.Detector("dual", dict(self.config))
+
+    def detect(self, frame: Any, pose: np.ndarray | None = None) -> Detection:
+        return Detection.from_core(frame, self._core.detect(frame), pose)
+
+    def detect_many(
+        self, frames: Iterable[Any], poses: Sequence[np.ndarray | None] | None = None
+    ) -> list[Detection]:
+        fl = list(frames)
+        ps = list(poses) if poses is not None else [None] * len(fl)
+        return [self.detect(f, p) for f, p in zip(fl, ps, strict=True)]
+
+    def reset(self) -> None:
+        """Nothing to forget."""
+
+
+Detector = DualReturnDetector
