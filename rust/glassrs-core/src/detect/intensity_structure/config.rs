@@ -97,6 +97,8 @@ pub struct Config {
     /// A region is a pane when at least this share of its returns passed through G or are the
     /// glass's own (dim) echo on G; the rest (bright surface on G, objects before it) are solid.
     pub min_pane_share: f64,
+    /// A return beyond G by less than this is solid (a surface just behind G), not through-glass, m.
+    pub min_behind_m: f64,
     // ---- Frameless and curved glass across frames (needs poses) ----
     /// Stored plane origins farther than this from a new one are not joined to it, m.
     pub link_distance_m: f64,
@@ -142,9 +144,10 @@ impl Default for Config {
             boundary_min_intensity: 3.0,
             specular_cone_deg: 12.0,
             boundary_coverage: 0.6,
-            max_half_width_m: 3.0,
+            max_half_width_m: 2.5,
             max_half_height_m: 2.0,
             min_pane_share: 0.6,
+            min_behind_m: 0.2,
             link_distance_m: 1.0,
             merge_distance_m: 0.05,
             max_planes: 4096,
@@ -234,6 +237,7 @@ impl Config {
         }
         positive("max_half_width_m", self.max_half_width_m)?;
         positive("max_half_height_m", self.max_half_height_m)?;
+        non_negative("min_behind_m", self.min_behind_m)?;
         if !(0.0..=1.0).contains(&self.min_pane_share) {
             return Err(Error::input("min_pane_share", "a value in [0, 1]", self.min_pane_share));
         }

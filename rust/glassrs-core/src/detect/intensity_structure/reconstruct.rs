@@ -4,7 +4,10 @@
 //! and right boundaries, take the common part, and move every beam inside onto G with Eq. 5.
 //! Returns on G inside are the pane (GLASS); returns beyond G passed through it (BEHIND_GLASS,
 //! reconstructed, raw range kept); returns before G are left alone (something in front).
-//! A side without a boundary within reach is open: the region ends there at the sub-cloud's extent.
+//! A column whose returns lie before G over the pitch range (a wall corner, a jamb standing
+//! proud) is a boundary too. A side without a boundary within reach is open: the region ends
+//! there at the sub-cloud's extent. Returns less than `min_behind_m` behind G are solid, not
+//! through-glass (a surface just behind a mis-fitted G is not seen through a pane).
 
 use nalgebra::Vector3;
 
@@ -88,6 +91,14 @@ impl Ctx<'_> {
         Some((l.x, l.y))
     }
 
+    /// Whether the return at `i` lies before G (something between the sensor and the pane).
+    #[inline]
+    fn in_front(&self, i: usize) -> bool {
+        let Some(p) = point(self.frame, i) else { return false };
+        let r = self.frame.range[i] as f64;
+        self.rho(&(p / r)).is_some_and(|rho| r < rho - self.cfg.plane_tolerance_m)
+    }
+
     /// Whether the return at `i` is boundary material: on G, bright enough, and not the glass's
     /// own specular disc.
     #[inline]
@@ -160,7 +171,8 @@ pub fn reconstruct(
             let (mut hits, mut total) = (0usize, 0usize);
             for ring in pitch_rings.clone() {
                 total += 1;
-                if ctx.material(ring * cols_n + col) {
+                let i = ring * cols_n + col;
+                if ctx.material(i) || ctx.in_front(i) {
                     hits += 1;
                 }
             }
@@ -263,7 +275,7 @@ pub fn reconstruct(
             if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
                 continue; // already claimed by another pane
             }
-            if r > rho + cfg.plane_tolerance_m {
+            if r > rho + cfg.min_behind_m.max(cfg.plane_tolerance_m) {
                 moves.push((i, rho, dir));
             } else if r >= rho - cfg.plane_tolerance_m && !ctx.material(i) {
                 moves.push((i, 0.0, dir));
