@@ -27,10 +27,17 @@ def test_eval_background_baseline_on_gdd(shared_data, tmp_path, capsys):
     assert d["mean"]["pixel_accuracy"] == pytest.approx(np.mean([1 - m.mean() for m in masks]), abs=1e-12)
 
 
-def test_train_predict_eval_export_bench(shared_data, tmp_path, capsys):
+@pytest.fixture
+def one_thread():
     torch = pytest.importorskip("torch")
-    pytest.importorskip("torchvision")
+    n = torch.get_num_threads()
     torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def test_train_predict_eval_export_bench(shared_data, tmp_path, capsys, one_thread):
+    pytest.importorskip("torchvision")
     from PIL import Image
 
     data = shared_data("msd_mirrornet")

@@ -25,16 +25,21 @@ def checkpoint(tmp_path_factory):
     m.train()
     with torch.no_grad():
         for _ in range(3):
-            m(torch.rand(2, 3, 96, 96))
+            m(torch.rand(2, 3, 64, 64))
     d = tmp_path_factory.mktemp("ckpt")
     save_checkpoint(m.eval(), d, cfg)
     return d
 
 
-def test_export_matches_torch(checkpoint, tmp_path):
-    info = export(checkpoint, tmp_path / "m.onnx")
-    assert info["max_abs_diff"] < 1e-4 and info["size"] == 96
-    sess = OnnxSegmenter.load(tmp_path / "m.onnx")
+@pytest.fixture(scope="module")
+def exported(checkpoint):
+    return export(checkpoint, checkpoint / "m.onnx")
+
+
+def test_export_matches_torch(checkpoint, exported):
+    # export() itself runs onnxruntime against torch at 96×96 and at 97×131
+    assert exported["max_abs_diff"] < 1e-4 and exported["size"] == 96
+    sess = OnnxSegmenter.load(exported["path"])
     assert sess.size == 96 and sess.model_config["backbone"] == "resnet18"
     seg = Segmenter.load(checkpoint)
     # a batch of two at an odd size: the graph has dynamic batch, height and width
@@ -44,9 +49,8 @@ def test_export_matches_torch(checkpoint, tmp_path):
     assert np.abs(sess.run(x) - ref).max() < 1e-4
 
 
-def test_onnx_segmenter_predicts_like_segmenter(checkpoint, tmp_path, shared_data):
-    export(checkpoint, tmp_path / "m.onnx", check=False)
-    sess = OnnxSegmenter.load(tmp_path / "m.onnx", threads=1)
+def test_onnx_segmenter_predicts_like_segmenter(checkpoint, exported, shared_data):
+    sess = OnnxSegmenter.load(exported["path"], threads=1)
     seg = Segmenter.load(checkpoint)
     rgb = read_image(find_pairs(shared_data("msd_mirrornet"))[0].image)
     a, b = seg.predict(rgb), sess.predict(rgb)
