@@ -109,6 +109,15 @@ def test_resume_continues_the_same_run(shared_data, tmp_path):
         train(pairs, _tiny_cfg(4), tmp_path / "b", resume=True, progress=None)
 
 
+def test_loader_workers_augment_as_the_main_process(shared_data):
+    pairs = gdd_pairs(shared_data, 3)
+    a, ra = train(pairs, _tiny_cfg(3, checkpoint_every=0), None, progress=None)
+    b, rb = train(pairs, _tiny_cfg(3, checkpoint_every=0, workers=2), None, progress=None)
+    assert ra.losses == rb.losses
+    for (k, x), y in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
+        assert torch.equal(x, y), k
+
+
 def _stop_at(n):
     def cb(it, loss, parts):
         if it == n:

@@ -102,7 +102,10 @@ def add_parser(sub: Any) -> None:
     t.add_argument("--checkpoint-every", type=int, default=200, help="iterations between checkpoints")
     t.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     t.add_argument("--device", default="cpu", help="torch device (cpu, cuda, cuda:1, …)")
-    t.add_argument("--cache", action="store_true", help="keep the resized pairs in memory")
+    t.add_argument(
+        "--cache", action="store_true", help="keep the resized pairs in memory (without --workers)"
+    )
+    t.add_argument("--workers", type=int, default=0, help="loader processes decoding images (default 0)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--quiet", action="store_true", help="no progress line")
     t.set_defaults(func=run_train)
@@ -250,6 +253,7 @@ def run_train(args: argparse.Namespace) -> int:
         threads=args.threads,
         device=args.device,
         cache=args.cache,
+        workers=args.workers,
     )
     print(
         f"training on {len(pairs)} pairs, {iters} iterations of {args.batch}, model {cfg.model}",

@@ -160,7 +160,8 @@ class SegFolder:
     """A torch ``Dataset`` of (image float (3, S, S) in [0, 1], mask float (S, S) 0/1) pairs.
 
     ``size``: the square training size (416 in the papers); ``train`` turns the flip and blur
-    augmentations on; ``cache`` keeps the resized pairs in memory.
+    augmentations on; ``cache`` keeps the resized pairs in memory (of the process that reads them:
+    with loader workers, of each worker for one epoch).
     """
 
     def __init__(
@@ -204,16 +205,22 @@ class SegFolder:
             self._cache[i] = (img, mask)
         return img, mask
 
-    def __getitem__(self, i: int) -> tuple[Any, Any]:
+    def __getitem__(self, key: int | tuple[int, int]) -> tuple[Any, Any]:
+        """Pair ``key``; a key ``(index, seed)`` draws the augmentation from ``seed`` (the training
+        loop does this, so that loader workers and resumed runs augment alike)."""
         import torch
         from PIL import Image, ImageFilter
 
+        if isinstance(key, tuple):
+            i, rng = int(key[0]), random.Random(int(key[1]))
+        else:
+            i, rng = int(key), self._rng
         img, mask = self._load(i)
-        if self.flip and self._rng.random() < 0.5:
+        if self.flip and rng.random() < 0.5:
             img = img.transpose(Image.FLIP_LEFT_RIGHT)
             mask = mask.transpose(Image.FLIP_LEFT_RIGHT)
-        if self.blur and self._rng.random() < 0.5:
-            img = img.filter(ImageFilter.GaussianBlur(radius=0.15 + 1.15 * self._rng.random()))
+        if self.blur and rng.random() < 0.5:
+            img = img.filter(ImageFilter.GaussianBlur(radius=0.15 + 1.15 * rng.random()))
         x = torch.from_numpy(np.asarray(img, dtype=np.float32) / 255.0).permute(2, 0, 1).contiguous()
         m = torch.from_numpy((np.asarray(mask) >= 128).astype(np.float32))
         return x, m

@@ -87,6 +87,7 @@ class TrainConfig:
     threads: int | None = None  #: torch CPU threads (None: torch's default)
     device: str = "cpu"
     cache: bool = False  #: keep resized pairs in memory
+    workers: int = 0  #: loader processes decoding the images (0: in the training process)
 
 
 @dataclass
@@ -222,9 +223,18 @@ class _Progress:
         self.stream.flush()
 
 
-def _batch(ds: SegFolder, idx: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
-    items = [ds[i] for i in idx]
-    return torch.stack([x for x, _ in items]), torch.stack([m for _, m in items])
+def _loader(ds: SegFolder, batches: list[list[tuple[int, int]]], workers: int) -> Any:
+    """Batches of the plan in order; ``workers`` > 0 decodes them in loader processes."""
+    if workers <= 0:
+        for b in batches:
+            items = [ds[k] for k in b]
+            yield torch.stack([x for x, _ in items]), torch.stack([m for _, m in items])
+        return
+    from torch.utils.data import DataLoader
+
+    yield from DataLoader(
+        ds, batch_sampler=batches, num_workers=workers, pin_memory=torch.cuda.is_available()
+    )
 
 
 def train(
@@ -269,7 +279,11 @@ def train(
     ds = SegFolder(
         pairs, cfg.model.input_size, train=True, flip=cfg.flip, blur=cfg.blur, cache=cfg.cache, seed=cfg.seed
     )
-    st: dict[str, Any] = {}
+    # the epoch's plan — batches of (pair, augmentation seed) — and the position in it are part of
+    # the state, so a resumed run draws the same batches as one that was never stopped, and loader
+    # workers augment as the main process would
+    plan: list[list[tuple[int, int]]] = []
+    next_batch = 0
     if resume and out_dir is not None:
         spath = out_dir / STATE
         if not spath.is_file():
@@ -280,17 +294,12 @@ def train(
             start = int(st["iteration"])
             gen.set_state(st["generator"])
             torch.set_rng_state(st["torch_rng"])
-            ds._rng.setstate(_tuple_state(st["python_rng"]))
+            plan = [[(int(i), int(sd)) for i, sd in b] for b in st["plan"]]
+            next_batch = int(st["next_batch"])
         except (KeyError, RuntimeError, ValueError, TypeError) as e:
             raise FormatError(f"resume: {spath} is not a training state of this run: {e}") from e
         if start >= cfg.iterations:
             raise InputError(f"resume: the run already has {start} of {cfg.iterations} iterations")
-    # the epoch's order and the position in it are part of the state, so a resumed run draws the
-    # same batches as one that was never stopped
-    perm: list[int] = []
-    pos = 0
-    if resume:
-        perm, pos = [int(i) for i in st.get("perm", [])], int(st.get("pos", 0))
     per_batch = min(cfg.batch, len(ds))
     loss_fn = EdgeLoss(cfg.loss_weights, cfg.edge_width)
     bar = _Progress(cfg.iterations, progress, per_batch)
@@ -308,39 +317,47 @@ def train(
             "iteration": it,
             "generator": gen.get_state(),
             "torch_rng": torch.get_rng_state(),
-            "python_rng": _list_state(ds._rng.getstate()),
-            "perm": perm,
-            "pos": pos,
+            "plan": [[list(k) for k in b] for b in plan],
+            "next_batch": next_batch,
         }
         torch.save(state, out_dir / (STATE + ".tmp"))
         (out_dir / (STATE + ".tmp")).replace(out_dir / STATE)
 
     try:
         while it < cfg.iterations:
-            if pos + per_batch > len(perm):  # a new epoch (the last incomplete batch is dropped)
-                perm, pos = torch.randperm(len(ds), generator=gen).tolist(), 0
-            x, m = _batch(ds, perm[pos : pos + per_batch])
-            pos += per_batch
-            lr = _poly(cfg.lr, it, cfg.iterations, cfg.poly_power)
-            for g in opt.param_groups:
-                g["lr"] = lr
-            x, m = x.to(device), m.to(device)
-            loss, parts = loss_fn(model(x), m)
-            if not torch.isfinite(loss):
-                raise FloatingPointError(f"train: the loss is {float(loss)} at iteration {it}")
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            it += 1
-            seen += x.shape[0]
-            lv = float(loss.detach())
-            losses.append(lv)
-            if on_iteration is not None:
-                on_iteration(it, lv, parts)
-            ips = seen / (time.perf_counter() - t0)
-            bar(it, lv, ips, lr, done=it == cfg.iterations)
-            if cfg.checkpoint_every and it % cfg.checkpoint_every == 0 and it < cfg.iterations:
-                checkpoint()
+            if next_batch >= len(plan):  # a new epoch (the last incomplete batch is dropped)
+                n = len(ds)
+                perm = torch.randperm(n, generator=gen).tolist()
+                seeds = torch.randint(0, 2**31 - 1, (n,), generator=gen).tolist()
+                plan = [
+                    [(perm[j], seeds[j]) for j in range(b * per_batch, (b + 1) * per_batch)]
+                    for b in range(n // per_batch)
+                ]
+                next_batch = 0
+            for x, m in _loader(ds, plan[next_batch:], cfg.workers):
+                lr = _poly(cfg.lr, it, cfg.iterations, cfg.poly_power)
+                for g in opt.param_groups:
+                    g["lr"] = lr
+                x, m = x.to(device, non_blocking=True), m.to(device, non_blocking=True)
+                loss, parts = loss_fn(model(x), m)
+                if not torch.isfinite(loss):
+                    raise FloatingPointError(f"train: the loss is {float(loss)} at iteration {it}")
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                it += 1
+                next_batch += 1
+                seen += x.shape[0]
+                lv = float(loss.detach())
+                losses.append(lv)
+                if on_iteration is not None:
+                    on_iteration(it, lv, parts)
+                ips = seen / (time.perf_counter() - t0)
+                bar(it, lv, ips, lr, done=it == cfg.iterations)
+                if cfg.checkpoint_every and it % cfg.checkpoint_every == 0 and it < cfg.iterations:
+                    checkpoint()
+                if it >= cfg.iterations:
+                    break
     except KeyboardInterrupt:
         checkpoint()  # the iterations done so far, resumable
         raise
@@ -348,11 +365,3 @@ def train(
     secs = time.perf_counter() - t0
     model.eval()
     return model, TrainResult(it, losses, secs, seen / secs if secs > 0 else math.nan, out_dir)
-
-
-def _list_state(s: Any) -> Any:
-    return [_list_state(v) for v in s] if isinstance(s, tuple) else s
-
-
-def _tuple_state(s: Any) -> Any:
-    return tuple(_tuple_state(v) for v in s) if isinstance(s, list) else s
