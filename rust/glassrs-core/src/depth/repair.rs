@@ -43,8 +43,8 @@ impl DepthPixel for u16 {
     #[inline]
     fn from_depth(v: f32) -> Self {
         if v > 0.0 {
-            // a valid depth never rounds to 0 (no depth)
-            (v.round() as u16).max(1)
+            // a valid depth never rounds to 0 (no depth); `as` saturates at 65535
+            ((v + 0.5) as u16).max(1)
         } else {
             0
         }
@@ -105,8 +105,6 @@ pub struct RepairStats {
     pub void_filled: usize,
 }
 
-const STRIP: usize = 64;
-
 /// Repair `depth` (row-major `height × width`) inside `mask` (non-zero = glass; an empty slice =
 /// no mask, only the median step) into `out` (same length; it may not alias `depth`).
 pub fn repair<T: DepthPixel>(
@@ -136,31 +134,33 @@ pub fn repair<T: DepthPixel>(
     }
     let mut stats = RepairStats::default();
 
-    // working depths (0 = no depth) and the void set
+    // working depths (0 = no depth) and the void set, in one pass over blocks of rows
+    let chunk = (16_384 / width).max(1) * width;
     let mut w: Vec<f32> = vec![0.0; n];
-    w.par_chunks_mut(width).zip(depth.par_chunks(width)).for_each(|(wr, dr)| {
-        for (a, &b) in wr.iter_mut().zip(dr) {
-            *a = b.to_depth();
-        }
-    });
     let void: Vec<u8> = if mask.is_empty() {
-        Vec::new()
-    } else {
-        let mut v = dilate(mask, width, height, params.mask_margin_px);
-        if !params.replace_glass_depth {
-            v.par_chunks_mut(width).zip(w.par_chunks(width)).for_each(|(vr, wr)| {
-                for (a, &d) in vr.iter_mut().zip(wr) {
-                    *a &= (d == 0.0) as u8;
-                }
-            });
-        }
-        v.par_chunks(width).zip(w.par_chunks_mut(width)).for_each(|(vr, wr)| {
-            for (&a, d) in vr.iter().zip(wr.iter_mut()) {
-                if a != 0 {
-                    *d = 0.0;
-                }
+        w.par_chunks_mut(chunk).zip(depth.par_chunks(chunk)).for_each(|(wr, dr)| {
+            for (a, &b) in wr.iter_mut().zip(dr) {
+                *a = b.to_depth();
             }
         });
+        Vec::new()
+    } else {
+        let mut v = if params.mask_margin_px > 0 {
+            dilate(mask, width, height, params.mask_margin_px)
+        } else {
+            mask.to_vec()
+        };
+        let replace = params.replace_glass_depth;
+        w.par_chunks_mut(chunk).zip(v.par_chunks_mut(chunk)).zip(depth.par_chunks(chunk)).for_each(
+            |((wr, vr), dr)| {
+                for ((a, g), &b) in wr.iter_mut().zip(vr.iter_mut()).zip(dr) {
+                    let d = b.to_depth();
+                    let is_void = *g != 0 && (replace || d == 0.0);
+                    *g = is_void as u8;
+                    *a = if is_void { 0.0 } else { d };
+                }
+            },
+        );
         v
     };
 
@@ -168,26 +168,24 @@ pub fn repair<T: DepthPixel>(
         stats.median_filled = median_fill(&mut w, &void, width, height, params.median_max_hole_px);
     }
 
-    if !void.is_empty() {
-        let (vs, vf) = void_fill(&mut w, &void, width, height, params.max_search_px, params.idw_power);
+    if void.is_empty() {
+        out.par_chunks_mut(chunk).zip(w.par_chunks(chunk)).for_each(|(o, wr)| {
+            for (a, &b) in o.iter_mut().zip(wr) {
+                *a = T::from_depth(b);
+            }
+        });
+    } else {
+        let (vs, vf) =
+            void_fill_into(&w, &void, width, height, params.max_search_px, params.idw_power, chunk, out);
         stats.void_pixels = vs;
         stats.void_filled = vf;
     }
-
-    out.par_chunks_mut(width).zip(w.par_chunks(width)).for_each(|(o, wr)| {
-        for (a, &b) in o.iter_mut().zip(wr) {
-            *a = T::from_depth(b);
-        }
-    });
     Ok(stats)
 }
 
 /// Mask (non-zero) dilated by a (2m+1)² square, as 0/1.
 fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
-    let mut v: Vec<u8> = mask.par_iter().map(|&a| (a != 0) as u8).collect();
-    if m == 0 {
-        return v;
-    }
+    let mut v: Vec<u8> = mask.iter().map(|&a| (a != 0) as u8).collect();
     // rows: a pixel is set if a set pixel lies within m columns
     let mut h = vec![0u8; v.len()];
     h.par_chunks_mut(width).zip(v.par_chunks(width)).for_each(|(hr, vr)| {
@@ -221,6 +219,23 @@ fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
     v
 }
 
+/// Runs [start, end) of the elements of `row` for which `is_in` holds.
+fn runs_of<X: Copy>(row: &[X], is_in: impl Fn(X) -> bool) -> Vec<(u32, u32)> {
+    let mut r = Vec::new();
+    let mut j = 0;
+    let n = row.len();
+    while let Some(p) = row[j..].iter().position(|&x| is_in(x)) {
+        let s = j + p;
+        let e = s + row[s..].iter().position(|&x| !is_in(x)).unwrap_or(n - s);
+        r.push((s as u32, e as u32));
+        j = e;
+        if j >= n {
+            break;
+        }
+    }
+    r
+}
+
 fn find(parent: &mut [u32], mut a: u32) -> u32 {
     while parent[a as usize] != a {
         let p = parent[parent[a as usize] as usize];
@@ -239,21 +254,22 @@ fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: 
         .into_par_iter()
         .map(|i| {
             let row = &w[i * width..(i + 1) * width];
-            let vrow = if void.is_empty() { &[][..] } else { &void[i * width..(i + 1) * width] };
-            let mut r = Vec::new();
-            let mut j = 0;
-            while j < width {
-                if row[j] == 0.0 && (vrow.is_empty() || vrow[j] == 0) {
-                    let s = j;
-                    while j < width && row[j] == 0.0 && (vrow.is_empty() || vrow[j] == 0) {
-                        j += 1;
-                    }
-                    r.push((s as u32, j as u32));
-                } else {
-                    j += 1;
+            if void.is_empty() {
+                runs_of(row, |d| d == 0.0)
+            } else {
+                // holes outside the void set: 0 in `w` (void pixels are 0 too) and not void
+                let vrow = &void[i * width..(i + 1) * width];
+                let mut r = Vec::new();
+                for (s, e) in runs_of(row, |d| d == 0.0) {
+                    let (s, e) = (s as usize, e as usize);
+                    r.extend(
+                        runs_of(&vrow[s..e], |v| v == 0)
+                            .into_iter()
+                            .map(|(a, b)| (a + s as u32, b + s as u32)),
+                    );
                 }
+                r
             }
-            r
         })
         .collect();
     let mut first = Vec::with_capacity(height + 1);
@@ -394,130 +410,124 @@ fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
     }
 }
 
-/// Fill every void pixel from the nearest valid depths up / down / left / right (Eq. 4). Returns
-/// (void pixels, filled).
-fn void_fill(
-    w: &mut [f32],
+/// Fill every void pixel from the nearest valid depths up / down / left / right (Eq. 4) and
+/// write the whole image to `out`. Returns (void pixels, filled).
+///
+/// The void set is taken as runs per row. Two vertical passes over all rows keep, per column, the
+/// last valid depth and its row (branch-free selects the compiler vectorises) and record it for the
+/// void pixels of each row, indexed by their order; then, per block of rows in parallel, each run
+/// finds its nearest valid depth left and right (skipping holes) and its pixels are combined.
+fn void_fill_into<T: DepthPixel>(
+    w: &[f32],
     void: &[u8],
     width: usize,
     height: usize,
     max_search: usize,
     power: f32,
+    chunk: usize,
+    out: &mut [T],
 ) -> (usize, usize) {
     let lim = if max_search == 0 { f32::INFINITY } else { max_search as f32 };
-    let strips = width.div_ceil(STRIP);
-    // vertical pass per strip of columns: (value, span) of the up–down interpolation at each pixel
-    let wr: &[f32] = w;
-    let vert: Vec<[Vec<f32>; 4]> = (0..strips)
-        .into_par_iter()
-        .map(|s| {
-            let j0 = s * STRIP;
-            let sw = STRIP.min(width - j0);
-            // up value, up distance, down value, down distance (distance 0 = none)
-            let mut uv = vec![0f32; sw * height];
-            let mut ud = vec![0f32; sw * height];
-            let mut dv = vec![0f32; sw * height];
-            let mut dd = vec![0f32; sw * height];
-            let mut last_v = vec![0f32; sw];
-            let mut last_i = vec![-1i64; sw];
-            for i in 0..height {
-                let row = &wr[i * width + j0..i * width + j0 + sw];
-                let vrow = &void[i * width + j0..i * width + j0 + sw];
-                let (vo, dst) = (&mut uv[i * sw..(i + 1) * sw], &mut ud[i * sw..(i + 1) * sw]);
-                for c in 0..sw {
-                    if vrow[c] != 0 {
-                        if last_i[c] >= 0 {
-                            let d = (i as i64 - last_i[c]) as f32;
-                            if d <= lim {
-                                vo[c] = last_v[c];
-                                dst[c] = d;
-                            }
-                        }
-                    } else if row[c] > 0.0 {
-                        last_v[c] = row[c];
-                        last_i[c] = i as i64;
+    // runs of the void set per row, and the index of each row's first void pixel
+    let runs_per_row: Vec<Vec<(u32, u32)>> =
+        void.par_chunks(width).map(|vr| runs_of(vr, |v| v != 0)).collect();
+    let mut first = Vec::with_capacity(height + 1);
+    let mut nv = 0usize;
+    for r in &runs_per_row {
+        first.push(nv);
+        nv += r.iter().map(|&(s, e)| (e - s) as usize).sum::<usize>();
+    }
+    first.push(nv);
+    // up and down: (value, distance) per void pixel, distance 0 = none
+    let vertical = |down: bool| -> (Vec<f32>, Vec<f32>) {
+        let mut val = vec![0f32; nv];
+        let mut dist = vec![0f32; nv];
+        let mut last_v = vec![0f32; width];
+        let mut last_i = vec![f32::NEG_INFINITY; width];
+        for step in 0..height {
+            let i = if down { height - 1 - step } else { step };
+            let row = &w[i * width..(i + 1) * width];
+            let fi = i as f32;
+            let mut o = first[i];
+            for &(s, e) in &runs_per_row[i] {
+                for c in s as usize..e as usize {
+                    let d = (fi - last_i[c]).abs();
+                    if d.is_finite() && d <= lim {
+                        val[o] = last_v[c];
+                        dist[o] = d;
                     }
+                    o += 1;
                 }
             }
-            last_i.iter_mut().for_each(|x| *x = -1);
-            for i in (0..height).rev() {
-                let row = &wr[i * width + j0..i * width + j0 + sw];
-                let vrow = &void[i * width + j0..i * width + j0 + sw];
-                let (vo, dst) = (&mut dv[i * sw..(i + 1) * sw], &mut dd[i * sw..(i + 1) * sw]);
-                for c in 0..sw {
-                    if vrow[c] != 0 {
-                        if last_i[c] >= 0 {
-                            let d = (last_i[c] - i as i64) as f32;
-                            if d <= lim {
-                                vo[c] = last_v[c];
-                                dst[c] = d;
-                            }
-                        }
-                    } else if row[c] > 0.0 {
-                        last_v[c] = row[c];
-                        last_i[c] = i as i64;
-                    }
-                }
+            // branch-free selects (bit masks), so that the loop vectorises without blend instructions
+            let fib = fi.to_bits();
+            for ((lv, li), &x) in last_v.iter_mut().zip(last_i.iter_mut()).zip(row) {
+                let m = ((x > 0.0) as u32).wrapping_neg();
+                *lv = f32::from_bits((x.to_bits() & m) | (lv.to_bits() & !m));
+                *li = f32::from_bits((fib & m) | (li.to_bits() & !m));
             }
-            [uv, ud, dv, dd]
-        })
-        .collect();
-    // horizontal pass per row, combined with the vertical interpolation
-    let counts: Vec<(usize, usize)> = w
-        .par_chunks_mut(width)
+        }
+        (val, dist)
+    };
+    let ((uv, ud), (dv, dd)) = rayon::join(|| vertical(false), || vertical(true));
+    let rows_per = (chunk / width).max(1);
+    let counts: Vec<usize> = out
+        .par_chunks_mut(rows_per * width)
         .enumerate()
-        .map(|(i, row)| {
-            let vrow = &void[i * width..(i + 1) * width];
-            if !vrow.iter().any(|&v| v != 0) {
-                return (0, 0);
-            }
-            let mut left_v = vec![0f32; width];
-            let mut left_d = vec![0f32; width];
-            let mut lv = 0f32;
-            let mut li = -1i64;
-            for j in 0..width {
-                if vrow[j] != 0 {
-                    if li >= 0 && ((j as i64 - li) as f32) <= lim {
-                        left_v[j] = lv;
-                        left_d[j] = (j as i64 - li) as f32;
+        .map(|(b, ob)| {
+            let mut filled = 0usize;
+            for (r, orow) in ob.chunks_mut(width).enumerate() {
+                let i = b * rows_per + r;
+                let row = &w[i * width..(i + 1) * width];
+                for (a, &x) in orow.iter_mut().zip(row) {
+                    *a = T::from_depth(x);
+                }
+                let mut o = first[i];
+                for &(s, e) in &runs_per_row[i] {
+                    let (s, e) = (s as usize, e as usize);
+                    // nearest valid depth left of the run and right of it (holes skipped)
+                    let mut l = s;
+                    let left = loop {
+                        if l == 0 || ((s - l + 1) as f32) > lim {
+                            break None;
+                        }
+                        l -= 1;
+                        if row[l] > 0.0 {
+                            break Some((row[l], l));
+                        }
+                    };
+                    let mut rr = e;
+                    let right = loop {
+                        if rr >= width || ((rr + 1 - e) as f32) > lim {
+                            break None;
+                        }
+                        if row[rr] > 0.0 {
+                            break Some((row[rr], rr));
+                        }
+                        rr += 1;
+                    };
+                    for c in s..e {
+                        let lsd = match left {
+                            Some((v, li)) if ((c - li) as f32) <= lim => (v, (c - li) as f32),
+                            _ => (0.0, 0.0),
+                        };
+                        let rsd = match right {
+                            Some((v, ri)) if ((ri - c) as f32) <= lim => (v, (ri - c) as f32),
+                            _ => (0.0, 0.0),
+                        };
+                        let v = combine([(uv[o], ud[o]), (dv[o], dd[o]), lsd, rsd], power);
+                        if v > 0.0 {
+                            filled += 1;
+                        }
+                        orow[c] = T::from_depth(v);
+                        o += 1;
                     }
-                } else if row[j] > 0.0 {
-                    lv = row[j];
-                    li = j as i64;
                 }
             }
-            let (mut nv, mut nf) = (0, 0);
-            let mut rv = 0f32;
-            let mut ri = -1i64;
-            for j in (0..width).rev() {
-                if vrow[j] != 0 {
-                    nv += 1;
-                    let (mut b, mut db) = (0.0, 0.0);
-                    if ri >= 0 && ((ri - j as i64) as f32) <= lim {
-                        b = rv;
-                        db = (ri - j as i64) as f32;
-                    }
-                    let s = j / STRIP;
-                    let sw = STRIP.min(width - s * STRIP);
-                    let k = i * sw + (j - s * STRIP);
-                    let vs = &vert[s];
-                    let out = combine(
-                        [(vs[0][k], vs[1][k]), (vs[2][k], vs[3][k]), (left_v[j], left_d[j]), (b, db)],
-                        power,
-                    );
-                    if out > 0.0 {
-                        nf += 1;
-                    }
-                    row[j] = out;
-                } else if row[j] > 0.0 {
-                    rv = row[j];
-                    ri = j as i64;
-                }
-            }
-            (nv, nf)
+            filled
         })
         .collect();
-    counts.iter().fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    (nv, counts.iter().sum())
 }
 
 #[cfg(test)]
