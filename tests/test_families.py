@@ -236,3 +236,25 @@ def test_bad_names_and_seeds():
         sim.family("glass_door", -1)
     with pytest.raises(glassrs.InputError, match="frames"):
         sim.family("glass_door", 0).trajectory(-2)
+
+
+def _seg_dist(p: np.ndarray, a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    t = np.clip(((p - a) @ d) / (d @ d), 0, 1)
+    return float(np.linalg.norm(p - (a + t[:, None] * d), axis=1).min())
+
+
+def test_the_walk_keeps_clear_of_panes_and_walls():
+    for name in FAMILIES:
+        for seed in (*range(0, 30), *range(1000, 1015)):
+            fam = sim.family(name, seed)
+            wp = fam.waypoints
+            walk = np.concatenate(
+                [wp[i] + np.linspace(0, 1, 60)[:, None] * (wp[i + 1] - wp[i]) for i in range(len(wp) - 1)]
+            )
+            for o in json.loads(fam.scene.to_json())["object"]:
+                # panes and walls the sensor could walk into (not the walls above doors)
+                if o["kind"] == "pane" or (o["kind"] == "wall" and o.get("base", 0.0) < 1.5):
+                    d = _seg_dist(walk, o["from"], o["to"])
+                    assert d > 0.35, f"{name} seed {seed}: the walk passes {d:.2f} m from a {o['kind']}"

@@ -42,8 +42,9 @@ pub(super) fn build(b: &mut Build, g: &mut Draw) -> Vec<[f64; 2]> {
         b.boxed([0.0, 0.0, kerb + height + 0.03], [len, 0.05, 0.05], 0.0, MaterialKind::Metal, g.u(0.2, 0.5));
     }
     let wp = if g.chance(0.5) {
-        let d = g.u(0.5, 3.0);
-        vec![[x0 + 1.0, -d], [x1 - 1.0, -g.u(0.5, 3.0)]]
+        let far = 3.0f64.min(gallery - 0.6);
+        let d = g.u(0.5, far);
+        vec![[x0 + 1.0, -d], [x1 - 1.0, -g.u(0.5, far)]]
     } else {
         let x = g.u(x0 + 2.0, x1 - 2.0);
         vec![[x, -(gallery - 0.5).min(g.u(3.0, 5.0))], [x + g.u(-1.0, 1.0), -g.u(0.5, 0.8)]]

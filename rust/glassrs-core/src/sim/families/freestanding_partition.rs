@@ -34,7 +34,9 @@ pub(super) fn build(b: &mut Build, g: &mut Draw) -> Vec<[f64; 2]> {
             b.cylinder(q, 0.02, 0.0, base, MaterialKind::Metal, 0.4);
         }
     }
-    let wp = vec![[-g.u(4.0, 7.0), g.u(-0.3, 0.3)], [g.u(2.0, 5.0), g.u(-0.3, 0.3)]];
+    // inside the hall, 0.8 m from its walls
+    let wp =
+        vec![[-g.u(4.0, 7.0).min(-x0 - 0.8), g.u(-0.3, 0.3)], [g.u(2.0, 5.0).min(x1 - 0.8), g.u(-0.3, 0.3)]];
     furnish(b, g, [x0 + 0.3, y0 + 0.3], [x1 - 0.3, y1 - 0.3], (5, 12), &[&wp, &[a, e]], 0.6, h, true);
     wp
 }

@@ -74,9 +74,12 @@ pub(super) fn build(b: &mut Build, g: &mut Draw) -> Vec<[f64; 2]> {
     let top = if g.chance(0.5) { h } else { g.u(2.4, h) };
     let k = if c[1] + 0.5 * size[1] < yn - 0.5 { Some(meeting_room(b, g, c, size, top)) } else { None };
     // the walk: from the door, past the room, up to the façade
+    // (south of the room, then east of it before turning to the façade)
+    let yw = yd + g.u(0.0, 1.0);
     let wp = vec![
         [xw + g.u(0.8, 1.5), yd + g.u(-0.3, 0.3)],
-        [c[0], yd + g.u(0.0, 1.0)],
+        [c[0], yw],
+        [xe - g.u(3.0, 4.5), yw + g.u(-0.3, 0.3)],
         [xe - g.u(1.0, 2.0), g.u(fa + 1.0, fb - 1.0)],
     ];
     // maybe a freestanding glass screen south of the walk
