@@ -1,5 +1,5 @@
-//! Numeric kernels shared by the methods: rolling statistics along rings and the one CPU-dispatch
-//! helper ([`built_for_the_cpu!`]).
+//! Numeric kernels shared by the methods: rolling statistics along rings, medians, and the one
+//! CPU-dispatch helper ([`built_for_the_cpu!`]).
 
 // (first: its macro is seen by the modules after it)
 #[macro_use]
@@ -7,4 +7,5 @@ mod dispatch;
 
 pub use dispatch::{isa, Isa};
 
+pub mod medians;
 pub mod rolling;
