@@ -55,6 +55,10 @@ pub struct Config {
     pub margin_m: f64,
     /// Height tolerance around a pane's span, m.
     pub z_margin_m: f64,
+    /// Pane points farther from the sensor than this teach the map nothing, m: the single-frame
+    /// cues see glass up close (the pane's own returns come from within a few metres, and a
+    /// through-glass span is corrected between ends that far ranges blur).
+    pub max_hit_range_m: f64,
 }
 
 impl Default for Config {
@@ -71,6 +75,7 @@ impl Default for Config {
             pane_tolerance_m: 0.1,
             margin_m: 0.15,
             z_margin_m: 0.25,
+            max_hit_range_m: 8.0,
         }
     }
 }
@@ -89,6 +94,7 @@ impl Config {
         pos(self.size_m, "glass map size_m")?;
         pos(self.pane_tolerance_m, "glass map pane_tolerance_m")?;
         pos(self.margin_m, "glass map margin_m")?;
+        pos(self.max_hit_range_m, "glass map max_hit_range_m")?;
         if !(self.z_margin_m.is_finite() && self.z_margin_m >= 0.0) {
             return Err(Error::input("glass map z_margin_m", "a finite value ≥ 0", self.z_margin_m));
         }
@@ -313,7 +319,7 @@ impl GlassMap {
             // the map learns from the single-frame cues only, never from its own labels (a pane
             // put on a wall by a false alarm would otherwise feed itself with the wall's returns)
             let seen = cue_glass.get(i).copied().unwrap_or(false);
-            if !on_pane || !seen || !fused.range[i].is_finite() {
+            if !on_pane || !seen || !(fused.range[i] as f64 <= cfg.max_hit_range_m) {
                 continue;
             }
             let wp = pose * nalgebra::Point3::new(fused.x[i] as f64, fused.y[i] as f64, fused.z[i] as f64);

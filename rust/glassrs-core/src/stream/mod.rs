@@ -74,7 +74,7 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            cues: ["ring", "structure", "dual"]
+            cues: ["ring", "structure", "confmap", "dual"]
                 .iter()
                 .filter(|m| detect::method(m).is_ok())
                 .map(|m| CueSpec { method: m.to_string(), params: empty_object() })
@@ -136,6 +136,13 @@ impl Pipeline {
         let mut detectors = Vec::new();
         let mut names = Vec::new();
         for c in &config.cues {
+            if c.method == METHOD.name || c.method == MAP_CUE {
+                return Err(Error::input(
+                    "cues",
+                    "single-frame methods (the glass map is switched by `glass_map`)",
+                    format!("{:?}", c.method),
+                ));
+            }
             if names.contains(&c.method) {
                 return Err(Error::input("cues", "each method once", format!("{:?} twice", c.method)));
             }
@@ -266,6 +273,32 @@ impl Pipeline {
         Ok(FrameResult { fused, cues, timings, mapped })
     }
 }
+
+impl Detector for Pipeline {
+    fn name(&self) -> &'static str {
+        METHOD.name
+    }
+
+    fn detect(&mut self, frame: &Frame, pose: Option<&Pose>) -> Result<Detection> {
+        Ok(self.process(frame, pose)?.fused.detection)
+    }
+
+    fn reset(&mut self) {
+        Pipeline::reset(self);
+    }
+}
+
+/// The registry entry of the fused pipeline (every cue, the glass map, the grid).
+pub const METHOD: detect::Method = detect::Method {
+    name: "fused",
+    module: "fused",
+    summary: "every cue fused, with the persistent glass map of panes seen before (needs poses for the map)",
+    defaults: || serde_json::to_value(Config::default()).unwrap_or_default(),
+    build: |v| {
+        let config: Config = detect::parse_config("fused", v, |_: &Config| Ok(()))?;
+        Ok(Box::new(Pipeline::new(config)?))
+    },
+};
 
 fn unlabelled(frame: &Frame) -> Detection {
     let n = frame.layer_len();
