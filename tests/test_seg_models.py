@@ -22,8 +22,8 @@ def _seed():
     torch.manual_seed(0)
 
 
-def small(stages, output_stride=16):
-    return EBLCNet("resnet18", stages, width=32, skip=16, output_stride=output_stride)
+def small(stages, output_stride=16, backbone="resnet18"):
+    return EBLCNet(backbone, stages, width=32, skip=16, output_stride=output_stride)
 
 
 def test_lcfi_has_gdnets_parameter_count():
@@ -40,7 +40,15 @@ def test_backbones_match_torchvision_sizes():
 
 
 @pytest.mark.parametrize(
-    ("name", "stride"), [("resnet18", 8), ("resnet18", 16), ("resnet18", 32), ("resnet50", 8)]
+    ("name", "stride"),
+    [
+        ("resnet18", 8),
+        ("resnet18", 16),
+        ("resnet18", 32),
+        ("resnet50", 8),
+        ("mobilenet_v3_small", 16),
+        ("mobilenet_v3_large", 32),
+    ],
 )
 def test_backbone_output_stride(name, stride):
     f = Backbone(name, output_stride=stride).eval()(torch.rand(1, 3, 67, 83))
@@ -69,9 +77,11 @@ def test_resnet50_default_width_forward():
         assert m.probability(torch.rand(1, 3, 49, 65)).shape == (1, 49, 65)
 
 
-@pytest.mark.parametrize("stages", [1, 2, 3])
-def test_gradients_reach_every_parameter(stages):
-    m = small(stages).train()
+@pytest.mark.parametrize(
+    ("stages", "backbone"), [(1, "resnet18"), (2, "resnet18"), (3, "resnet18"), (1, "mobilenet_v3_small")]
+)
+def test_gradients_reach_every_parameter(stages, backbone):
+    m = small(stages, backbone=backbone).train()
     x = torch.rand(2, 3, 48, 48)
     mask = torch.zeros(2, 48, 48)
     mask[:, 10:30, 5:40] = 1

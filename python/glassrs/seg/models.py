@@ -268,7 +268,8 @@ def _dilate_basic_layer(layer: nn.Sequential, dilation: int, previous: int) -> N
 
 
 class Backbone(nn.Module):
-    """A torchvision trunk with the given output stride; ``forward`` returns four levels at
+    """A torchvision trunk with the given output stride (default 8, MobileNetV3 16); ``forward``
+    returns four levels at
     strides 4, 8 and (without dilation) 16, 32.
 
     ResNet / ResNeXt (output stride 8, 16 or 32): layers 3 and 4 trade their stride for dilation
@@ -279,13 +280,17 @@ class Backbone(nn.Module):
     architecture (its classifier is ignored).
     """
 
-    def __init__(self, name: str = "resnet50", output_stride: int = 8, pretrained: str | Path | None = None):
+    def __init__(
+        self, name: str = "resnet50", output_stride: int | None = None, pretrained: str | Path | None = None
+    ):
         super().__init__()
         import torchvision.models as tvm
 
         if name not in BACKBONES:
             raise InputError(f"backbone: expected one of {sorted(BACKBONES)}, got {name!r}")
         mobile = name.startswith("mobilenet")
+        if output_stride is None:
+            output_stride = 16 if mobile else 8
         strides = (16, 32) if mobile else (8, 16, 32)
         if output_stride not in strides:
             raise InputError(f"output_stride: expected one of {strides} for {name}, got {output_stride}")
@@ -421,7 +426,7 @@ class EBLCNet(nn.Module):
         stages: int = 2,
         width: int = 256,
         skip: int = 48,
-        output_stride: int = 8,
+        output_stride: int | None = None,
         pretrained: str | Path | None = None,
     ):
         super().__init__()

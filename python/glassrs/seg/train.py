@@ -289,7 +289,7 @@ def train(
         if not spath.is_file():
             raise SourceError(f"resume: no {STATE} in {out_dir}")
         try:
-            st = torch.load(spath, map_location=device, weights_only=True)
+            st = torch.load(spath, map_location="cpu", weights_only=True)
             opt.load_state_dict(st["optimizer"])
             start = int(st["iteration"])
             gen.set_state(st["generator"])
