@@ -17,7 +17,7 @@ import numpy as np
 from .errors import InputError
 from .labels import Label
 
-__all__ = ["GlassAwareOdometry"]
+__all__ = ["GlassAwareOdometry", "absolute_trajectory_error"]
 
 
 class GlassAwareOdometry:
@@ -54,3 +54,20 @@ class GlassAwareOdometry:
         self._icp.register_frame(pts, np.zeros(len(pts)))
         self.seconds.append(time.perf_counter() - t0)
         return np.asarray(self._icp.last_pose, np.float64).copy()
+
+
+def absolute_trajectory_error(estimate: Any, truth: Any) -> float:
+    """ATE: the RMS distance between the positions of two trajectories ((N, 4, 4) each) after the
+    rigid motion that best aligns the estimate onto the truth (Horn's closed form, no scale)."""
+    e = np.asarray(estimate, np.float64)[:, :3, 3]
+    t = np.asarray(truth, np.float64)[:, :3, 3]
+    if e.shape != t.shape or len(e) < 2:
+        raise InputError(
+            f"trajectories: expected two (N ≥ 2, 4, 4) arrays of one length, got {e.shape}, {t.shape}"
+        )
+    me, mt = e.mean(0), t.mean(0)
+    u, _, vt = np.linalg.svd((e - me).T @ (t - mt))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    aligned = (e - me) @ r.T + mt
+    return float(np.sqrt(np.mean(np.sum((aligned - t) ** 2, 1))))
