@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from ..errors import GlassrsError
 
 # One line per subcommand module.
-_SUBCOMMANDS: list[str] = ["demo", "info", "sim", "detect", "stream", "eval", "seg", "depth"]
+_SUBCOMMANDS: list[str] = ["demo", "info", "sim", "detect", "stream", "eval", "seg", "depth", "coverage"]
 
 
 def build_parser() -> argparse.ArgumentParser:
