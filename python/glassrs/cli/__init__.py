@@ -10,7 +10,18 @@ from collections.abc import Sequence
 from ..errors import GlassrsError
 
 # One line per subcommand module.
-_SUBCOMMANDS: list[str] = ["demo", "info", "sim", "detect", "stream", "eval", "seg", "depth", "coverage"]
+_SUBCOMMANDS: list[str] = [
+    "demo",
+    "info",
+    "sim",
+    "detect",
+    "stream",
+    "eval",
+    "seg",
+    "depth",
+    "coverage",
+    "mapfix",
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
