@@ -111,6 +111,53 @@ pub struct Scratch {
 /// peak (whatever its divergence; the caller applies DivThreshold) or `None` when the beam is
 /// vertical (X′ undefined).
 pub fn evaluate(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &mut Scratch) -> Option<Peak> {
+    let pk = evaluate_at(frame, cols, c, cfg, s)?;
+    if !cfg.use_intensity {
+        return Some(pk);
+    }
+    // re-centre on the bright disc: a saturated specular patch has many returns of the same
+    // (maximum) intensity, and the one the sort picked may sit at its rim; the disc of a flat pane
+    // is centred on the normal's foot
+    let level = (cfg.bright_level * cfg.intensity_threshold) as f32;
+    let (mut n, mut cx, mut cy) = (0usize, 0.0, 0.0);
+    for (k, l) in pk.local.iter().enumerate() {
+        if l[2].abs() <= cfg.plane_tolerance_m && frame.intensity[pk.subcloud[k] as usize] >= level {
+            n += 1;
+            cx += l[0];
+            cy += l[1];
+        }
+    }
+    if n < 3 {
+        return Some(pk);
+    }
+    let (cx, cy) = (cx / n as f64, cy / n as f64);
+    if cx.hypot(cy) <= 0.5 * cfg.cell_m {
+        return Some(pk);
+    }
+    let mut best: Option<(f64, usize)> = None;
+    for (k, l) in pk.local.iter().enumerate() {
+        let i = pk.subcloud[k] as usize;
+        if l[2].abs() <= cfg.plane_tolerance_m && frame.intensity[i] >= level {
+            let d = (l[0] - cx).hypot(l[1] - cy);
+            if best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, i));
+            }
+        }
+    }
+    let Some((_, i)) = best else { return Some(pk) };
+    let Some(p) = point(frame, i) else { return Some(pk) };
+    let moved = Candidate {
+        ring: i / frame.columns,
+        column: i % frame.columns,
+        index: i,
+        p,
+        intensity: frame.intensity[i] as f64,
+        range: frame.range[i] as f64,
+    };
+    evaluate_at(frame, cols, &moved, cfg, s).or(Some(pk))
+}
+
+fn evaluate_at(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &mut Scratch) -> Option<Peak> {
     let f = PlaneFrame::along_beam(c.p)?;
     let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
     // angular window holding the cylinder: its nearest face lies at range − H/2

@@ -152,6 +152,7 @@ impl IntensityStructure {
             } else {
                 Stage::Glass
             };
+            let c = &pk.cand;
             peaks.push(PeakInfo {
                 ring: c.ring,
                 column: c.column,
@@ -184,9 +185,6 @@ impl IntensityStructure {
         let mut curve_reconstructed = 0;
         if let Some(pose) = pose {
             for p in &planes {
-                if p.region.framed() {
-                    continue;
-                }
                 let w = p.frame.transformed(pose);
                 let za = w.origin.z + p.region.y_min * w.y.z;
                 let zb = w.origin.z + p.region.y_max * w.y.z;
@@ -195,9 +193,12 @@ impl IntensityStructure {
                         frame: w,
                         z_min: za.min(zb),
                         z_max: za.max(zb),
+                        x_min: p.region.x_min,
+                        x_max: p.region.x_max,
                         frame_index: self.frames_seen,
                         parent: None,
                     },
+                    !p.region.framed(),
                     &self.config,
                 );
             }

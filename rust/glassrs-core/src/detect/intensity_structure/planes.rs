@@ -5,7 +5,8 @@
 //! quadratic Bézier curve (Eq. 6) whose control point is where the two planes' traces meet in the
 //! top view. The curves are kept in a tree: its nodes are the curve ends (plane origins), each new
 //! node a child of its left neighbour (else of its right one). Beams of later frames that cross a
-//! curve inside its height band are moved onto it.
+//! curve, or the region of a stored plane (framed planes are stored too, unlinked), inside its
+//! height band are moved onto it.
 
 use std::collections::HashMap;
 
@@ -27,6 +28,9 @@ pub struct StoredPlane {
     /// World height band of the pane seen in that frame, m.
     pub z_min: f64,
     pub z_max: f64,
+    /// Extent of its region along X′, m (the pane seen in that frame).
+    pub x_min: f64,
+    pub x_max: f64,
     /// Index of the detector's frame it came from.
     pub frame_index: u64,
     /// Parent node in the curve tree.
@@ -93,7 +97,7 @@ impl PlaneStore {
     /// Add a plane (world frame); returns the number of curves made (0–2), or `None` when a stored
     /// origin already lies within `merge_distance_m` (the same glass seen again) or the store is
     /// full.
-    pub fn add(&mut self, plane: StoredPlane, cfg: &Config) -> Option<usize> {
+    pub fn add(&mut self, plane: StoredPlane, link: bool, cfg: &Config) -> Option<usize> {
         if self.cell <= 0.0 {
             self.cell = cfg.link_distance_m.max(1e-3);
         }
@@ -129,6 +133,9 @@ impl PlaneStore {
         let key = self.key(&o);
         self.index.entry(key).or_default().push(id);
         let mut made = 0;
+        if !link {
+            return Some(0);
+        }
         for (i, _) in [left, right].into_iter().flatten() {
             let q = self.planes[i];
             let z_min = q.z_min.max(p.z_min);
@@ -169,7 +176,24 @@ impl PlaneStore {
         let inv = pose.inverse();
         let mut moved = 0;
         let cols = frame.columns;
-        for c in &self.curves {
+        // every curve, and every stored plane's own region as a straight segment
+        let segments = self.planes.iter().filter(|p| p.x_max > p.x_min).map(|p| {
+            let a = p.frame.origin + p.frame.x * p.x_min;
+            let b = p.frame.origin + p.frame.x * p.x_max;
+            Curve {
+                from: 0,
+                to: 0,
+                bezier: QuadBezier2 {
+                    a: [a.x, a.y],
+                    m: [0.5 * (a.x + b.x), 0.5 * (a.y + b.y)],
+                    b: [b.x, b.y],
+                },
+                z_min: p.z_min,
+                z_max: p.z_max,
+            }
+        });
+        let all: Vec<Curve> = self.curves.iter().copied().chain(segments).collect();
+        for c in &all {
             // near enough?
             let ends = [c.bezier.a, c.bezier.m, c.bezier.b];
             if ends.iter().all(|e| (e[0] - o.x).hypot(e[1] - o.y) > cfg.curve_range_m) {
@@ -244,7 +268,7 @@ mod tests {
     fn plane_at(x: f64, y: f64, yaw: f64, z0: f64, z1: f64) -> StoredPlane {
         // a plane facing the origin side: normal (cos yaw, sin yaw, 0)
         let f = PlaneFrame::new(Vector3::new(x, y, 0.9), Vector3::new(yaw.cos(), yaw.sin(), 0.0)).unwrap();
-        StoredPlane { frame: f, z_min: z0, z_max: z1, frame_index: 0, parent: None }
+        StoredPlane { frame: f, z_min: z0, z_max: z1, x_min: -0.1, x_max: 0.1, frame_index: 0, parent: None }
     }
 
     #[test]
@@ -255,7 +279,7 @@ mod tests {
         let r = 1.5f64;
         for deg in [-20.0f64, 20.0, 0.0] {
             let a = deg.to_radians();
-            let made = s.add(plane_at(r * a.cos(), r * a.sin(), a, 0.5, 1.3), &cfg).unwrap();
+            let made = s.add(plane_at(r * a.cos(), r * a.sin(), a, 0.5, 1.3), true, &cfg).unwrap();
             if deg == 0.0 {
                 assert_eq!(made, 2, "the middle plane joins both");
             }
@@ -268,9 +292,9 @@ mod tests {
             }
         }
         // the same place again is not stored
-        assert_eq!(s.add(plane_at(r, 0.0, 0.0, 0.5, 1.3), &cfg), None);
+        assert_eq!(s.add(plane_at(r, 0.0, 0.0, 0.5, 1.3), true, &cfg), None);
         // far away: stored, no curve
-        assert_eq!(s.add(plane_at(9.0, 9.0, 0.0, 0.5, 1.3), &cfg), Some(0));
+        assert_eq!(s.add(plane_at(9.0, 9.0, 0.0, 0.5, 1.3), true, &cfg), Some(0));
         assert_eq!(s.curves_of(2).len(), 2);
         // left is −x′ = +y for a plane facing +x: the +20° plane (index 1) is the parent
         assert_eq!(s.planes[2].parent, Some(1));
