@@ -162,9 +162,9 @@ class Pipeline:
         if g is None:
             return None
         x0, y0 = g["origin"]
-        return OccupancyMap(
-            g["occupancy"], float(g["resolution"]), (float(x0), float(y0), 0.0), free_thresh=0.25
-        )
+        # free_thresh 0.196 (ROS 1's): the saved trinary image's unknown 205 (p = 0.196) then reads
+        # back as unknown in map_server and nav2 alike (with nav2's 0.25 it would read as free)
+        return OccupancyMap(g["occupancy"], float(g["resolution"]), (float(x0), float(y0), 0.0))
 
     def reset(self) -> None:
         """Forget every cue's state and the maps."""

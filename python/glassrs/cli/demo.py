@@ -45,8 +45,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from ..maps import grid_from_frames
-    from ..outputs import map_picture
+    from ..outputs import map_picture, write_png
     from . import stream
 
     if args.frames < 1:
@@ -78,27 +77,36 @@ def run(args: argparse.Namespace) -> int:
     )
     stream.run(ns)
 
-    # the map a glass-blind pipeline would build from the same capture: beams through glass clear
+    # the map a glass-blind pipeline builds from the same capture (the same grid, fed the raw points:
+    # the dual-return cue alone sees nothing in a single-return capture): beams through glass clear
     # the pane's cells
     import glassrs
 
     from ..maps import load_map
+    from ..pipeline import Pipeline
+    from ..pipeline import run as run_pipeline
 
-    frames = list(glassrs.open(str(out / "capture.pcap")))
+    frames = glassrs.open(str(out / "capture.pcap"))
     poses = list(np.load(out / "truth.npz")["poses"])
+    blind = Pipeline(["dual"], glass_map=False)
+    it = iter(poses)
+    run_pipeline(blind, frames, poses=lambda f: next(it), progress=False)
     after = load_map(out / "map.yaml")
+    occ = blind.occupancy().data
     x0, y0, _ = after.origin
     h, w = after.data.shape
-    bounds = (x0, y0, x0 + w * after.resolution, y0 + h * after.resolution)
-    z0 = float(poses[0][2, 3])
-    before = grid_from_frames(
-        frames, poses, resolution=after.resolution, z_band=(z0 - 0.3, z0 + 0.3), bounds=bounds
-    )
-    occ = np.asarray(before.occupancy())
-    map_picture(occ, None, out / "map_before.png")
-    map_picture(after.data, None, out / "map_after.png")
+    # the pictures: the area around the walk (its extent plus 8 m), before | after
+    xy = np.asarray([p[:2, 3] for p in poses])
+    lo = np.floor((xy.min(0) - 8.0 - (x0, y0)) / after.resolution).astype(int).clip(0)
+    hi = np.ceil((xy.max(0) + 8.0 - (x0, y0)) / after.resolution).astype(int).clip(None, (w, h))
+    win = (slice(lo[1], hi[1]), slice(lo[0], hi[0]))
+    left = map_picture(occ[win], None, out / "map_before.png")
+    right = map_picture(after.data[win], None, out / "map_after.png")
+    gap = np.full((left.shape[0], 8, 3), 255, np.uint8)
+    write_png(out / "map_before_after.png", np.concatenate([left, gap, right], 1))
     _say(
-        f"pictures: {out}/map_before.png (raw points), {out}/map_after.png (corrected), {out}/map.png (glass)"
+        f"pictures: {out}/map_before_after.png (left: raw points, beams through glass clear the pane; "
+        "right: corrected points, the pane is occupied)"
     )
     if rerun:
         _say(f"rerun recording: {rerun} (open it with: rerun {rerun})")
