@@ -191,6 +191,7 @@ def test_bad_inputs_name_the_option(capsys):
         (["--seeds", "a-b"], "--seeds"),
         (["--frames", "0"], "--frames"),
         (["--sensor", "HDL-64"], "--sensor"),
+        (["--return-mode", "both"], "--return-mode"),
     ]:
         assert main(["eval", *argv]) == 1
         err = capsys.readouterr().err
@@ -228,3 +229,23 @@ def test_cli_lists_families_and_runs(tmp_path, capsys):
     rows = {r["family"]: r for r in d["table"]}
     assert rows["glass_door"]["counts"]["frames"] == 6
     assert rows["hard_negatives"]["rates"]["through_glass_detected"] is None  # no glass: null
+
+
+def test_dual_returns_score_the_strongest_layer():
+    rep = evaluate(
+        _all_glass,
+        ["glass_door"],
+        [1001],
+        frames=2,
+        workers=1,
+        progress=False,
+        grid=False,
+        return_mode="dual",
+    )
+    (r,) = rep.results
+    t = sim.family("glass_door", 1001).simulate("VLP-16", frames=2, return_mode="dual")[1]
+    assert t.labels_second is not None
+    assert r.error is None and r.counts.through_glass == int((t.labels == L.BEHIND_GLASS).sum()) > 0
+    assert rates(r.counts)["through_glass_detected"] == 1.0
+    with pytest.raises(glassrs.InputError, match="return_mode"):
+        evaluate(_all_glass, ["glass_door"], [1], frames=1, workers=1, progress=False, return_mode="both")

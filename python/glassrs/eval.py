@@ -53,6 +53,7 @@ __all__ = [
 TUNING_SEEDS = range(0, 100)
 REPORTING_SEEDS = range(1000, 1020)
 SENSORS = ("VLP-16", "RS-16")
+RETURN_MODES = ("strongest", "last", "dual")
 #: The grid level maps every GRID_EVERY-th frame (0.2 s apart at 10 Hz: the walk moves 6–30 cm).
 GRID_EVERY = 2
 
@@ -108,6 +109,7 @@ class EvalReport:
     seeds: list[int]
     results: list[SceneResult] = field(default_factory=list)
     seconds: float = 0.0
+    return_mode: str = "strongest"
 
     @property
     def errors(self) -> list[SceneResult]:
@@ -166,8 +168,8 @@ class EvalReport:
             )
 
         out = [
-            f"method {self.method} · sensor {self.sensor} · {self.frames} frames a scene · seeds "
-            f"{_seed_text(self.seeds)} · {self.seconds:.1f} s",
+            f"method {self.method} · sensor {self.sensor} ({self.return_mode}) · {self.frames} frames a "
+            f"scene · seeds {_seed_text(self.seeds)} · {self.seconds:.1f} s",
             fmt_row(head),
             fmt_row(["-" * w for w in widths]),
         ]
@@ -180,6 +182,7 @@ class EvalReport:
         return {
             "method": self.method,
             "sensor": self.sensor,
+            "return_mode": self.return_mode,
             "frames": self.frames,
             "families": self.families,
             "seeds": self.seeds,
@@ -283,12 +286,14 @@ def run_scene(
     sensor: str = "VLP-16",
     config: dict[str, Any] | None = None,
     grid: bool = True,
+    return_mode: str = "strongest",
 ) -> SceneResult:
     """Score ``method`` on one (family, seed) (see the module's protocol). Errors of the
-    simulator or the inputs raise; an error of the detector is returned in ``error``."""
+    simulator or the inputs raise; an error of the detector is returned in ``error``. In dual
+    return mode the frames carry both echoes and layer 0 (the strongest) is scored."""
     t0 = time.perf_counter()
     fam = _sim.family(family, seed)
-    sim_frames, truth = fam.simulate(sensor, frames=frames)
+    sim_frames, truth = fam.simulate(sensor, frames=frames, return_mode=return_mode)
     decoded = _decode(sim_frames, sensor)
     c = truth.labels.shape[2]
     try:
@@ -342,6 +347,7 @@ def evaluate(
     workers: int | None = None,
     progress: bool = True,
     grid: bool = True,
+    return_mode: str = "strongest",
 ) -> EvalReport:
     """Score ``method`` (a registry name, or a picklable factory of detectors) on every
     (family, seed). ``workers``: processes (default: one per core; 1 runs in this process).
@@ -356,11 +362,13 @@ def evaluate(
         raise InputError(f"frames: expected an integer ≥ 1, got {frames!r}")
     if sensor not in SENSORS:
         raise InputError(f"sensor: expected one of {list(SENSORS)}, got {sensor!r}")
+    if return_mode not in RETURN_MODES:
+        raise InputError(f"return_mode: expected one of {list(RETURN_MODES)}, got {return_mode!r}")
     name = method if isinstance(method, str) else getattr(method, "__name__", repr(method))
     if isinstance(method, str):
         _make_detector(method, config)  # an unknown method or a bad config fails here, once
-    jobs = [(method, f, s, int(frames), sensor, config, grid) for f in fams for s in seed_list]
-    report = EvalReport(str(name), sensor, int(frames), fams, seed_list)
+    jobs = [(method, f, s, int(frames), sensor, config, grid, return_mode) for f in fams for s in seed_list]
+    report = EvalReport(str(name), sensor, int(frames), fams, seed_list, return_mode=return_mode)
     t0 = time.perf_counter()
     n = len(jobs)
     nw = min(workers or os.cpu_count() or 1, n)

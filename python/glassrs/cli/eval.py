@@ -31,6 +31,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--frames", type=int, default=40, help="frames per scene (default 40 = 4 s at 10 Hz)")
     p.add_argument("--sensor", default="VLP-16", help="VLP-16 (default) or RS-16")
+    p.add_argument(
+        "--return-mode",
+        default="strongest",
+        help="strongest (default), last or dual (both echoes; layer 0 scored)",
+    )
     p.add_argument("--config", metavar="CONFIG", help="the method's config file (JSON / TOML)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     p.add_argument("--no-grid", action="store_true", help="skip the grid-level metrics (faster)")
@@ -42,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from .. import sim
     from ..detect import load_config, methods
-    from ..eval import SENSORS, evaluate, parse_seeds
+    from ..eval import RETURN_MODES, SENSORS, evaluate, parse_seeds
 
     if args.list_families:
         flanked = set(sim.flanked_families())
@@ -62,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--frames: expected an integer ≥ 1, got {args.frames}")
     if args.sensor not in SENSORS:
         raise InputError(f"--sensor: expected one of {list(SENSORS)}, got {args.sensor!r}")
+    if args.return_mode not in RETURN_MODES:
+        raise InputError(f"--return-mode: expected one of {list(RETURN_MODES)}, got {args.return_mode!r}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected ≥ 1, got {args.workers}")
     config = dict(load_config(args.config, args.method)) if args.config else None
@@ -74,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         config=config,
         workers=args.workers,
         grid=not args.no_grid,
+        return_mode=args.return_mode,
     )
     print(report.table())
     if args.json:
