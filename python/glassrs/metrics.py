@@ -261,7 +261,7 @@ def grid_counts(
     the height band; one counts as occupied when the corrected map has an occupied cell (p >
     ``occupied_thresh``) within ``tolerance_cells``. Free cells are free in the truth map (p <
     ``free_thresh``) and farther than ``tolerance_cells`` from any truth end in the band."""
-    from .maps import grid_from_frames
+    from ._core import OccupancyGrid
 
     n = len(poses)
     if not (len(corrected) == len(truth) == len(on_pane) == n):
@@ -283,13 +283,16 @@ def grid_counts(
     glass = np.concatenate(glass_w) if glass_w else np.zeros((0, 2))
     both = np.vstack([ends, np.stack([m[:2, 3] for m in pz])])
     lo, hi = both.min(0) - 1.0, both.max(0) + 1.0
-    bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-    frames = [None] * n
-    kw = dict(resolution=resolution, z_band=z_band, bounds=bounds)
-    tmap = grid_from_frames(frames, pz, points=list(truth), **kw)  # type: ignore[arg-type]
-    cmap = grid_from_frames(frames, pz, points=list(corrected), **kw)  # type: ignore[arg-type]
-    tp, cp = np.asarray(tmap.probability()), np.asarray(cmap.probability())
-    h, w = tp.shape
+    w = max(1, int(np.ceil((hi[0] - lo[0]) / resolution)))
+    h = max(1, int(np.ceil((hi[1] - lo[1]) / resolution)))
+
+    def build(points: Sequence[tuple[Any, Any, Any]]) -> np.ndarray:
+        g = OccupancyGrid(resolution, (float(lo[0]), float(lo[1])), w, h)
+        for (x, y, z), m in zip(points, pz, strict=True):
+            g.integrate(x, y, z, m, z_min=z_band[0], z_max=z_band[1])
+        return np.asarray(g.probability())
+
+    tp, cp = build(truth), build(corrected)
     occ = cp > occupied_thresh
     k = int(tolerance_cells)
 
@@ -303,7 +306,7 @@ def grid_counts(
     def cells(pts: np.ndarray) -> np.ndarray:
         m = np.zeros((h, w), bool)
         if len(pts):
-            ij = np.floor((pts - np.asarray(tmap.origin)) / resolution).astype(np.int64)
+            ij = np.floor((pts - lo) / resolution).astype(np.int64)
             ok = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
             m[ij[ok, 1], ij[ok, 0]] = True
         return m
