@@ -192,7 +192,7 @@ def render(
     if truth is not None:
         tc, _, _ = _cells(truth, "truth")
         if tc.shape == cells.shape:
-            img[(tc >= 50) & (cells < 50)] = (220, 30, 30)
+            img[(tc >= 50) & (cells == 0)] = (220, 30, 30)
     if path is not None:
         xy = path.xy if isinstance(path, CoveragePath) else np.asarray(path, dtype=np.float64)
         pts = []

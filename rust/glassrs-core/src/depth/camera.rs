@@ -126,7 +126,7 @@ impl ScanParams {
         if bins > 1 << 22 {
             return Err(Error::input("bins", "≤ 2^22", bins));
         }
-        if !(self.z_min <= self.z_max) {
+        if self.z_min.is_nan() || self.z_max.is_nan() || self.z_min > self.z_max {
             return Err(Error::input(
                 "z_min, z_max",
                 "z_min ≤ z_max",

@@ -417,6 +417,7 @@ fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
 /// last valid depth and its row (branch-free selects the compiler vectorises) and record it for the
 /// void pixels of each row, indexed by their order; then, per block of rows in parallel, each run
 /// finds its nearest valid depth left and right (skipping holes) and its pixels are combined.
+#[allow(clippy::too_many_arguments)]
 fn void_fill_into<T: DepthPixel>(
     w: &[f32],
     void: &[u8],
@@ -450,10 +451,11 @@ fn void_fill_into<T: DepthPixel>(
             let fi = i as f32;
             let mut o = first[i];
             for &(s, e) in &runs_per_row[i] {
-                for c in s as usize..e as usize {
-                    let d = (fi - last_i[c]).abs();
+                let (s, e) = (s as usize, e as usize);
+                for (lv, li) in last_v[s..e].iter().zip(&last_i[s..e]) {
+                    let d = (fi - li).abs();
                     if d.is_finite() && d <= lim {
-                        val[o] = last_v[c];
+                        val[o] = *lv;
                         dist[o] = d;
                     }
                     o += 1;

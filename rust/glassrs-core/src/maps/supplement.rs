@@ -82,7 +82,7 @@ pub fn supplement(
     if !(0.0..=1.0).contains(&params.rho) {
         return Err(Error::input("rho", "a weight in [0, 1]", params.rho));
     }
-    if !(params.max_range_m > 0.0) {
+    if params.max_range_m.is_nan() || params.max_range_m <= 0.0 {
         return Err(Error::input("max_range_m", "a value > 0 m", params.max_range_m));
     }
     if params.occupied_value < 50 {
