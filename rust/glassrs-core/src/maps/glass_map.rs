@@ -5,9 +5,10 @@
 //!   a log-odds of "a pane stands here" and the height span (z min / max) of the pane points seen
 //!   in it. A point the fused detection puts on a pane — a GLASS return, or a BEHIND_GLASS return
 //!   moved onto the pane — adds `l_hit` to its cell when a single-frame cue saw it as glass (the map
-//!   never learns from its own labels). A beam that crosses a known pane and returns
-//!   from beyond it while no single-frame cue saw glass adds `l_miss` (< 0) to the crossed cell:
-//!   a pane that turns out to be open space (an open door, a false alarm) decays. Log-odds are
+//!   never learns from its own labels). A beam that meets a known pane — returning from beyond it,
+//!   or from the pane itself — while no single-frame cue saw glass adds `l_miss` (< 0) to the met
+//!   cell: a pane that turns out to be open space (an open door) or a wall (a false alarm put on
+//!   it: most beams return from a wall, few from glass) decays. Log-odds are
 //!   clamped to [`l_min`, `l_max`].
 //! - **Panes.** The known cells (log-odds > `l_known`) are grouped into 8-connected components;
 //!   each is fitted with straight segments (principal axis; a component whose cells lie farther
@@ -133,7 +134,8 @@ pub struct Pane {
 pub struct MapCue {
     /// The detection (GLASS / BEHIND_GLASS from known panes, OPAQUE elsewhere).
     pub detection: Detection,
-    /// Cell each BEHIND_GLASS point's beam crossed (index into the map's cells), else `u32::MAX`.
+    /// The pane cell each GLASS / BEHIND_GLASS point's beam met (index into the map's cells), else
+    /// `u32::MAX`.
     pub crossed: Vec<u32>,
 }
 
@@ -289,6 +291,7 @@ impl GlassMap {
                     continue; // passes above or below the pane
                 }
                 d.glass_prob[i] = pane.confidence;
+                crossed[i] = cell;
                 if hd <= t + margin {
                     d.labels[i] = Label::Glass as u8;
                 } else {
@@ -299,7 +302,6 @@ impl GlassMap {
                     d.x[i] *= sf;
                     d.y[i] *= sf;
                     d.z[i] *= sf;
-                    crossed[i] = cell;
                 }
             }
         }
