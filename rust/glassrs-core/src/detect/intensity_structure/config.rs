@@ -35,7 +35,8 @@ pub struct Config {
     pub range_threshold_deg: f64,
     /// DivThreshold: the divergence of the intensity gradient at the peak (sign: positive for a
     /// peak, i.e. the flux of the intensity decrease) must reach this, intensity units per cell²
-    /// (paper: 70).
+    /// (paper: 70 on its own, unstated cell size; 50 on the default 0.08 m mean cells keeps
+    /// glass's specular peak to 2 m).
     pub div_threshold: f64,
     /// Radius R of the cylinder sub-cloud around a candidate, m.
     pub radius_m: f64,
@@ -122,7 +123,7 @@ impl Default for Config {
             distance_threshold_m: 2.0,
             intensity_threshold: 80.0,
             range_threshold_deg: 15.0,
-            div_threshold: 70.0,
+            div_threshold: 50.0,
             radius_m: 0.3,
             height_m: 0.2,
             cell_m: 0.08,
@@ -137,9 +138,9 @@ impl Default for Config {
             max_pitch_deg: 20.0,
             min_points: 12,
             min_bright_points: 6,
-            min_aspect: 0.3,
+            min_aspect: 0.45,
             rim_inner: 0.7,
-            max_rim_share: 0.5,
+            max_rim_share: 0.7,
             plane_tolerance_m: 0.05,
             boundary_min_intensity: 3.0,
             specular_cone_deg: 12.0,
