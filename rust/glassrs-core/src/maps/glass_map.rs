@@ -321,7 +321,8 @@ impl GlassMap {
             // the map learns from the single-frame cues only, never from its own labels (a pane
             // put on a wall by a false alarm would otherwise feed itself with the wall's returns)
             let seen = cue_glass.get(i).copied().unwrap_or(false);
-            if !on_pane || !seen || !(fused.range[i] as f64 <= cfg.max_hit_range_m) {
+            let near = (fused.range[i] as f64) <= cfg.max_hit_range_m; // false for NaN
+            if !on_pane || !seen || !near {
                 continue;
             }
             let wp = pose * nalgebra::Point3::new(fused.x[i] as f64, fused.y[i] as f64, fused.z[i] as f64);

@@ -80,6 +80,7 @@ fn is_glass(label: u8) -> bool {
 }
 
 /// Fuse the cues' detections of one frame (`(name, detection)` each, all of one shape; at most 254).
+#[allow(clippy::needless_range_loop)] // one index into a dozen parallel arrays
 pub fn fuse(cues: &[(&str, &Detection)], cfg: &Config) -> Result<Fused> {
     cfg.validate()?;
     let Some(&(_, first)) = cues.first() else {
