@@ -11,44 +11,26 @@
 //!   a window longer than the row covers the whole row). [`Edge::Wrap`]: the row is a closed ring
 //!   (a full 360° rotation): the window continues across the seam; the window must then not be
 //!   longer than the row.
-//! - **Kernels.** Two kernels, picked per call; both give results within the accuracy below.
-//!   - *Row kernel* (windows of 2 ..= 15 samples on CPUs with AVX-512F/VL, with or without
-//!     missing samples): rows are cut into chunks of 128 outputs, each with its own anchor (a
-//!     finite sample near the chunk's centre). The float64 window sums of the deviations `d`
-//!     from the anchor and of `d²` come from a sum tree along the row (level `k` holds sums of
-//!     `2^k` neighbours; a window adds one level per binary digit of its length: 11 = 8 + 2 + 1),
-//!     kept in AVX-512 registers, 8 outputs per step, with no sum carried from one window to the
-//!     next. Chunks without a missing sample take the dense register kernel (every window holds
-//!     `w` samples). Chunks with one, and the outputs whose truncated windows reach past a row's
-//!     ends, take the masked register kernel: a missing sample enters as `d = 0` and a third tree
-//!     sums the 0/1 counts, so each window has its finite count `c`, `Σd` and `Σd²` over its
-//!     finite samples; variance `(cΣd² − (Σd)²) · 1/(c(c − ddof))` and mean `a + Σd · 1/c`, the
-//!     factors from tables per count that are NaN below min_count (or not above ddof). The
-//!     portable loops of the same trees give the same values as both register kernels (tests
-//!     check that bit for bit); the library's calls take them nowhere (without AVX-512, or for
-//!     other windows, calls take the lane kernel), the tests pin them.
-//!   - *Lane kernel* (every other call): rows are cut into segments and 16 segments run at once,
-//!     one per SIMD lane (16 × 16 transposes; AVX-512 or AVX2 chosen at run time, a portable path
-//!     elsewhere), with float64 running sums of deviations from an anchor restarted from a direct
-//!     sum with a fresh anchor every 32 outputs, so rounding does not accumulate along a row.
-//! - **Accuracy.** In both kernels, windows whose one-pass variance `Σd² − (Σd)²/n` could have
-//!   cancelled (spread below about 2⁻⁹ of the distance from the anchor) are recomputed exactly
-//!   with two passes. The result matches a two-pass float64 reference to about 1e-12 relative on
-//!   ordinary data (the row kernel about 1e-15), also on data offset by +1000 (where float32
-//!   running sums lose the third digit). float32 output is the float32 root of the float64
-//!   variance rounded to float32.
-//! - **Cost.** Row kernel: O(n · log w) per row, branch-free; a masked chunk (three trees) costs
-//!   about 1.4 times a dense one. Lane kernel: O(n) per row for
-//!   windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs under 16,384 values run on
-//!   the calling thread; larger ones (a VLP-16 frame's 28,800 values among them) split pieces
-//!   of rows (row kernel) or groups of segments (lane kernel) into one run per thread of the
-//!   rayon pool, the calling thread taking the first.
+//! - **Kernel.** Rows are cut into segments and 16 segments run at once, one per vector lane
+//!   (the inputs transposed 16 × 16 into lane layout and the results back), with float64 running
+//!   sums of the deviations `d` from an anchor (a finite sample of the window) and of `d²`,
+//!   restarted from a direct sum with a fresh anchor every 32 outputs, so rounding does not
+//!   accumulate along a row. It is portable Rust: [`built_for_the_cpu!`] builds it for the CPU's
+//!   widest vectors ([`crate::kernels::isa`]; `GLASSRS_ISA=portable` forces the baseline build),
+//!   the same operations in every build, so the same values on every CPU.
+//! - **Accuracy.** Windows whose one-pass variance `Σd² − (Σd)²/n` could have cancelled (spread
+//!   below about 2⁻⁹ of the distance from the anchor) are recomputed exactly with two passes. The
+//!   result matches a two-pass float64 reference to about 1e-12 relative on ordinary data (at
+//!   worst about 1e-9), also on data offset by +1000 (where float32 running sums lose the third
+//!   digit). float32 output is the float32 root of the float64 variance rounded to float32.
+//! - **Cost.** O(n) per row for windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs under
+//!   16,384 values run on the calling thread; larger ones (a VLP-16 frame's 28,800 values among
+//!   them) split groups of segments into one run per thread of the rayon pool, the calling thread
+//!   taking the first.
 
-#[cfg(target_arch = "x86_64")]
-mod avx512;
 mod lanes;
-mod rows;
-mod simd;
+
+use lanes::{group, GroupArgs};
 
 use crate::error::{Error, Result};
 
@@ -126,7 +108,7 @@ impl Window {
 }
 
 /// An input sample type (read as float64).
-pub trait Sample: simd::Transpose + Send + Sync {
+pub trait Sample: Copy + Send + Sync + 'static {
     /// Filler of unused lane positions.
     const ZERO: Self;
     /// A missing sample.
@@ -134,6 +116,9 @@ pub trait Sample: simd::Transpose + Send + Sync {
     fn to_f64(self) -> f64;
     /// Whether the sample is missing (non-finite), from its bits (vectorises).
     fn missing(self) -> bool;
+    /// The kernel on one group of segments, in the build for the CPU of this input type and `O`.
+    #[doc(hidden)]
+    fn lane_group<O: Output>(a: GroupArgs<'_, Self, O>);
 }
 impl Sample for f32 {
     const ZERO: Self = 0.0;
@@ -145,6 +130,9 @@ impl Sample for f32 {
     #[inline(always)]
     fn missing(self) -> bool {
         self.to_bits() & 0x7f80_0000 == 0x7f80_0000
+    }
+    fn lane_group<O: Output>(a: GroupArgs<'_, Self, O>) {
+        O::lane_group_f32(a)
     }
 }
 impl Sample for f64 {
@@ -158,20 +146,13 @@ impl Sample for f64 {
     fn missing(self) -> bool {
         self.to_bits() & 0x7ff0_0000_0000_0000 == 0x7ff0_0000_0000_0000
     }
+    fn lane_group<O: Output>(a: GroupArgs<'_, Self, O>) {
+        O::lane_group_f64(a)
+    }
 }
 
-#[cfg(target_arch = "x86_64")]
-use avx512::Store as ArchStore;
-/// Stores of the AVX-512 kernel (none elsewhere).
-#[cfg(not(target_arch = "x86_64"))]
-pub trait ArchStore {}
-#[cfg(not(target_arch = "x86_64"))]
-impl ArchStore for f32 {}
-#[cfg(not(target_arch = "x86_64"))]
-impl ArchStore for f64 {}
-
 /// An output type: float64, or float32 (rounded once from the float64 statistics).
-pub trait Output: simd::Transpose + ArchStore + Send + Sync + Default {
+pub trait Output: Copy + Send + Sync + Default + 'static {
     const NAN: Self;
     fn from_f64(v: f64) -> Self;
     /// `sqrt(num / den)`.
@@ -180,6 +161,12 @@ pub trait Output: simd::Transpose + ArchStore + Send + Sync + Default {
     fn root(var: f64) -> Self;
     /// `sqrt(var)` of 16 lanes (NaN stays NaN).
     fn std16(var: &[f64; 16], out: &mut [Self; 16]);
+    /// [`Sample::lane_group`] from float32 input.
+    #[doc(hidden)]
+    fn lane_group_f32(a: GroupArgs<'_, f32, Self>);
+    /// [`Sample::lane_group`] from float64 input.
+    #[doc(hidden)]
+    fn lane_group_f64(a: GroupArgs<'_, f64, Self>);
 }
 impl Output for f64 {
     const NAN: Self = f64::NAN;
@@ -211,7 +198,14 @@ impl Output for f64 {
             }
         }
     }
+    fn lane_group_f32(a: GroupArgs<'_, f32, Self>) {
+        group_f32_f64(a)
+    }
+    fn lane_group_f64(a: GroupArgs<'_, f64, Self>) {
+        group_f64_f64(a)
+    }
 }
+
 impl Output for f32 {
     const NAN: Self = f32::NAN;
     #[inline(always)]
@@ -233,6 +227,30 @@ impl Output for f32 {
             *o = (v as f32).sqrt();
         }
     }
+    fn lane_group_f32(a: GroupArgs<'_, f32, Self>) {
+        group_f32_f32(a)
+    }
+    fn lane_group_f64(a: GroupArgs<'_, f64, Self>) {
+        group_f64_f32(a)
+    }
+}
+
+// The kernel on one group, built for the CPU, once per pair of input and output types.
+built_for_the_cpu! {
+    /// [`lanes::group`] from float32 to float32.
+    fn group_f32_f32(a: GroupArgs<'_, f32, f32>) -> () => group
+}
+built_for_the_cpu! {
+    /// [`lanes::group`] from float32 to float64.
+    fn group_f32_f64(a: GroupArgs<'_, f32, f64>) -> () => group
+}
+built_for_the_cpu! {
+    /// [`lanes::group`] from float64 to float32.
+    fn group_f64_f32(a: GroupArgs<'_, f64, f32>) -> () => group
+}
+built_for_the_cpu! {
+    /// [`lanes::group`] from float64 to float64.
+    fn group_f64_f64(a: GroupArgs<'_, f64, f64>) -> () => group
 }
 
 /// Rolling mean and/or standard deviation of every row of `data` (`rows × cols`, row-major).
@@ -243,57 +261,47 @@ pub fn rolling<T: Sample, O: Output>(
     rows: usize,
     cols: usize,
     win: &Window,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
+    mut mean: Option<&mut [O]>,
+    mut std: Option<&mut [O]>,
 ) -> Result<()> {
-    rolling_with(data, rows, cols, win, mean, std, Isa::detect(), Kernel::Auto)
+    let n = rows.checked_mul(cols).ok_or_else(|| Error::input("shape", "rows*cols to fit", "overflow"))?;
+    if data.len() != n {
+        return Err(Error::input("data", format!("{rows}×{cols} = {n} values"), data.len()));
+    }
+    for (name, o) in [("mean", &mean), ("std", &std)] {
+        if let Some(o) = o {
+            if o.len() != n {
+                return Err(Error::input(name, format!("{n} values"), o.len()));
+            }
+        }
+    }
+    if n == 0 {
+        return Ok(());
+    }
+    win.validate(cols)?;
+    let p = lanes::Params::new(win, cols);
+    let segs = lanes::segments(rows, cols, p.w);
+    // groups of 16 consecutive segments; each covers a contiguous range of the flat outputs
+    let mut tasks = vec![];
+    for g in segs.chunks(lanes::LANES) {
+        let (first, last) = (g[0], g[g.len() - 1]);
+        let (lo, hi) = (first.row * cols + first.c0, last.row * cols + last.c0 + last.len);
+        let m = take(&mut mean, hi - lo);
+        let s = take(&mut std, hi - lo);
+        tasks.push((g, lo, m, s));
+    }
+    in_runs(tasks, n, |run_tasks| {
+        let mut sc = lanes::Scratch::default();
+        for (segs, base, mean, std) in run_tasks {
+            T::lane_group(GroupArgs { data, cols, p: &p, segs, base, mean, std, sc: &mut sc });
+        }
+    });
+    Ok(())
 }
-
-/// Which kernel a call runs (the library always picks; tests pin one).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(not(test), allow(dead_code))]
-enum Kernel {
-    /// The row kernel where its AVX-512 register kernels apply (windows of 2 ..= 15 samples);
-    /// the lane kernel otherwise.
-    Auto,
-    /// The row kernel for windows up to [`rows::MAX_W`] samples (the lane kernel beyond).
-    Rows,
-    /// The lane kernel for every window.
-    Lanes,
-}
-
-/// Outputs per task of the row kernel.
-const PIECE: usize = 1 << 13;
 
 /// Inputs of at least this many values (a VLP-16 frame's 28,800 among them) are split over the
 /// thread pool.
 const PAR_MIN: usize = 1 << 14;
-
-/// Every row with the row kernel: pieces of rows (in flat order, so each covers a contiguous range
-/// of the outputs), over the thread pool from [`PAR_MIN`] values on ([`in_runs`]).
-fn rows_all<T: Sample, O: Output>(
-    data: &[T],
-    rows: usize,
-    cols: usize,
-    p: &lanes::Params,
-    mut mean: Option<&mut [O]>,
-    mut std: Option<&mut [O]>,
-    isa: Isa,
-) {
-    let mut tasks = vec![];
-    for r in 0..rows {
-        for c0 in (0..cols).step_by(PIECE) {
-            let c1 = (c0 + PIECE).min(cols);
-            tasks.push((r, c0, c1, take(&mut mean, c1 - c0), take(&mut std, c1 - c0)));
-        }
-    }
-    let run = |sc: &mut rows::Scratch<'_, T>, (r, c0, c1, m, s): RowTask<'_, O>| {
-        row_piece(Piece { row: &data[r * cols..(r + 1) * cols], p, c0, c1, mean: m, std: s }, sc, isa)
-    };
-    in_runs(tasks, rows * cols, |run_tasks| {
-        rows::with_scratch(|sc| run_tasks.into_iter().for_each(|t| run(sc, t)))
-    });
-}
 
 /// Run `tasks` with `work`: on the calling thread for inputs under [`PAR_MIN`] values (handing a
 /// few thousand samples to the pool costs more than it saves), else as one run of consecutive
@@ -321,113 +329,6 @@ fn in_runs<J: Send>(tasks: Vec<J>, values: usize, work: impl Fn(Vec<J>) + Sync) 
     });
 }
 
-/// A row, its columns `c0 .. c1`, its parts of the outputs.
-type RowTask<'a, O> = (usize, usize, usize, Option<&'a mut [O]>, Option<&'a mut [O]>);
-
-/// A piece of a row: the row, the call's window, its columns `c0 .. c1`, its parts of the outputs.
-struct Piece<'a, T, O> {
-    row: &'a [T],
-    p: &'a lanes::Params,
-    c0: usize,
-    c1: usize,
-    mean: Option<&'a mut [O]>,
-    std: Option<&'a mut [O]>,
-}
-
-impl<T: Sample, O: Output> Piece<'_, T, O> {
-    /// The row kernel on this piece (`AVX512`: its register kernels).
-    #[inline(always)]
-    fn run<const AVX512: bool>(self, sc: &mut rows::Scratch<'_, T>) {
-        rows::piece::<T, O, AVX512>(self.row, self.p, self.c0, self.c1, self.mean, self.std, sc)
-    }
-}
-
-/// A piece of a row with the widest instruction set of the CPU (picked at run time).
-fn row_piece<T: Sample, O: Output>(t: Piece<'_, T, O>, sc: &mut rows::Scratch<'_, T>, isa: Isa) {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Isa::detect` found the features the function is compiled for.
-        Isa::Avx512 => unsafe { row_piece_avx512(t, sc) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above.
-        Isa::Avx2 => unsafe { row_piece_avx2(t, sc) },
-        _ => t.run::<false>(sc),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn row_piece_avx512<T: Sample, O: Output>(t: Piece<'_, T, O>, sc: &mut rows::Scratch<'_, T>) {
-    t.run::<true>(sc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn row_piece_avx2<T: Sample, O: Output>(t: Piece<'_, T, O>, sc: &mut rows::Scratch<'_, T>) {
-    t.run::<false>(sc)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn rolling_with<T: Sample, O: Output>(
-    data: &[T],
-    rows: usize,
-    cols: usize,
-    win: &Window,
-    mut mean: Option<&mut [O]>,
-    mut std: Option<&mut [O]>,
-    isa: Isa,
-    kernel: Kernel,
-) -> Result<()> {
-    let n = rows.checked_mul(cols).ok_or_else(|| Error::input("shape", "rows*cols to fit", "overflow"))?;
-    if data.len() != n {
-        return Err(Error::input("data", format!("{rows}×{cols} = {n} values"), data.len()));
-    }
-    for (name, o) in [("mean", &mean), ("std", &std)] {
-        if let Some(o) = o {
-            if o.len() != n {
-                return Err(Error::input(name, format!("{n} values"), o.len()));
-            }
-        }
-    }
-    if n == 0 {
-        return Ok(());
-    }
-    win.validate(cols)?;
-    let p = lanes::Params::new(win, cols);
-    let use_rows = match kernel {
-        Kernel::Auto => isa == Isa::Avx512 && (2..=15).contains(&p.w),
-        Kernel::Rows => p.w <= rows::MAX_W,
-        Kernel::Lanes => false,
-    };
-    if use_rows {
-        rows_all(data, rows, cols, &p, mean, std, isa);
-        return Ok(());
-    }
-    let segs = lanes::segments(rows, cols, p.w);
-    // groups of 16 consecutive segments; each covers a contiguous range of the flat outputs
-    let mut tasks = vec![];
-    for g in segs.chunks(lanes::LANES) {
-        let (first, last) = (g[0], g[g.len() - 1]);
-        let (lo, hi) = (first.row * cols + first.c0, last.row * cols + last.c0 + last.len);
-        let m = take(&mut mean, hi - lo);
-        let s = take(&mut std, hi - lo);
-        tasks.push((g, lo, m, s));
-    }
-    let run = |sc: &mut lanes::Scratch<T, O>, (g, lo, m, s): Task<'_, O>| {
-        group(data, cols, &p, g, lo, m, s, sc, isa)
-    };
-    in_runs(tasks, n, |run_tasks| {
-        let mut sc = lanes::Scratch::default();
-        for t in run_tasks {
-            run(&mut sc, t);
-        }
-    });
-    Ok(())
-}
-
-/// A group of segments, the flat index of its first output, its parts of the outputs.
-type Task<'a, O> = (&'a [lanes::Seg], usize, Option<&'a mut [O]>, Option<&'a mut [O]>);
-
 /// The first `k` values of an optional output; the rest stays in `o`.
 fn take<'a, O>(o: &mut Option<&'a mut [O]>, k: usize) -> Option<&'a mut [O]> {
     o.take().map(|s| {
@@ -435,88 +336,6 @@ fn take<'a, O>(o: &mut Option<&'a mut [O]>, k: usize) -> Option<&'a mut [O]> {
         *o = Some(rest);
         head
     })
-}
-
-/// One group of segments, with the widest instruction set of the CPU (picked at run time).
-#[allow(clippy::too_many_arguments)]
-fn group<T: Sample, O: Output>(
-    data: &[T],
-    cols: usize,
-    p: &lanes::Params,
-    segs: &[lanes::Seg],
-    base: usize,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut lanes::Scratch<T, O>,
-    isa: Isa,
-) {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Isa::detect` found the features the function is compiled for.
-        Isa::Avx512 => unsafe { group_avx512(data, cols, p, segs, base, mean, std, sc) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above.
-        Isa::Avx2 => unsafe { group_avx2(data, cols, p, segs, base, mean, std, sc) },
-        _ => lanes::group::<T, O, false>(data, cols, p, segs, base, mean, std, sc),
-    }
-}
-
-/// The instruction set a call runs with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Isa {
-    Avx512,
-    Avx2,
-    Portable,
-}
-
-impl Isa {
-    /// The widest the CPU supports.
-    fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-            {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Portable
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-fn group_avx512<T: Sample, O: Output>(
-    data: &[T],
-    cols: usize,
-    p: &lanes::Params,
-    segs: &[lanes::Seg],
-    base: usize,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut lanes::Scratch<T, O>,
-) {
-    lanes::group::<T, O, true>(data, cols, p, segs, base, mean, std, sc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-fn group_avx2<T: Sample, O: Output>(
-    data: &[T],
-    cols: usize,
-    p: &lanes::Params,
-    segs: &[lanes::Seg],
-    base: usize,
-    mean: Option<&mut [O]>,
-    std: Option<&mut [O]>,
-    sc: &mut lanes::Scratch<T, O>,
-) {
-    lanes::group::<T, O, true>(data, cols, p, segs, base, mean, std, sc)
 }
 
 /// Rolling standard deviation, float64 out.
@@ -562,6 +381,31 @@ pub fn step_from_previous<T: Sample>(data: &[T], rows: usize, cols: usize, edge:
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernels::{isa, Isa};
+
+    /// The tests of this module again in a process of their own for every instruction set this
+    /// CPU runs below its widest (`GLASSRS_ISA` caps the build [`built_for_the_cpu!`] picks, read
+    /// once per process): the portable build, and AVX2 on an AVX-512 CPU, pass the same tests.
+    #[test]
+    fn every_build_this_cpu_runs_passes_the_same_tests() {
+        if std::env::var_os("GLASSRS_ISA").is_some() {
+            return; // a child run (or one capped by the user): the other tests check this build
+        }
+        let exe = std::env::current_exe().unwrap();
+        for set in [Isa::Portable, Isa::Avx2, Isa::Avx512] {
+            if !set.supported() || set == isa() {
+                continue;
+            }
+            let out = std::process::Command::new(&exe)
+                .args(["kernels::rolling::tests::", "--test-threads", "1"])
+                .env("GLASSRS_ISA", set.name())
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(out.status.success(), "GLASSRS_ISA={}:\n{text}", set.name());
+            assert!(text.contains("passed"), "GLASSRS_ISA={}: no test ran\n{text}", set.name());
+        }
+    }
 
     fn reference(row: &[f64], win: &Window) -> (Vec<f64>, Vec<f64>) {
         let n = row.len() as isize;
@@ -595,32 +439,14 @@ mod tests {
     }
 
     /// Mean and standard deviation (float64 out) of `data`, and the standard deviation of its
-    /// float32 rounding (float32 out), with one instruction set and kernel.
-    fn run_kernel(
-        data: &[f64],
-        rows: usize,
-        cols: usize,
-        win: &Window,
-        isa: Isa,
-        kernel: Kernel,
-    ) -> (Vec<f64>, Vec<f64>, Vec<f32>) {
+    /// float32 rounding (float32 out).
+    fn run_kernel(data: &[f64], rows: usize, cols: usize, win: &Window) -> (Vec<f64>, Vec<f64>, Vec<f32>) {
         let (mut m, mut s) = (vec![0.0f64; data.len()], vec![0.0f64; data.len()]);
-        rolling_with(data, rows, cols, win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
+        rolling(data, rows, cols, win, Some(&mut m), Some(&mut s)).unwrap();
         let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
         let mut s32 = vec![0.0f32; data.len()];
-        rolling_with(&d32, rows, cols, win, None, Some(&mut s32), isa, kernel).unwrap();
+        rolling(&d32, rows, cols, win, None, Some(&mut s32)).unwrap();
         (m, s, s32)
-    }
-
-    /// The row kernel's SIMD path gives its portable path's values bit for bit.
-    fn assert_row_kernel_simd_is_portable(data: &[f64], rows: usize, cols: usize, win: &Window) {
-        let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
-        let (pm, ps, ps32) = run_kernel(data, rows, cols, win, Isa::Portable, Kernel::Rows);
-        let (vm, vs, vs32) = run_kernel(data, rows, cols, win, Isa::detect(), Kernel::Rows);
-        for i in 0..data.len() {
-            assert!(same(pm[i], vm[i]) && same(ps[i], vs[i]), "{win:?} at {i}: {} {}", ps[i], vs[i]);
-            assert!(same(ps32[i] as f64, vs32[i] as f64), "{win:?} f32 at {i}");
-        }
     }
 
     /// Mean `m` and standard deviation `s` of `data` against the two-pass reference: NaN in the
@@ -652,17 +478,6 @@ mod tests {
         }
     }
 
-    /// Every kernel with the CPU's widest instruction set and the portable path.
-    fn cases() -> [(Isa, Kernel); 4] {
-        let isa = Isa::detect();
-        [
-            (Isa::Portable, Kernel::Rows),
-            (Isa::Portable, Kernel::Lanes),
-            (isa, Kernel::Auto),
-            (isa, Kernel::Rows),
-        ]
-    }
-
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64
@@ -691,13 +506,9 @@ mod tests {
                 })
                 .collect();
             let win = Window { before, after, min_count: 2, ddof: 0, edge };
-            for (isa, kernel) in cases() {
-                let mut m = vec![0.0f64; data.len()];
-                let mut s = vec![0.0f64; data.len()];
-                rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap();
-                let what = format!("{isa:?} {kernel:?} {cols}");
-                assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
-            }
+            let (m, s, _) = run_kernel(&data, rows, cols, &win);
+            let what = format!("{:?} {cols}", isa());
+            assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
         }
     }
 
@@ -713,15 +524,9 @@ mod tests {
             .collect();
         let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
         for win in [Window::default(), Window { before: 10, after: 0, min_count: 11, ..Window::default() }] {
-            for (isa, kernel) in cases() {
-                let mut m = vec![0.0f64; data.len()];
-                let mut s = vec![0.0f64; data.len()];
-                pool.install(|| {
-                    rolling_with(&data, rows, cols, &win, Some(&mut m), Some(&mut s), isa, kernel).unwrap()
-                });
-                let what = format!("{isa:?} {kernel:?} 4 threads");
-                assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * 1010.0, &what);
-            }
+            let (m, s, _) = pool.install(|| run_kernel(&data, rows, cols, &win));
+            let what = format!("{:?} 4 threads", isa());
+            assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * 1010.0, &what);
         }
     }
 
@@ -746,29 +551,26 @@ mod tests {
                 base + 1e-6 * lcg(&mut seed)
             })
             .collect();
-        for (isa, kernel) in cases() {
-            for win in [Window::default(), Window { before: 40, after: 3, ..Window::default() }] {
-                let mut s = vec![0.0f64; data.len()];
-                rolling_with(&data, 2, cols, &win, None, Some(&mut s), isa, kernel).unwrap();
-                for r in 0..2 {
-                    let (_, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
-                    for c in 0..cols {
-                        let (a, b) = (s[r * cols + c], rs[c]);
-                        assert!((a - b).abs() <= 1e-9 * b, "{isa:?} {r},{c}: {a} vs {b}");
-                    }
+        for win in [Window::default(), Window { before: 40, after: 3, ..Window::default() }] {
+            let (_, s, _) = run_kernel(&data, 2, cols, &win);
+            for r in 0..2 {
+                let (_, rs) = reference(&data[r * cols..(r + 1) * cols], &win);
+                for c in 0..cols {
+                    let (a, b) = (s[r * cols + c], rs[c]);
+                    assert!((a - b).abs() <= 1e-9 * b, "{:?} {r},{c}: {a} vs {b}", isa());
                 }
             }
         }
     }
 
-    /// The row kernel on every window length it takes (and one beyond), both edges, dense rows,
-    /// rows with missing samples, offset data and ill-conditioned stretches: the SIMD path gives
-    /// the same values as the portable one, and both match the two-pass reference.
+    /// Every window length from 1 to 40 samples (across the restart block of 32), both edges,
+    /// dense rows, rows with missing samples, offset data and ill-conditioned stretches: the
+    /// kernel matches the two-pass reference.
     #[test]
-    fn row_kernel_paths_agree_and_match_reference() {
+    fn every_window_length_matches_reference() {
         let mut seed = 11;
         let cols = 301;
-        for w in 1..=rows::MAX_W + 1 {
+        for w in 1..=40 {
             for (edge, holes, offset) in [
                 (Edge::Truncate, 0.0, 0.0),
                 (Edge::Wrap, 0.0, 1000.0),
@@ -791,8 +593,7 @@ mod tests {
                     .collect();
                 let before = w / 3;
                 let win = Window { before, after: w - 1 - before, min_count: 1 + w / 4, ddof: w % 2, edge };
-                assert_row_kernel_simd_is_portable(&data, rows, cols, &win);
-                let (pm, ps, _) = run_kernel(&data, rows, cols, &win, Isa::Portable, Kernel::Rows);
+                let (pm, ps, _) = run_kernel(&data, rows, cols, &win);
                 let what = format!("w {w} {edge:?}");
                 assert_matches_reference(&data, rows, cols, &win, &pm, &ps, 1e-12 * (offset + 510.0), &what);
             }
@@ -800,10 +601,10 @@ mod tests {
     }
 
     /// Missing samples as real frames have them (20 % scattered, runs longer than the window,
-    /// all-NaN rows, NaN at a row's ends, both edges, f32 and f64): every kernel matches the
-    /// two-pass reference, and the row kernel's SIMD path gives the portable one's values.
+    /// all-NaN rows, NaN at a row's ends, both edges, f32 and f64): the kernel matches the
+    /// two-pass reference.
     #[test]
-    fn missing_sample_patterns_match_reference_on_every_path() {
+    fn missing_sample_patterns_match_reference() {
         let mut seed = 23;
         let (rows, cols) = (5, 517);
         for &(before, after, min_count, ddof, edge, offset) in &[
@@ -829,21 +630,18 @@ mod tests {
             data[4 * cols - 13..4 * cols].fill(f64::NAN);
             data[4 * cols + 200..4 * cols + 300].fill(offset + 3.0);
             let win = Window { before, after, min_count, ddof, edge };
-            assert_row_kernel_simd_is_portable(&data, rows, cols, &win);
             let d32: Vec<f32> = data.iter().map(|&v| v as f32).collect();
             let r32: Vec<f64> = d32.iter().map(|&v| v as f64).collect();
-            for (isa, kernel) in cases() {
-                let (m, s, s32) = run_kernel(&data, rows, cols, &win, isa, kernel);
-                let what = format!("{isa:?} {kernel:?}");
-                assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
-                // float32 out: the float32 root of the float64 variance
-                for r in 0..rows {
-                    let (_, rs32) = reference(&r32[r * cols..(r + 1) * cols], &win);
-                    for c in 0..cols {
-                        let (a, b) = (s32[r * cols + c] as f64, rs32[c]);
-                        if s[r * cols + c].is_finite() {
-                            assert!((a - b).abs() <= 1e-6 * b + 1e-9 * (offset + 10.0), "f32 {a} vs {b}");
-                        }
+            let (m, s, s32) = run_kernel(&data, rows, cols, &win);
+            let what = format!("{:?}", isa());
+            assert_matches_reference(&data, rows, cols, &win, &m, &s, 1e-12 * (offset + 10.0), &what);
+            // float32 out: the float32 root of the float64 variance
+            for r in 0..rows {
+                let (_, rs32) = reference(&r32[r * cols..(r + 1) * cols], &win);
+                for c in 0..cols {
+                    let (a, b) = (s32[r * cols + c] as f64, rs32[c]);
+                    if s[r * cols + c].is_finite() {
+                        assert!((a - b).abs() <= 1e-6 * b + 1e-9 * (offset + 10.0), "f32 {a} vs {b}");
                     }
                 }
             }

@@ -1,4 +1,4 @@
-//! The lane kernel: 16 row segments at once, one per SIMD lane.
+//! The kernel: 16 row segments at once, one per vector lane.
 //!
 //! Each row is cut into segments (one per row for a frame; several per row when there are fewer
 //! than 16 rows). A group of 16 segments is transposed into lane layout (`x[position][lane]`, with
@@ -27,7 +27,7 @@ const KAPPA: f64 = 1.0 / (1u64 << 18) as f64;
 
 /// A piece of a row: outputs `c0 .. c0 + len` of row `row`.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Seg {
+pub struct Seg {
     pub row: usize,
     pub c0: usize,
     pub len: usize,
@@ -48,7 +48,7 @@ pub(super) fn segments(rows: usize, cols: usize, w: usize) -> Vec<Seg> {
 }
 
 /// Lane buffers of one worker (reused across groups).
-pub(super) struct Scratch<T, O> {
+pub struct Scratch<T, O> {
     /// Lane-layout inputs; positions below the current span are written by [`fill`] before use.
     x: Vec<MaybeUninit<[T; LANES]>>,
     /// Results of a block in lane layout (std, mean), and one tile back in row layout.
@@ -67,7 +67,7 @@ impl<T, O: Output> Default for Scratch<T, O> {
 }
 
 /// The window and thresholds of a call, as the kernel uses them.
-pub(super) struct Params {
+pub struct Params {
     pub before: usize,
     pub w: usize,
     pub edge: Edge,
@@ -97,22 +97,26 @@ impl Params {
 
 type Tiles<O> = [[[O; LANES]; 16]; BLOCK / 16];
 
-/// One group of at most 16 segments of `data` (rows of `cols`); `base` is the flat index of the
-/// group's first output, `mean` / `std` the group's part of the outputs.
+/// One group of at most 16 segments of `data` (rows of `cols`), the kernel's unit of work: `base`
+/// is the flat index of the group's first output, `mean` / `std` the group's part of the outputs,
+/// `sc` the worker's buffers.
+pub struct GroupArgs<'a, T, O> {
+    pub(super) data: &'a [T],
+    pub(super) cols: usize,
+    pub(super) p: &'a Params,
+    pub(super) segs: &'a [Seg],
+    pub(super) base: usize,
+    pub(super) mean: Option<&'a mut [O]>,
+    pub(super) std: Option<&'a mut [O]>,
+    pub(super) sc: &'a mut Scratch<T, O>,
+}
+
+/// The kernel on one group ([`GroupArgs`]).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(super) fn group<T: Sample, O: Output, const SIMD: bool>(
-    data: &[T],
-    cols: usize,
-    p: &Params,
-    segs: &[Seg],
-    base: usize,
-    mut mean: Option<&mut [O]>,
-    mut std: Option<&mut [O]>,
-    sc: &mut Scratch<T, O>,
-) {
+pub(super) fn group<T: Sample, O: Output>(a: GroupArgs<'_, T, O>) {
+    let GroupArgs { data, cols, p, segs, base, mut mean, mut std, sc } = a;
     let len = segs.iter().map(|s| s.len).max().unwrap_or(0);
-    let span = fill::<T, O, SIMD>(data, cols, p, segs, len, sc);
+    let span = fill::<T, O>(data, cols, p, segs, len, sc);
     // SAFETY: `fill` wrote every position below `span`; MaybeUninit<U> has U's layout.
     let x: &[[T; LANES]] = unsafe { std::slice::from_raw_parts(sc.x.as_ptr().cast(), span) };
     let mut anchor = [0f64; LANES];
@@ -125,14 +129,14 @@ pub(super) fn group<T: Sample, O: Output, const SIMD: bool>(
         let (sw, mw) = (std.is_some(), mean.is_some());
         let (st, mt) = (&mut sc.st, &mut sc.mt);
         if dense {
-            block::<T, O, true, SIMD>(x, p, k0, kn, &mut anchor, (st, sw), (mt, mw));
+            block::<T, O, true>(x, p, k0, kn, &mut anchor, (st, sw), (mt, mw));
         } else {
-            block::<T, O, false, SIMD>(x, p, k0, kn, &mut anchor, (st, sw), (mt, mw));
+            block::<T, O, false>(x, p, k0, kn, &mut anchor, (st, sw), (mt, mw));
         }
         for (out, tiles) in [(std.as_deref_mut(), &sc.st), (mean.as_deref_mut(), &sc.mt)] {
             let Some(out) = out else { continue };
             for (t, tile) in tiles.iter().enumerate().take(kn.div_ceil(16)) {
-                O::transpose16(tile, &mut sc.rows, SIMD);
+                transpose16(tile, &mut sc.rows);
                 let k = k0 + 16 * t;
                 for (s, row) in segs.iter().zip(&sc.rows).filter(|(s, _)| k < s.len) {
                     let at = s.row * cols + s.c0 + k - base;
@@ -173,7 +177,7 @@ fn recip(c: f64) -> f64 {
 /// missing sample in the block's reach.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn block<T: Sample, O: Output, const DENSE: bool, const SIMD: bool>(
+fn block<T: Sample, O: Output, const DENSE: bool>(
     x: &[[T; LANES]],
     p: &Params,
     k0: usize,
@@ -272,7 +276,7 @@ fn block<T: Sample, O: Output, const DENSE: bool, const SIMD: bool>(
 /// [`Edge::Wrap`]); positions past a segment's reach and unused lanes hold 0 (their results are
 /// discarded). Records which 16-position chunks hold a missing sample; returns the span written.
 #[inline(always)]
-fn fill<T: Sample, O, const SIMD: bool>(
+fn fill<T: Sample, O>(
     data: &[T],
     cols: usize,
     p: &Params,
@@ -311,12 +315,22 @@ fn fill<T: Sample, O, const SIMD: bool>(
         holes += u32::from(!finite);
         sc.holes.push(holes);
         let mut t = [[T::ZERO; LANES]; 16];
-        T::transpose16(&tile, &mut t, SIMD);
+        transpose16(&tile, &mut t);
         for (d, v) in sc.x[j..j + 16].iter_mut().zip(t) {
             d.write(v);
         }
     }
     span
+}
+
+/// `t[j][i] = m[i][j]` (between row layout and lane layout).
+#[inline(always)]
+fn transpose16<T: Copy>(m: &[[T; 16]; 16], t: &mut [[T; 16]; 16]) {
+    for (i, row) in m.iter().enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            t[j][i] = v;
+        }
+    }
 }
 
 /// The sample of `row` at column `c`, which may lie outside it: the ring continued across the
