@@ -10,8 +10,7 @@
 //!    centimetres to metres) or only its holes — gets the depth interpolated from the nearest valid
 //!    depth outside the void set in each of the four directions, weighted by distance:
 //!
-//!    P = [(d_A + d_D)(d_W·P_S + d_S·P_W)/(d_W + d_S) + (d_W + d_S)(d_D·P_A + d_A·P_D)/(d_A + d_D)]
-//!        / (d_W + d_S + d_A + d_D)
+//!    `P = [(d_A + d_D)(d_W·P_S + d_S·P_W)/(d_W + d_S) + (d_W + d_S)(d_D·P_A + d_A·P_D)/(d_A + d_D)] / (d_W + d_S + d_A + d_D)`
 //!
 //!    with W / S up / down, A / D left / right, d the pixel distances and P the boundary depths: a
 //!    linear interpolation along each axis, the axis with the shorter span weighted more. A pair
@@ -19,8 +18,7 @@
 //!    side it has, as if mirrored (span 2·d); a pixel with no side at all stays a hole.
 //!
 //! Holes are 0 in uint16 images and 0 / non-finite in float images; holes the repair cannot fill
-//! are 0 in the output. The work is spread over rows (horizontal passes) and column strips
-//! (vertical passes) with rayon.
+//! are 0 in the output. The work is spread over blocks of rows with rayon.
 
 use rayon::prelude::*;
 
@@ -245,6 +243,7 @@ fn find(parent: &mut [u32], mut a: u32) -> u32 {
     a
 }
 
+#[allow(clippy::needless_range_loop)] // index kernels over several arrays
 /// Median-fill the hole components (outside the void set) of at most `max_px` pixels. Returns the
 /// number of pixels filled.
 fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: usize) -> usize {
@@ -417,7 +416,7 @@ fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
 /// last valid depth and its row (branch-free selects the compiler vectorises) and record it for the
 /// void pixels of each row, indexed by their order; then, per block of rows in parallel, each run
 /// finds its nearest valid depth left and right (skipping holes) and its pixels are combined.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
 fn void_fill_into<T: DepthPixel>(
     w: &[f32],
     void: &[u8],
@@ -533,6 +532,7 @@ fn void_fill_into<T: DepthPixel>(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

@@ -123,6 +123,7 @@ pub struct CoveragePlan {
 
 /// Squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012) of the cells where
 /// `seed` is true; distances in cells².
+#[allow(clippy::needless_range_loop)] // the 1-D pass indexes its envelope arrays
 pub fn distance_transform_sq(seed: &[bool], width: usize, height: usize) -> Vec<f64> {
     const INF: f64 = 1e20;
     let mut f: Vec<f64> = seed.iter().map(|&s| if s { 0.0 } else { INF }).collect();
@@ -441,7 +442,14 @@ pub fn plan(map: &MapView<'_>, params: &CoverageParams) -> Result<CoveragePlan> 
 
     let mut walker = Walker { free: &free, w, h, path: vec![start] };
     let mut done = vec![false; cells.len()];
-    for _ in 0..cells.len() {
+    // cells swept by the lanes so far (a band of the robot's radius each side of a lane): a cell
+    // already inside it (a sliver beside a lane of its neighbour) is not visited
+    let mut swept = vec![false; w * h];
+    let rc = (params.robot_radius_m / map.resolution).floor() as usize;
+    let is_swept = |cell: &Cell, swept: &[bool]| {
+        cell.segs.iter().enumerate().all(|(o, &(lo, hi))| (lo..=hi).all(|i| swept[i * w + cell.c0 + o]))
+    };
+    while done.iter().any(|d| !d) {
         let (dist, _) = dijkstra8(&free, w, h, walker.at());
         // the best (cell, from the right?, from the top?)
         let mut best: Option<(f64, usize, bool, bool)> = None;
@@ -465,6 +473,9 @@ pub fn plan(map: &MapView<'_>, params: &CoverageParams) -> Result<CoveragePlan> 
         let Some((_, c, right, mut top)) = best else { break };
         done[c] = true;
         let cell = &cells[c];
+        if is_swept(cell, &swept) {
+            continue;
+        }
         let ncol = cell.segs.len();
         let lanes = if ncol == 1 { 1 } else { (ncol - 1).div_ceil(s_cells) + 1 };
         for l in 0..lanes {
@@ -477,6 +488,9 @@ pub fn plan(map: &MapView<'_>, params: &CoverageParams) -> Result<CoveragePlan> 
             walker.go(a * w + j);
             walker.go(b * w + j);
             top = !top;
+            for i in lo..=hi {
+                swept[i * w + j.saturating_sub(rc)..=i * w + (j + rc).min(w - 1)].fill(true);
+            }
         }
     }
     let path = walker.path.iter().map(|&k| map.centre(k / w, k % w)).collect();
@@ -637,6 +651,7 @@ pub fn evaluate(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 
