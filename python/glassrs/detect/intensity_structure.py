@@ -44,6 +44,19 @@ class IntensityStructureConfig(MethodConfig):
 
     method = "structure"
 
+    @classmethod
+    def for_sensor(cls, sensor: str, **overrides: Any) -> IntensityStructureConfig:
+        """The defaults with IntensityThreshold set for a sensor's intensity scale: the paper's 80
+        for the RS-16 (0–255 intensity); 120 for the VLP-16, whose calibrated reflectivity puts
+        every diffuse surface in 0–100 (a white wall head-on reads 100) and specular returns
+        in 101–255 — the threshold must lie above the diffuse band."""
+        if sensor not in ("VLP-16", "RS-16"):
+            from ..errors import InputError
+
+            raise InputError(f"sensor: expected 'VLP-16' or 'RS-16', got {sensor!r}")
+        base = {"intensity_threshold": 120.0} if sensor == "VLP-16" else {}
+        return cls({**base, **overrides}, sensor=sensor)
+
 
 Config = IntensityStructureConfig
 
@@ -95,8 +108,8 @@ class IntensityStructureDetector:
     glass planes in the world and the Bézier curves that join them (``store()``; ``reset()``
     forgets them). ``Detection.extra`` holds ``candidates`` (returns past both thresholds),
     ``peaks`` (the candidates after the cone suppression, with divergence, features and the
-    ``stage`` reached: 0 divergence failed, 1 structure failed, 2 glass, 3 region not a pane), ``planes`` (the accepted
-    planes of the frame, sensor frame) and ``curve_reconstructed``."""
+    ``stage`` reached: 0 divergence failed, 1 structure failed, 2 glass, 3 region not a pane),
+    ``planes`` (the accepted planes of the frame, sensor frame) and ``curve_reconstructed``."""
 
     name = "structure"
 
