@@ -120,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     extra: dict[str, np.ndarray] = {}
     if args.poses:
         extra["poses"] = np.stack([d.pose for d in dets])
+    extra.update(getattr(detector, "npz_extra", lambda _d: {})(dets))  # a method's own arrays
     arrays = write_npz(args.out, dets, **extra)
     if not args.quiet:
         share = float((arrays["labels"] == 3).sum()) / max(1, int((arrays["labels"] != 0).sum()))
