@@ -85,10 +85,13 @@ def test_no_pose_no_maps_and_bad_frames_are_counted():
     assert not r.mapped and pipe.glass_map() is None and pipe.occupancy() is None
     bad_pose = np.eye(4)
     bad_pose[0, 0] = np.nan
-    poses = [truth.poses[0], bad_pose, truth.poses[2], truth.poses[3]]
+    far = np.array(truth.poses[3])
+    far[0, 3] += 50.0  # a pose far off: counted, shown, and the stream goes on
+    poses = [truth.poses[0], bad_pose, truth.poses[2], far]
     it = iter(poses)
     stats = run(Pipeline(), frames, poses=lambda f: next(it), progress=False)
     assert stats.frames == 3 and stats.bad_frames == 1 and "pose" in stats.errors[0]
+    assert stats.pose_jumps == 1 and "1 pose jumps" in stats.line()
     s = stats.summary()
     assert s["frames"] == 3 and s["latency_ms"]["max"] >= s["latency_ms"]["p50"] > 0
     with pytest.raises(glassrs.InputError, match="method"):
@@ -221,6 +224,7 @@ def test_real_capture_replays_without_poses():
     results = []
     stats = run(Pipeline(), glassrs.open(str(path)), on_result=lambda r, f: results.append(r), progress=False)
     assert stats.frames == len(results) > 0 and stats.bad_frames == 0
+    assert stats.source.get("packets", 0) > 0  # the decoder's counters reach the stats
     flagged = sum(int(np.isin(r.detection.labels, (2, 3)).sum()) for r in results)
     returns = sum(int((r.detection.labels != 0).sum()) for r in results)
     # an ordinary scene: the fused pipeline flags no more than the ring filter alone does there

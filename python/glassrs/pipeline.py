@@ -182,6 +182,10 @@ class RunStats:
     latencies_ms: list[float] = field(default_factory=list)
     stage_ms: dict[str, float] = field(default_factory=dict)
     wall_s: float = 0.0
+    #: consecutive poses farther apart than ``max_jump_m`` (a pose far off: shown, not fatal)
+    pose_jumps: int = 0
+    #: the source's own counters (a capture's decoder: packets, corrupt packets, gaps, ...)
+    source: dict[str, Any] = field(default_factory=dict)
 
     def add(self, r: StreamResult) -> None:
         self.frames += 1
@@ -204,6 +208,8 @@ class RunStats:
             },
             "stage_ms_mean": {k: v / max(1, self.frames) for k, v in self.stage_ms.items()},
             "wall_s": self.wall_s,
+            "pose_jumps": self.pose_jumps,
+            "source": self.source,
             "errors": self.errors[:20],
         }
 
@@ -212,8 +218,9 @@ class RunStats:
         lat = np.asarray(self.latencies_ms[-200:], np.float64)
         p50 = float(np.median(lat)) if lat.size else float("nan")
         mx = float(lat.max()) if lat.size else float("nan")
+        jumps = f", {self.pose_jumps} pose jumps" if self.pose_jumps else ""
         return (
-            f"{self.frames} frames, {self.dropped} dropped, {self.bad_frames} bad, "
+            f"{self.frames} frames, {self.dropped} dropped, {self.bad_frames} bad{jumps}, "
             f"latency p50 {p50:.2f} ms max {mx:.2f} ms"
         )
 
@@ -245,6 +252,7 @@ def run(
     on_result: Callable[[StreamResult, Any], None] | None = None,
     progress: bool = True,
     max_frames: int | None = None,
+    max_jump_m: float = 2.0,
 ) -> RunStats:
     """Run ``pipeline`` over ``frames``. ``poses(frame)`` gives each frame's pose (None: the
     frame's own). With ``realtime`` the frames arrive at the sensor's pace (their timestamps, or
@@ -252,10 +260,13 @@ def run(
     ``queue_frames`` frames the oldest waiting frame is dropped and counted (a live source paces
     itself the same way); otherwise every frame is processed as fast as possible. A frame the
     pipeline rejects (bad pose, broken frame) is counted in ``bad_frames`` with its error, and the
-    run goes on. ``on_result(result, frame)`` sees every processed frame."""
+    run goes on; consecutive poses more than ``max_jump_m`` apart are counted as pose jumps. The
+    source's own counters (``frames.stats``: a capture's corrupt packets, gaps, return-mode changes)
+    are copied into the stats at the end. ``on_result(result, frame)`` sees every processed frame."""
     stats = RunStats()
     t0 = time.perf_counter()
     last_line = 0.0
+    last_pose: list[np.ndarray] = []
 
     def handle(k: int, frame: Any) -> None:
         nonlocal last_line
@@ -267,6 +278,10 @@ def run(
             stats.errors.append(f"frame {k}: {e}")
             return
         stats.add(r)
+        if r.pose is not None:
+            if last_pose and float(np.linalg.norm(r.pose[:3, 3] - last_pose[0][:3, 3])) > max_jump_m:
+                stats.pose_jumps += 1
+            last_pose[:] = [np.asarray(r.pose)]
         if on_result is not None:
             on_result(r, frame)
         now = time.perf_counter()
@@ -313,6 +328,9 @@ def run(
         if failure:
             raise failure[0]
     stats.wall_s = time.perf_counter() - t0
+    counters = getattr(frames, "stats", None)
+    if isinstance(counters, dict):
+        stats.source = {k: v for k, v in counters.items() if isinstance(v, (int, float, str))}
     if progress:
         print(f"\rglassrs stream: {stats.line()}", file=sys.stderr, flush=True)
     return stats
