@@ -54,9 +54,10 @@ def test_fused_labels_and_maps_on_the_office_walk():
     gm = pipe.glass_map()
     assert gm is not None and gm.panes
     # the pane of the scene stands at x = 3 m, y in [0.25, 1.75]: fitted panes lie on it and cover it
+    # to a cell (0.1 m) of its ends
     on = [q for q in gm.panes if abs(q["a"][0] - 3.0) < 0.05 and abs(q["b"][0] - 3.0) < 0.05]
     assert on
-    ys = np.linspace(0.3, 1.7, 15)
+    ys = np.linspace(0.35, 1.65, 14)
     covered = [any(min(q["a"][1], q["b"][1]) <= y <= max(q["a"][1], q["b"][1]) for q in on) for y in ys]
     assert all(covered)
     occ = pipe.occupancy()
