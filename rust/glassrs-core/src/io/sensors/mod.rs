@@ -7,6 +7,8 @@
 //!   `VelodyneScan`) into one frame.
 //! - [`pcap`]: streaming pcap / pcapng reader (UDP payloads filtered by port) and a pcap writer.
 //! - [`encode`]: the inverse: a [`Frame`] back into data packets.
+//! - [`rows`]: the row types the decoders and the assembly share (points, buffer slots, laser
+//!   tables, azimuth trigonometry).
 //!
 //! Coordinates: the sensors measure the azimuth α clockwise (seen from above) from the forward
 //! axis. The manual's frame has x = R cos ω sin α, y = R cos ω cos α, z = R sin ω (y forward);
@@ -18,6 +20,7 @@ pub mod assemble;
 pub mod encode;
 
 pub mod robosense;
+pub mod rows;
 pub mod velodyne;
 
 #[cfg(test)]

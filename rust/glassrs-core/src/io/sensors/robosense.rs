@@ -1,4 +1,5 @@
-//! RoboSense RS-LiDAR-16 MSOP and DIFOP packets (DESIGN.md §3).
+//! RoboSense RS-LiDAR-16 MSOP and DIFOP packets (from the RS-LiDAR-16 user guide and the public
+//! rslidar_sdk driver).
 //!
 //! MSOP, 1248 bytes: 42-byte header (id 55 AA 05 0A 5A A5 50 A0, 12 reserved bytes, time
 //! year-2000 / month / day / hour / minute / second / u16 ms / u16 µs, all big-endian), 12 blocks
@@ -11,7 +12,7 @@
 //! 2 last). The lens offset of rs_driver (RX = 3.8 cm) is not applied: points are on the beam
 //! from the rotation axis.
 
-use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
+use super::rows::{ros_azimuth_deg, small_cos_sin, trig_table, Pt};
 use super::{be16, check_blocks, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};

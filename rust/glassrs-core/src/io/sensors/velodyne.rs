@@ -1,4 +1,4 @@
-//! Velodyne VLP-16 data packets (DESIGN.md §3).
+//! Velodyne VLP-16 data packets (from the VLP-16 user manual and the public ROS velodyne driver).
 //!
 //! 1206 bytes: 12 blocks of 100 bytes (flag FF EE, u16 LE azimuth in 0.01°, 32 × {u16 LE distance
 //! in 2 mm, u8 reflectivity}), u32 LE timestamp (µs past the hour), return-mode byte (0x37
@@ -8,7 +8,7 @@
 //! α = α_block + Δ·(k·2.304 + f·55.296)/110.592. Dual mode: blocks 2p (last echo) and 2p+1
 //! (strongest, or second strongest when the strongest is the last) share one azimuth.
 
-use super::assemble::{ros_azimuth_deg, small_cos_sin, trig_table, Pt, Row, Slot};
+use super::rows::{ros_azimuth_deg, small_cos_sin, trig_table, Pt, Row, Slot};
 use super::{check_blocks, le16, PacketDecoder, ReturnMode};
 use crate::error::{Error, Result};
 use crate::frame::{return_type as rt, Frame};
@@ -287,9 +287,11 @@ fn write_run(p: &[u8; PACKET_LEN], run: &Run, dec: &mut PacketDecoder) {
 /// pushed in between) into the frame. When the runs fill consecutive whole packets (a scan), each
 /// ring's row is written in one sweep over all packets: one output stream per array at a time.
 pub(crate) fn write_scan(packets: &[&[u8; PACKET_LEN]], runs: &[Run], dec: &mut PacketDecoder) {
+    // (the one runtime choice of the crate, `kernels::isa`: `GLASSRS_ISA=portable` takes the
+    // portable kernel on any CPU)
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && !reference_path() {
-        // SAFETY: the CPU has AVX2 (checked just above).
+    if crate::kernels::isa() != crate::kernels::Isa::Portable && !reference_path() {
+        // SAFETY: `isa()` is Avx2 or Avx512 only where the CPU has AVX2 (and more).
         return unsafe { write_scan_avx2(packets, runs, dec) };
     }
     write_scan_any::<false>(packets, runs, dec)
