@@ -60,6 +60,7 @@ fn stats_dict<'py>(py: Python<'py>, s: depth::RepairStats) -> PyResult<Bound<'py
 /// Repair a uint16 or float32 depth image inside a glass mask; returns (repaired, stats).
 #[pyfunction]
 #[pyo3(signature = (depth, mask=None, *, median_max_hole_px=64, replace_glass_depth=true, mask_margin_px=0, max_search_px=0, idw_power=0.0))]
+#[allow(clippy::too_many_arguments)]
 fn depth_repair<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
