@@ -1,0 +1,36 @@
+"""Glass confidence maps (Jiang et al.): a classifier of 2-D laser returns on (intensity, incidence
+angle, range) and the grid map of glass probabilities built from it, scan by scan.
+
+Train on your own sensor: extract labelled samples from a capture with a map and a glass map
+(:func:`extract_samples`), train (:func:`train`, torch), then build maps anywhere with the core's
+inference (:func:`build_confidence`, :class:`ConfidenceBuilder`; no torch needed)."""
+
+from .build import (
+    Capture,
+    ConfidenceBuilder,
+    build_confidence,
+    extract_samples,
+    glass_classes,
+    score,
+    simulate_capture,
+)
+from .model import FEATURES, TrainResult, load_model, train
+from .scans import Scans, load_scans, nearest_scans, poses_2d
+
+__all__ = [
+    "FEATURES",
+    "Capture",
+    "ConfidenceBuilder",
+    "Scans",
+    "TrainResult",
+    "build_confidence",
+    "extract_samples",
+    "glass_classes",
+    "load_model",
+    "load_scans",
+    "nearest_scans",
+    "poses_2d",
+    "score",
+    "simulate_capture",
+    "train",
+]
