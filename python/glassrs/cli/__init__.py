@@ -21,6 +21,7 @@ _SUBCOMMANDS: list[str] = [
     "depth",
     "coverage",
     "mapfix",
+    "confmap",
 ]
 
 

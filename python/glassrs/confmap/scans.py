@@ -41,7 +41,8 @@ class Scans:
             raise InputError(f"timestamp_s: expected ({self.ranges.shape[0]},), got {self.timestamp_s.shape}")
         if not (np.isfinite(self.angle_min) and np.isfinite(self.angle_increment)):
             raise InputError(
-                f"angle_min, angle_increment: expected finite values, got {self.angle_min}, {self.angle_increment}"
+                "angle_min, angle_increment: expected finite values, "
+                f"got {self.angle_min}, {self.angle_increment}"
             )
         self.angle_min = float(self.angle_min)
         self.angle_increment = float(self.angle_increment)

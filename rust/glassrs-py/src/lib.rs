@@ -9,6 +9,7 @@ mod depth;
 mod detect;
 mod errors;
 mod frame;
+mod confidence;
 mod grid;
 mod intensity_structure;
 mod io;
@@ -39,6 +40,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     ring_variance::register(m)?;
     intensity_structure::register(m)?;
     grid::register(m)?;
+    confidence::register(m)?;
     depth::register(m)?;
     coverage::register(m)?;
     Ok(())
