@@ -9,6 +9,8 @@ import numpy.typing as npt
 
 __all__ = [
     "Detector",
+    "ConfidenceMap",
+    "ConfmapModel",
     "Frame",
     "OccupancyGrid",
     "PacketDecoder",
@@ -48,6 +50,7 @@ __all__ = [
     "sim_family_names",
     "sim_family_trajectory",
     "sim_read_tum",
+    "scene_true_map",
     "sim_write_tum",
     "stream_defaults",
     "write_pcap",
@@ -501,3 +504,60 @@ def costmap_values(
 def cell_normals(
     occupied: npt.ArrayLike, free: npt.ArrayLike, radius: int = 3
 ) -> npt.NDArray[np.float32]: ...
+
+# --- confmap: the glass confidence map ---
+
+@final
+class ConfmapModel:
+    """The (intensity, incidence, range) → glass probability classifier."""
+
+    @staticmethod
+    def from_bytes(data: bytes) -> ConfmapModel: ...
+    @staticmethod
+    def load(path: str | PathLike[str]) -> ConfmapModel: ...
+    def probs(
+        self, intensity: npt.ArrayLike, incidence_deg: npt.ArrayLike, range_m: npt.ArrayLike
+    ) -> npt.NDArray[np.float32]: ...
+    @property
+    def hidden(self) -> tuple[int, int]: ...
+
+class ConfidenceMap:
+    """The glass confidence map over an occupancy grid."""
+
+    def __new__(
+        cls,
+        occupied: npt.ArrayLike,
+        free: npt.ArrayLike,
+        resolution: float,
+        origin: tuple[float, float, float],
+        *,
+        tolerance_m: float = 0.1,
+        max_range_m: float = 30.0,
+        normal_radius: int = 3,
+        fusion: str = "mean",
+        bayes_clamp: float = 10.0,
+    ) -> ConfidenceMap: ...
+    def integrate(
+        self,
+        model: ConfmapModel,
+        ranges: npt.ArrayLike,
+        intensities: npt.ArrayLike,
+        angle_min: float,
+        angle_increment: float,
+        poses: npt.ArrayLike,
+    ) -> int: ...
+    def beam_hits(
+        self,
+        ranges: npt.ArrayLike,
+        intensities: npt.ArrayLike,
+        angle_min: float,
+        angle_increment: float,
+        poses: npt.ArrayLike,
+    ) -> dict[str, npt.NDArray[Any]]: ...
+    def glass_prob(self) -> npt.NDArray[np.float32]: ...
+    def counts(self) -> npt.NDArray[np.uint32]: ...
+    def reset(self) -> None: ...
+
+def scene_true_map(
+    scene_json: str, z: float, resolution: float, origin: tuple[float, float], width: int, height: int
+) -> npt.NDArray[np.uint8]: ...
