@@ -521,6 +521,7 @@ class ConfmapModel:
     @property
     def hidden(self) -> tuple[int, int]: ...
 
+@final
 class ConfidenceMap:
     """The glass confidence map over an occupancy grid."""
 
