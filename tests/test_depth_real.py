@@ -61,7 +61,8 @@ def test_cleargrasp_repair_inside_glass(shared_data, name):
     t, o, m = _cleargrasp(shared_data, name)
     ev = m & np.isfinite(o) & (o > 0)
     raw_med, _, raw_valid = _errors(t, o, ev)
-    # the camera's own depth on glass: holes and centimetre errors (22–75 % holes where the reference has depth, 1.1–4.8 cm off)
+    # the camera's own depth on glass: 22–75 % holes where the reference has depth, the rest
+    # 1.1–4.8 cm off
     assert 0.2 < raw_valid < 0.8
     assert 0.010 < raw_med < 0.050
 
