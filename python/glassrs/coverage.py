@@ -4,10 +4,10 @@
 splits the free space reachable from the start by a boustrophedon cellular decomposition (Choset
 2000) and covers each cell by a bow-type path (lanes along y, alternately up and down), cells visited
 greedily by grid distance (slivers already swept by a neighbour's lanes skipped). :func:`evaluate`
-scores a path against a ground-truth map of the same grid: GOR (known cells / all cells, %), OPN (occupied cells), CPL (path length, m), WCR (share of the
-path length outside the truly reachable area, %), CP (the path crosses a truly occupied cell, or
-enters true free space cut off from the start — behind a glass wall), and the share of the truly
-reachable area the robot sweeps. :func:`render` draws a map and a path as a PNG.
+scores a path against a ground-truth map of the same grid: GOR (known cells / all cells, %), OPN
+(occupied cells), CPL (path length, m), WCR (share of the path length outside the truly reachable
+area, %), CP (the path crosses a truly occupied cell, or enters true free space cut off from the
+start — behind a glass wall), and the share of the truly reachable area the robot sweeps. :func:`render` draws a map and a path as a PNG.
 """
 
 from __future__ import annotations
