@@ -7,7 +7,8 @@ greedily by grid distance (slivers already swept by a neighbour's lanes skipped)
 scores a path against a ground-truth map of the same grid: GOR (known cells / all cells, %), OPN
 (occupied cells), CPL (path length, m), WCR (share of the path length outside the truly reachable
 area, %), CP (the path crosses a truly occupied cell, or enters true free space cut off from the
-start — behind a glass wall), and the share of the truly reachable area the robot sweeps. :func:`render` draws a map and a path as a PNG.
+start — behind a glass wall), and the share of the truly reachable area the robot sweeps.
+:func:`render` draws a map and a path as a PNG.
 """
 
 from __future__ import annotations
