@@ -299,7 +299,7 @@ def run_eval(args: argparse.Namespace) -> int:
         if rgb is not None and rgb.shape[:2] != gt.shape:
             raise InputError(f"data: {p.image.name} is {rgb.shape[:2]} pixels, its mask {gt.shape}")
         if args.resolution == "resized":
-            gt = resize_mask(gt, size)
+            gt = resize_mask(gt, int(size or 0))
         if pred is None:
             prob = np.full(gt.shape, 1.0 if args.baseline == "glass" else 0.0, np.float32)
         else:

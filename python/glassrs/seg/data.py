@@ -137,7 +137,7 @@ def resize_rgb(rgb: np.ndarray, size: int) -> np.ndarray:
     Image = _pil()
     if rgb.shape[0] == size and rgb.shape[1] == size:
         return rgb
-    return np.asarray(Image.fromarray(rgb).resize((size, size), Image.BILINEAR))
+    return np.asarray(Image.fromarray(rgb).resize((size, size), Image.Resampling.BILINEAR))
 
 
 def resize_prob(prob: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -145,7 +145,7 @@ def resize_prob(prob: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     Image = _pil()
     p = np.ascontiguousarray(prob, dtype=np.float32)
     if p.shape != tuple(shape):
-        p = np.asarray(Image.fromarray(p, mode="F").resize((shape[1], shape[0]), Image.BILINEAR))
+        p = np.asarray(Image.fromarray(p).resize((shape[1], shape[0]), Image.Resampling.BILINEAR))
     return np.clip(p, 0.0, 1.0).astype(np.float32, copy=False)
 
 
@@ -153,7 +153,7 @@ def resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
     """A bool mask resized (nearest neighbour) to ``size``×``size``."""
     Image = _pil()
     m = Image.fromarray(mask.astype(np.uint8) * 255)
-    return np.asarray(m.resize((size, size), Image.NEAREST)) >= 128
+    return np.asarray(m.resize((size, size), Image.Resampling.NEAREST)) >= 128
 
 
 class SegFolder:
@@ -199,8 +199,8 @@ class SegFolder:
         if img.size != mask.size:
             raise FormatError(f"data: {p.image.name} is {img.size} pixels but its mask {mask.size}")
         s = (self.size, self.size)
-        img = img.resize(s, Image.BILINEAR)
-        mask = mask.resize(s, Image.NEAREST)
+        img = img.resize(s, Image.Resampling.BILINEAR)
+        mask = mask.resize(s, Image.Resampling.NEAREST)
         if self._cache is not None:
             self._cache[i] = (img, mask)
         return img, mask
@@ -217,8 +217,8 @@ class SegFolder:
             i, rng = int(key), self._rng
         img, mask = self._load(i)
         if self.flip and rng.random() < 0.5:
-            img = img.transpose(Image.FLIP_LEFT_RIGHT)
-            mask = mask.transpose(Image.FLIP_LEFT_RIGHT)
+            img = img.transpose(Image.Transpose.FLIP_LEFT_RIGHT)
+            mask = mask.transpose(Image.Transpose.FLIP_LEFT_RIGHT)
         if self.blur and rng.random() < 0.5:
             img = img.filter(ImageFilter.GaussianBlur(radius=0.15 + 1.15 * rng.random()))
         x = torch.from_numpy(np.asarray(img, dtype=np.float32) / 255.0).permute(2, 0, 1).contiguous()

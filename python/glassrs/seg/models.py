@@ -256,7 +256,7 @@ def load_state_file(path: str | Path) -> dict[str, Tensor]:
     return state
 
 
-def _dilate_basic_layer(layer: nn.Sequential, dilation: int, previous: int) -> None:
+def _dilate_basic_layer(layer: Any, dilation: int, previous: int) -> None:
     """Output stride of a BasicBlock layer kept (stride 1), its 3×3 convolutions dilated instead."""
     for i, block in enumerate(layer):
         d1 = previous if i == 0 else dilation
@@ -298,7 +298,7 @@ class Backbone(nn.Module):
         self.output_stride = output_stride
         self.channels = BACKBONES[name]
         head = "classifier." if mobile else "fc."
-        net: nn.Module
+        net: Any  # a torchvision model, its layers patched below
         if mobile:
             ctor = tvm.mobilenet_v3_small if name == "mobilenet_v3_small" else tvm.mobilenet_v3_large
             net = ctor(weights=None, dilated=output_stride == 16)
@@ -419,6 +419,9 @@ class EBLCNet(nn.Module):
     ``forward`` returns :class:`StageOutputs`, :meth:`probability` the glass probability
     (B, H, W) of the last stage.
     """
+
+    mean: Tensor
+    std: Tensor
 
     def __init__(
         self,

@@ -232,8 +232,9 @@ def _loader(ds: SegFolder, batches: list[list[tuple[int, int]]], workers: int) -
         return
     from torch.utils.data import DataLoader
 
+    dataset: Any = ds  # a map-style dataset (``__getitem__`` + ``__len__``)
     yield from DataLoader(
-        ds, batch_sampler=batches, num_workers=workers, pin_memory=torch.cuda.is_available()
+        dataset, batch_sampler=batches, num_workers=workers, pin_memory=torch.cuda.is_available()
     )
 
 
