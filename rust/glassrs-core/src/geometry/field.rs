@@ -74,9 +74,9 @@ impl Grid {
                         let gap = j - l - 1;
                         if gap > 0 && gap <= max_gap {
                             let (a, b) = (row[l], row[j]);
-                            for k in l + 1..j {
+                            for (k, v) in row.iter_mut().enumerate().take(j).skip(l + 1) {
                                 let t = (k - l) as f64 / (j - l) as f64;
-                                row[k] = a + (b - a) * t;
+                                *v = a + (b - a) * t;
                             }
                         }
                     }

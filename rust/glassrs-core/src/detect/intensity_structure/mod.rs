@@ -116,9 +116,9 @@ impl IntensityStructure {
         let cfg = &self.config;
         let n = frame.layer_len();
         let mut labels = vec![Label::None as u8; n];
-        for i in 0..n {
-            if frame.range[i].is_finite() {
-                labels[i] = Label::Opaque as u8;
+        for (l, r) in labels.iter_mut().zip(&frame.range[..n]) {
+            if r.is_finite() {
+                *l = Label::Opaque as u8;
             }
         }
         let mut prob = vec![0.0f32; n];

@@ -114,7 +114,8 @@ impl PlaneStore {
         }
         let x = plane.frame.x;
         // nearest on each side of the normal: left is −x′
-        let (mut left, mut right): (Option<(usize, f64)>, Option<(usize, f64)>) = (None, None);
+        type Nearest = Option<(usize, f64)>;
+        let (mut left, mut right): (Nearest, Nearest) = (None, None);
         for &i in &near {
             let q = self.planes[i].frame.origin;
             let v = q - o;

@@ -269,7 +269,7 @@ pub fn reconstruct(
             let l = g.to_local(&(dir * rho));
             // strictly inside (boundary beams stay what they are); the candidate's own beam too
             let inside = l.x > reg.x_min && l.x < reg.x_max && l.y > reg.y_min && l.y < reg.y_max;
-            if !inside && !(i == peak.cand.index) {
+            if !inside && i != peak.cand.index {
                 continue;
             }
             if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
