@@ -160,7 +160,7 @@ pub fn reconstruct(
         _ => 1,
     };
     // side search: returns (boundary found, x′ of the last column inside, that column)
-    let side = |step: isize, extent: f64| -> (bool, f64, usize) {
+    let side = |step: isize, extent: f64| -> (bool, f64, usize, usize) {
         let mut last = (0.0, c0);
         for k in 1..cols_n as isize / 2 {
             let Some(col) = cols.offset(c0, step * k) else { break };
@@ -177,15 +177,23 @@ pub fn reconstruct(
                 }
             }
             if total > 0 && hits as f64 >= cfg.boundary_coverage * total as f64 {
-                return (true, x, last.1);
+                return (true, x, last.1, col);
             }
             last = (x, col);
         }
         let _ = last;
-        (false, extent, c0)
+        (false, extent, c0, c0)
     };
-    let (right, xr, cr) = side(right_step, sx1);
-    let (left, xl, cl) = side(-right_step, sx0);
+    let (right, xr, cr, br) = side(right_step, sx1);
+    let (left, xl, cl, bl) = side(-right_step, sx0);
+    // returns of the boundaries found (the frame, the wall around the pane): with the specular
+    // disc they pin the pane's plane over its whole width
+    let mut anchors: Vec<usize> = Vec::new();
+    for (found, col) in [(left, bl), (right, br)] {
+        if found {
+            anchors.extend((0..frame.rings).map(|ring| ring * cols_n + col).filter(|&i| ctx.material(i)));
+        }
+    }
     // column of the open side's extent, for the vertical probes
     let probe_of = |found: bool, c: usize, ext: f64, step: isize| -> usize {
         if found {
@@ -215,6 +223,7 @@ pub fn reconstruct(
                 break;
             }
             if ctx.material(ring * cols_n + col) {
+                anchors.push(ring * cols_n + col);
                 top_found = true;
                 y_top = y_top.min(y);
                 break;
@@ -228,6 +237,7 @@ pub fn reconstruct(
                 break;
             }
             if ctx.material(ring as usize * cols_n + col) {
+                anchors.push(ring as usize * cols_n + col);
                 bot_found = true;
                 y_bot = y_bot.max(y);
                 break;
@@ -300,9 +310,14 @@ pub fn reconstruct(
         reg.rejected = true;
         return reg;
     }
+    let refit = refit_plane(frame, peak, &anchors, &ctx, cfg);
     for (i, rho, dir) in moves {
         out.prob[i] = prob;
         if rho > 0.0 {
+            let rho = refit
+                .and_then(|pl| pl.range_along_dir(&dir))
+                .filter(|r| (r - rho).abs() < 0.5)
+                .unwrap_or(rho);
             out.labels[i] = Label::BehindGlass as u8;
             out.reconstructed[i] = true;
             out.range[i] = rho as f32;
@@ -317,4 +332,35 @@ pub fn reconstruct(
         }
     }
     reg
+}
+
+/// The plane through the boundaries found and the specular disc: a least-squares fit over the
+/// pane's whole width (the disc alone spans a few decimetres, so a small tilt of its fit grows
+/// across a wide pane). `None` with fewer than two boundaries' returns, or a poor fit.
+fn refit_plane(
+    frame: &Frame,
+    peak: &Peak,
+    anchors: &[usize],
+    ctx: &Ctx<'_>,
+    cfg: &Config,
+) -> Option<crate::geometry::Plane> {
+    if anchors.len() < 4 {
+        return None;
+    }
+    let level = (cfg.bright_level * cfg.intensity_threshold) as f32;
+    let mut pts: Vec<Vector3<f64>> = anchors.iter().filter_map(|&i| point(frame, i)).collect();
+    for &i in &peak.subcloud {
+        let i = i as usize;
+        if frame.intensity[i] >= level {
+            if let Some(p) = point(frame, i) {
+                let r = frame.range[i] as f64;
+                if ctx.rho(&(p / r)).is_some_and(|rho| (r - rho).abs() <= cfg.plane_tolerance_m) {
+                    pts.push(p);
+                }
+            }
+        }
+    }
+    let (pl, rms) = crate::geometry::plane::fit_plane(&pts)?;
+    let tilt = pl.normal.dot(&ctx.n).abs().clamp(-1.0, 1.0).acos().to_degrees();
+    (rms <= 0.5 * cfg.plane_tolerance_m && tilt <= 10.0).then_some(pl)
 }
