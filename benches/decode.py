@@ -51,7 +51,8 @@ def machine() -> str:
         name = next(line.split(":", 1)[1].strip() for line in out.splitlines() if "Model name" in line)
     except (OSError, subprocess.CalledProcessError, StopIteration):
         name = platform.processor() or "unknown CPU"
-    return f"{name}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    isa = os.environ.get("GLASSRS_ISA", "the CPU's widest")
+    return f"{name}, {os.cpu_count()} cores, Python {platform.python_version()}, GLASSRS_ISA={isa}"
 
 
 def main() -> int:

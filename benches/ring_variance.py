@@ -1,5 +1,6 @@
 """The whole ring-variance filter on one VLP-16 frame (16 × 1800), median and best per frame.
-Run: ``RAYON_NUM_THREADS=1 python benches/ring_variance.py`` (and ``=2``)."""
+Run: ``RAYON_NUM_THREADS=1 python benches/ring_variance.py`` (and ``=2``; ``GLASSRS_ISA=portable`` for
+the portable build of the kernels)."""
 
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ def main() -> None:
     t_one = median_us(lambda: _core.ring_variance_detect(frame, cfg))
     many = median_us(lambda: _core.ring_variance_detect_many(frames, cfg), number=20)
     t_many = [t / len(frames) for t in many]
-    print(f"RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}")
+    isa = os.environ.get("GLASSRS_ISA", "the CPU's widest")
+    print(f"RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}, GLASSRS_ISA={isa}")
     print(f"ring-variance filter, one VLP-16 frame 16 x 1800 ({100 * share:.1f} % through glass)")
     print(f"  detect(frame)              {t_one[0]:8.1f} us per frame (best {t_one[1]:.1f})")
     print(f"  detect_many(8 frames)      {t_many[0]:8.1f} us per frame (best {t_many[1]:.1f})")

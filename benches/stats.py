@@ -1,7 +1,8 @@
 """Rolling std on one VLP-16 frame of ranges (16 × 1800 float32, window 11) against
 bottleneck.move_std, in the same run (median and best of 15 repeats); accuracies on data offset by
 +1000 against a float64 two-pass reference.
-Run: ``RAYON_NUM_THREADS=1 python benches/stats.py`` (and ``=2``)."""
+Run: ``RAYON_NUM_THREADS=1 python benches/stats.py`` (and ``=2``; ``GLASSRS_ISA=portable`` for the
+portable build of the kernel)."""
 
 from __future__ import annotations
 
@@ -86,7 +87,9 @@ def main() -> None:
     err_bn_nan = float(np.nanmax(np.abs(bn.move_std(offset_holes, w, min_count=1, axis=-1) - ref)))
     err_nan = float(np.nanmax(np.abs(rolling_std(offset_holes, w - 1, 0, min_count=1) - ref)))
 
-    print(f"machine: {platform.processor() or platform.machine()}, RAYON_NUM_THREADS={threads}")
+    isa = os.environ.get("GLASSRS_ISA", "the CPU's widest")
+    machine = platform.processor() or platform.machine()
+    print(f"machine: {machine}, RAYON_NUM_THREADS={threads}, GLASSRS_ISA={isa}")
     print("rolling std, 16 x 1800 float32, window 11 (median and best us per call)")
     line("bottleneck.move_std (float32 out)", t_bn)
     line("glassrs rolling_std float32 out", t_f32, t_bn)

@@ -10,17 +10,25 @@ from glassrs.detect.ring_variance import RingVarianceDetector
 
 CONFIG: dict = {}
 
+# (folder, capture, share of returns flagged BEHIND_GLASS with the default config, as measured;
+# docs/ring_variance.md lists them)
 CAPTURES = [
-    ("veloview_vlp16", "vlp-16-test-90deg-1-50-frames.pcap"),
-    ("vlp16_pcap_small", "rust-lidar-utils_velodyne_vlp16.pcap"),
-    ("vlp16_pcap_small", "ScanParser_my.pcap"),
-    ("vlp16_pcap_small", "gadomski_single.pcap"),
-    ("nebula_vlp16", "1673400471837873222"),
+    ("veloview_vlp16", "vlp-16-test-90deg-1-50-frames.pcap", 0.0754),
+    ("vlp16_pcap_small", "rust-lidar-utils_velodyne_vlp16.pcap", 0.0488),
+    ("vlp16_pcap_small", "ScanParser_my.pcap", 0.0),
+    ("vlp16_pcap_small", "gadomski_single.pcap", 0.0),
+    ("nebula_vlp16", "1673400471837873222", 0.0279),
 ]
 
 
-@pytest.mark.parametrize("folder, name", CAPTURES)
-def test_flag_share_on_real_captures(shared_data, folder, name):
+def near(share: float, measured: float) -> bool:
+    """Within 10 % of the measured share, plus 0.1 percentage point: a change of the filter that
+    moves its false alarms shows, the rounding of the measured figure does not."""
+    return abs(share - measured) <= 0.1 * measured + 0.001
+
+
+@pytest.mark.parametrize("folder, name, measured", CAPTURES)
+def test_flag_share_on_real_captures(shared_data, folder, name, measured):
     path = shared_data(folder, name)
     frames = list(open(path))
     assert frames, path
@@ -33,8 +41,7 @@ def test_flag_share_on_real_captures(shared_data, folder, name):
         valid = np.isfinite(np.asarray(f.range))
         assert (d.labels[~valid] == Label.NONE).all() and (d.labels[valid] != Label.NONE).all()
         assert (d.range_m[valid] <= d.raw_range_m[valid]).all()
-    # measured with the default config: 7.4 %, 5.8 %, 0.0 %, 0.0 %, 3.7 % (docs/ring_variance.md)
-    assert share < 0.3
+    assert near(share, measured), f"{100 * share:.2f} % flagged, measured {100 * measured:.2f} %"
 
 
 def test_real_2d_scans_without_intensity(shared_data):
@@ -48,4 +55,4 @@ def test_real_2d_scans_without_intensity(shared_data):
         int((d.labels != Label.NONE).sum()) for d in dets
     )
     print(f"\nhokuyo_scan_bag: {len(frames)} scans, {100 * share:.2f} % flagged")
-    assert share < 0.05  # measured 1.28 %
+    assert near(share, 0.0140), f"{100 * share:.2f} % flagged, measured 1.40 %"

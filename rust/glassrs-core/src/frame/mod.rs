@@ -1,4 +1,4 @@
-//! The organised frame of a spinning multi-beam LiDAR (DESIGN.md §2 "The frame").
+//! The organised frame of a spinning multi-beam LiDAR.
 //!
 //! Layout: structure of arrays, each per-point array holds `returns × rings × columns` values in
 //! row-major order (`index = (k * rings + ring) * columns + column`). Ring 0 is the lowest elevation.

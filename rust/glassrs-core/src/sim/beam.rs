@@ -1,5 +1,5 @@
 //! One laser pulse through a scene: the surfaces it meets, the echoes they send back, and what
-//! the receiver makes of them (DESIGN.md §4). Shared by the spinning LiDAR and the 2-D scanner.
+//! the receiver makes of them. Shared by the spinning LiDAR and the 2-D scanner.
 
 use super::fastmath::{exp, round};
 use super::physics::{GlassPhysics, SensorModel};

@@ -1,5 +1,5 @@
 //! Active-stereo depth camera (RealSense D435-like) with glass: holes (0) or wrong, through-glass
-//! depth on glass, millimetre noise elsewhere (DESIGN.md §4).
+//! depth on glass, millimetre noise elsewhere.
 //!
 //! Outside glass the depth noise is the stereo law σ_z = z²·σ_d / (f·b) (σ_d the RMS subpixel
 //! disparity error, b the baseline): 1–2 mm at 1 m for f = 615–921 px, b = 50 mm, σ_d = 0.08 px.

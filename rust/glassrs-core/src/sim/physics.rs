@@ -1,4 +1,4 @@
-//! How surfaces answer a laser pulse (DESIGN.md §4). Every constant is a named, documented
+//! How surfaces answer a laser pulse. Every constant is a named, documented
 //! parameter; the defaults come from the cited publications or, where none gives a number, from
 //! the physics named beside them. Nothing here knows about scenes: each beam is computed from its
 //! own geometry (range, incidence angle) and the materials it meets.
@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 #[serde(default, deny_unknown_fields)]
 pub struct GlassPhysics {
     /// Visibility cone near the normal: θ_vis(r) = max(`vis_min_deg`, `vis_a_deg` − `vis_b_deg_per_m`·r)
-    /// for r ≤ `vis_near_limit_m`, `vis_far_deg` beyond (published Hokuyo glass model; DESIGN §4).
+    /// for r ≤ `vis_near_limit_m`, `vis_far_deg` beyond (the Hokuyo glass model of Jiang et al.).
     pub vis_a_deg: f64,
     /// Slope of the visibility cone, degrees per metre (3.05).
     pub vis_b_deg_per_m: f64,
