@@ -217,19 +217,33 @@ fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
     v
 }
 
-/// Runs [start, end) of the elements of `row` for which `is_in` holds.
-fn runs_of<X: Copy>(row: &[X], is_in: impl Fn(X) -> bool) -> Vec<(u32, u32)> {
+/// Runs [start, end) of the ones of a 0/1 byte row; eight bytes at a time over long stretches.
+fn runs_of_ones(m: &[u8]) -> Vec<(u32, u32)> {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    let word = |j: usize| {
+        u64::from_ne_bytes([m[j], m[j + 1], m[j + 2], m[j + 3], m[j + 4], m[j + 5], m[j + 6], m[j + 7]])
+    };
+    let n = m.len();
     let mut r = Vec::new();
     let mut j = 0;
-    let n = row.len();
-    while let Some(p) = row[j..].iter().position(|&x| is_in(x)) {
-        let s = j + p;
-        let e = s + row[s..].iter().position(|&x| !is_in(x)).unwrap_or(n - s);
-        r.push((s as u32, e as u32));
-        j = e;
+    while j < n {
+        while j + 8 <= n && word(j) == 0 {
+            j += 8;
+        }
+        while j < n && m[j] == 0 {
+            j += 1;
+        }
         if j >= n {
             break;
         }
+        let s = j;
+        while j + 8 <= n && word(j) == ONES {
+            j += 8;
+        }
+        while j < n && m[j] != 0 {
+            j += 1;
+        }
+        r.push((s as u32, j as u32));
     }
     r
 }
@@ -251,25 +265,24 @@ fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: 
     // runs of holes per row: (row, start, end exclusive)
     let runs_per_row: Vec<Vec<(u32, u32)>> = (0..height)
         .into_par_iter()
-        .map(|i| {
-            let row = &w[i * width..(i + 1) * width];
-            if void.is_empty() {
-                runs_of(row, |d| d == 0.0)
-            } else {
-                // holes outside the void set: 0 in `w` (void pixels are 0 too) and not void
-                let vrow = &void[i * width..(i + 1) * width];
-                let mut r = Vec::new();
-                for (s, e) in runs_of(row, |d| d == 0.0) {
-                    let (s, e) = (s as usize, e as usize);
-                    r.extend(
-                        runs_of(&vrow[s..e], |v| v == 0)
-                            .into_iter()
-                            .map(|(a, b)| (a + s as u32, b + s as u32)),
-                    );
+        .map_init(
+            || vec![0u8; width],
+            |hole, i| {
+                // holes outside the void set as 0/1 bytes (a loop that vectorises), then their runs
+                let row = &w[i * width..(i + 1) * width];
+                if void.is_empty() {
+                    for (h, &d) in hole.iter_mut().zip(row) {
+                        *h = (d == 0.0) as u8;
+                    }
+                } else {
+                    let vrow = &void[i * width..(i + 1) * width];
+                    for ((h, &d), &v) in hole.iter_mut().zip(row).zip(vrow) {
+                        *h = ((d == 0.0) & (v == 0)) as u8;
+                    }
                 }
-                r
-            }
-        })
+                runs_of_ones(hole)
+            },
+        )
         .collect();
     let mut first = Vec::with_capacity(height + 1);
     let mut total = 0usize;
@@ -320,47 +333,81 @@ fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: 
         }
     }
     let mut filled = 0usize;
-    let mut next: Vec<(u32, f32)> = Vec::with_capacity(todo.len());
-    while !todo.is_empty() {
-        next.clear();
-        let mut rest: Vec<u32> = Vec::new();
-        for &k in &todo {
-            let k = k as usize;
-            let (i, j) = (k / width, k % width);
-            let mut vals = [0f32; 8];
-            let mut c = 0;
+    // the median of the valid 8-neighbours of pixel k (0: none)
+    let median_at = |w: &[f32], k: usize| -> f32 {
+        let (i, j) = (k / width, k % width);
+        let mut vals = [0f32; 8];
+        let mut c = 0;
+        let mut take = |v: f32| {
+            if v > 0.0 {
+                vals[c] = v;
+                c += 1;
+            }
+        };
+        if i > 0 && j > 0 && i + 1 < height && j + 1 < width {
+            // interior: no bounds to test
+            for o in [
+                k - width - 1,
+                k - width,
+                k - width + 1,
+                k - 1,
+                k + 1,
+                k + width - 1,
+                k + width,
+                k + width + 1,
+            ] {
+                take(w[o]);
+            }
+        } else {
             for di in -1i64..=1 {
                 for dj in -1i64..=1 {
-                    if di == 0 && dj == 0 {
-                        continue;
-                    }
                     let (ii, jj) = (i as i64 + di, j as i64 + dj);
-                    if ii < 0 || jj < 0 || ii >= height as i64 || jj >= width as i64 {
-                        continue;
-                    }
-                    let v = w[ii as usize * width + jj as usize];
-                    if v > 0.0 {
-                        vals[c] = v;
-                        c += 1;
+                    if (di, dj) != (0, 0) && ii >= 0 && jj >= 0 && ii < height as i64 && jj < width as i64 {
+                        take(w[ii as usize * width + jj as usize]);
                     }
                 }
             }
-            if c == 0 {
-                rest.push(k as u32);
-            } else {
-                let s = &mut vals[..c];
-                s.sort_unstable_by(f32::total_cmp);
-                let med = if c % 2 == 1 { s[c / 2] } else { 0.5 * (s[c / 2 - 1] + s[c / 2]) };
-                next.push((k as u32, med));
+        }
+        if c == 0 {
+            return 0.0;
+        }
+        let s = &mut vals[..c];
+        // insertion sort: at most 8 values
+        for x in 1..c {
+            let mut y = x;
+            while y > 0 && s[y - 1] > s[y] {
+                s.swap(y - 1, y);
+                y -= 1;
             }
         }
-        if next.is_empty() {
+        if c % 2 == 1 {
+            s[c / 2]
+        } else {
+            0.5 * (s[c / 2 - 1] + s[c / 2])
+        }
+    };
+    while !todo.is_empty() {
+        // one pass: every pixel from the depths before the pass (in parallel), then written
+        let wr: &[f32] = w;
+        let meds: Vec<f32> = if todo.len() > 4096 {
+            todo.par_iter().map(|&k| median_at(wr, k as usize)).collect()
+        } else {
+            todo.iter().map(|&k| median_at(wr, k as usize)).collect()
+        };
+        let mut rest: Vec<u32> = Vec::new();
+        let mut n = 0;
+        for (&k, &m) in todo.iter().zip(&meds) {
+            if m > 0.0 {
+                w[k as usize] = m;
+                n += 1;
+            } else {
+                rest.push(k);
+            }
+        }
+        if n == 0 {
             break; // a component with no valid neighbour at all
         }
-        for &(k, v) in &next {
-            w[k as usize] = v;
-        }
-        filled += next.len();
+        filled += n;
         debug_assert!(rest.iter().all(|&k| is_hole(k as usize, w)));
         todo = rest;
     }
@@ -429,8 +476,7 @@ fn void_fill_into<T: DepthPixel>(
 ) -> (usize, usize) {
     let lim = if max_search == 0 { f32::INFINITY } else { max_search as f32 };
     // runs of the void set per row, and the index of each row's first void pixel
-    let runs_per_row: Vec<Vec<(u32, u32)>> =
-        void.par_chunks(width).map(|vr| runs_of(vr, |v| v != 0)).collect();
+    let runs_per_row: Vec<Vec<(u32, u32)>> = void.par_chunks(width).map(runs_of_ones).collect();
     let mut first = Vec::with_capacity(height + 1);
     let mut nv = 0usize;
     for r in &runs_per_row {
@@ -605,6 +651,33 @@ mod tests {
         let st = repair(&d, &[], w, h, &p, &mut out).unwrap();
         assert_eq!(st.median_filled, 65);
         assert!(out.iter().all(|&v| v == 2000));
+    }
+
+    #[test]
+    fn runs_of_ones_matches_a_plain_scan() {
+        let mut x = 12345u64;
+        for n in [0usize, 1, 7, 8, 9, 31, 64, 100] {
+            let m: Vec<u8> = (0..n)
+                .map(|_| {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    ((x >> 60) > 9) as u8 // long runs of both
+                })
+                .collect();
+            let mut want = Vec::new();
+            let mut j = 0;
+            while j < n {
+                if m[j] == 1 {
+                    let s = j;
+                    while j < n && m[j] == 1 {
+                        j += 1;
+                    }
+                    want.push((s as u32, j as u32));
+                } else {
+                    j += 1;
+                }
+            }
+            assert_eq!(runs_of_ones(&m), want, "{m:?}");
+        }
     }
 
     #[test]
