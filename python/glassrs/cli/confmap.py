@@ -37,7 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--glass-map", type=Path, required=True, help="map_server yaml, glass cells occupied")
     a.add_argument("--out", type=Path, required=True, help="samples .npz")
     a.add_argument("--topic", help="LaserScan topic of a bag")
-    a.add_argument("--tolerance", type=float, default=0.1, help="noise removal, m (default 0.1)")
+    a.add_argument("--tolerance", type=float, default=0.05, help="noise removal, m (default 0.05)")
     a.set_defaults(func=run_samples)
 
     t = s.add_parser("train", help="train the classifier (needs torch)")
@@ -56,7 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--out", type=Path, required=True, help="output folder")
     b.add_argument("--topic", help="LaserScan topic of a bag")
     b.add_argument("--fusion", choices=["mean", "bayes"], default="mean")
-    b.add_argument("--tolerance", type=float, default=0.1, help="noise removal, m (default 0.1)")
+    b.add_argument("--tolerance", type=float, default=0.05, help="noise removal, m (default 0.05)")
     b.add_argument("--glass-map", type=Path, help="true glass map: also print the grid-level scores")
     b.set_defaults(func=run_build)
 

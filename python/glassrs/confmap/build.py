@@ -49,7 +49,7 @@ class ConfidenceBuilder:
         map_: OccupancyMap,
         model: _core.ConfmapModel | None = None,
         *,
-        tolerance_m: float = 0.1,
+        tolerance_m: float = 0.05,
         max_range_m: float = 30.0,
         normal_radius: int = 3,
         fusion: str = "mean",

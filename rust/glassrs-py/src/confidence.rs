@@ -128,7 +128,7 @@ pub struct PyConfidenceMap {
 impl PyConfidenceMap {
     /// `occupied`, `free` bool (H, W), row 0 = lowest y; `origin` (x, y, yaw).
     #[new]
-    #[pyo3(signature = (occupied, free, resolution, origin, *, tolerance_m=0.1, max_range_m=30.0, normal_radius=3, fusion="mean", bayes_clamp=10.0))]
+    #[pyo3(signature = (occupied, free, resolution, origin, *, tolerance_m=0.05, max_range_m=30.0, normal_radius=3, fusion="mean", bayes_clamp=10.0))]
     #[allow(clippy::too_many_arguments)]
     fn py_new(
         py: Python<'_>,
