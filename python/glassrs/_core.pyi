@@ -532,7 +532,7 @@ class ConfidenceMap:
         resolution: float,
         origin: tuple[float, float, float],
         *,
-        tolerance_m: float = 0.1,
+        tolerance_m: float = 0.05,
         max_range_m: float = 30.0,
         normal_radius: int = 3,
         fusion: str = "mean",
