@@ -1,7 +1,9 @@
 """The streaming pipeline: per-frame latency of every stage on VLP-16 frames of a simulated walk,
 and a soak run at the sensor's rate.
 
-Run: ``RAYON_NUM_THREADS=1 python benches/stream.py`` (the per-frame budget is for one core) and
+Run: ``RAYON_NUM_THREADS=1 python benches/stream.py`` (the per-frame budget is for one core: the
+CPU time of the frame, ``time.process_time``, which other processes on the machine hardly move, beside
+the wall-clock latency) and
 ``python benches/stream.py --soak 600`` (10 minutes of 10 Hz frames, paced: latency distribution,
 dropped frames, memory at start and end). The frames are simulated once, through the packet path,
 and replayed in a loop, each lap shifted 30 m along x so the maps keep growing.
@@ -38,17 +40,21 @@ def walk(scene: str, frames: int, seed: int, tmp: str) -> tuple[list, list]:
 
 def per_frame(scene: str, frames: list, poses: list, cues: list[str] | None, glass_map: bool) -> dict:
     pipe = Pipeline(cues, glass_map=glass_map)
-    lat, stages = [], {}
+    lat, cpu, stages = [], [], {}
     for lap in range(3):
         for f, p in zip(frames, poses, strict=True):
             q = np.array(p)
             q[0, 3] += 30.0 * lap
+            c0 = time.process_time()
             r = pipe.process(f, q)
+            c1 = time.process_time()
             if lap > 0:  # the first lap warms the maps
                 lat.append(1e3 * r.latency_s)
+                cpu.append(1e3 * (c1 - c0))
                 for k, v in r.timings.items():
                     stages.setdefault(k, []).append(1e3 * v)
     return {
+        "cpu": float(np.median(cpu)),
         "p50": float(np.median(lat)),
         "p99": float(np.percentile(lat, 99)),
         "max": float(np.max(lat)),
@@ -112,7 +118,10 @@ def main() -> None:
         ):
             r = per_frame(scene, frames, poses, cues, gm)
             st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages"].items())
-            print(f"  {label:<24} p50 {r['p50']:.2f}  p99 {r['p99']:.2f}  max {r['max']:.2f}   [{st}]")
+            print(
+                f"  {label:<24} CPU {r['cpu']:.2f}  wall p50 {r['p50']:.2f}  p99 {r['p99']:.2f}  "
+                f"max {r['max']:.2f}   [{st}]"
+            )
     if args.soak > 0:
         frames, poses = walk("office_glass_wall", 100, 1000, tmp)
         soak(args.soak, frames, poses)
