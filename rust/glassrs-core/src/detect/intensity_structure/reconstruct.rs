@@ -364,3 +364,98 @@ fn refit_plane(
     let tilt = pl.normal.dot(&ctx.n).abs().clamp(-1.0, 1.0).acos().to_degrees();
     (rms <= 0.5 * cfg.plane_tolerance_m && tilt <= 10.0).then_some(pl)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{candidates, structure, Config};
+    use super::*;
+
+    /// A framed pane x = 1.5, |y| < 0.5, z ∈ [−0.4, 0.4] (frame bars 5 cm wide around it, a wall
+    /// beside it in the same plane), a room wall at x = 4 behind it; the specular disc of glass
+    /// within 7° of the normal.
+    fn scene() -> Frame {
+        let el: Vec<f32> = (0..16).map(|r| -15.0 + 2.0 * r as f32).collect();
+        let az: Vec<f32> = (0..1800).map(|c| (180.0 - 0.2 * c as f32).rem_euclid(360.0)).collect();
+        let (mut rg, mut it) = (Vec::new(), Vec::new());
+        for &e in &el {
+            for &a in &az {
+                let a = ((a as f64 + 180.0).rem_euclid(360.0) - 180.0).to_radians();
+                let e = (e as f64).to_radians();
+                let d = Vector3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin());
+                if d.x < 0.2 {
+                    rg.push(f32::NAN);
+                    it.push(0.0);
+                    continue;
+                }
+                let t = 1.5 / d.x;
+                let (y, z) = (d.y * t, d.z * t);
+                let th = d.x.acos().to_degrees();
+                if y.abs() < 0.5 && z.abs() < 0.4 {
+                    if th <= 7.0 {
+                        rg.push(t as f32);
+                        it.push((250.0 * (1.0 - 0.6 * (th / 7.0).powi(2))) as f32);
+                    } else {
+                        rg.push((4.0 / d.x) as f32); // through the pane
+                        it.push(20.0);
+                    }
+                } else {
+                    rg.push(t as f32); // frame bars and the wall around the pane
+                    it.push(40.0);
+                }
+            }
+        }
+        let mut f = Frame::from_ranges(rg, az, el).unwrap();
+        f.intensity = it;
+        f
+    }
+
+    #[test]
+    fn framed_pane_is_bounded_and_moved_onto_its_plane_with_eq5() {
+        let f = scene();
+        let cfg = Config { intensity_threshold: 120.0, ..Config::default() };
+        let cols = Columns::new(&f.azimuth_deg);
+        let mut cands = Vec::new();
+        candidates::select(&f, &cfg, &mut cands);
+        let mut s = candidates::Scratch::default();
+        let pk = candidates::evaluate(&f, &cols, &cands[0], &cfg, &mut s).unwrap();
+        let mut h = Vec::new();
+        let feat = structure::features(&pk, &f.intensity, &cfg, &mut h);
+        let n = f.layer_len();
+        let (mut labels, mut prob, mut range) = (vec![1u8; n], vec![0f32; n], f.range.clone());
+        let (mut x, mut y, mut z, mut rec) = (f.x.clone(), f.y.clone(), f.z.clone(), vec![false; n]);
+        let mut out = Outputs {
+            labels: &mut labels,
+            prob: &mut prob,
+            range: &mut range,
+            x: &mut x,
+            y: &mut y,
+            z: &mut z,
+            reconstructed: &mut rec,
+        };
+        let reg = reconstruct(&f, &cols, &pk, &feat, &cfg, &mut out);
+        assert!(reg.left && reg.right && reg.top && reg.bottom, "{reg:?}");
+        // X′ points to −y: the region spans the pane to within a column / a ring
+        assert!((reg.x_min + 0.5).abs() < 0.03 && (reg.x_max - 0.5).abs() < 0.03, "{reg:?}");
+        assert!((reg.y_min + 0.4).abs() < 0.06 && (reg.y_max - 0.4).abs() < 0.06, "{reg:?}");
+        // every through-pane beam is moved onto x = 1.5 (Eq. 5 against the ray–plane intersection)
+        let mut moved = 0;
+        for i in 0..n {
+            let through = f.range[i].is_finite() && f.range[i] > 2.0 && (f.x[i] as f64) < 4.1;
+            let t = f.range[i] as f64 / 4.0 * 1.5; // the same beam meets x = 1.5 at 1.5/4 of its range
+            if rec[i] {
+                moved += 1;
+                assert!(through);
+                assert!((range[i] as f64 - t).abs() < 2e-3, "{} vs {t}", range[i]);
+                assert!((x[i] as f64 - 1.5).abs() < 2e-3);
+                assert_eq!(labels[i], Label::BehindGlass as u8);
+            }
+        }
+        assert!(moved > 100 && moved == reg.reconstructed);
+        // frame bars and wall stay opaque
+        for i in 0..n {
+            if f.intensity[i] == 40.0 {
+                assert_eq!(labels[i], 1);
+            }
+        }
+    }
+}
