@@ -40,12 +40,10 @@ impl DepthPixel for u16 {
     }
     #[inline]
     fn from_depth(v: f32) -> Self {
-        if v > 0.0 {
-            // a valid depth never rounds to 0 (no depth); `as` saturates at 65535
-            ((v + 0.5) as u16).max(1)
-        } else {
-            0
-        }
+        // rounded and clamped to 0 … 65535 first (a conversion that vectorises); a valid depth never
+        // rounds to 0 (no depth)
+        let c = (v + 0.5).clamp(0.0, 65535.0) as i32;
+        c.max((v > 0.0) as i32) as u16
     }
 }
 
