@@ -113,8 +113,8 @@ def test_open3d_frames_with_valid_depth_masked_out(shared_data):
         errs_ours.append(np.abs(r.astype(float) - d)[ev])
         errs_ns.append(np.abs(ns.astype(float) - d)[ev])
     ours, ns_e = np.concatenate(errs_ours), np.concatenate(errs_ns)
-    # measured (mm): ours median 114, p90 356; Navier–Stokes median 59, p90 411
+    # measured (mm): ours median 114, p90 355; Navier–Stokes median 59, p90 405
     assert np.median(ours) == pytest.approx(114, rel=0.1)
-    assert np.percentile(ours, 90) == pytest.approx(356, rel=0.1)
+    assert np.percentile(ours, 90) == pytest.approx(355, rel=0.1)
     assert np.percentile(ours, 90) < np.percentile(ns_e, 90)
     assert np.median(ours) > np.median(ns_e)
