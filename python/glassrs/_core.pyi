@@ -8,6 +8,9 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "IntensityStructure",
+    "intensity_structure_calibrate",
+    "intensity_structure_defaults",
     "Detector",
     "ConfidenceMap",
     "ConfmapModel",
@@ -374,6 +377,7 @@ def sim_family_trajectory(
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 
 # ---- intensity + local-structure detector (intensity_structure.rs) ----
+@final
 class IntensityStructure:
     def __new__(cls, config: dict[str, Any] | None = None) -> IntensityStructure: ...
     def config(self) -> dict[str, Any]: ...
