@@ -16,9 +16,8 @@ import timeit
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 import glassrs.sim as sim
+import numpy as np
 from glassrs import _core
 from glassrs.maps import OccupancyGrid, OccupancyMap, load_map
 
@@ -86,26 +85,28 @@ def bench_raycast():
         maps.append(("willow 962×1088", OccupancyMap(_core.pgm_to_occupancy(px, mx), 0.05), None))
     if not maps:
         print("  (shared data set absent: no real maps)")
-    angles = np.linspace(-np.pi, np.pi, 1800, endpoint=False)
     for name, m, at in maps:
-        if at is None:  # a free cell near the middle
-            fr = np.argwhere(m.free)
-            c = fr[np.argmin(np.abs(fr - np.array(m.data.shape) / 2).sum(1))]
-            at = (m.origin[0] + (c[1] + 0.5) * m.resolution, m.origin[1] + (c[0] + 0.5) * m.resolution)
-        pose = np.array([[at[0] + 0.013, at[1] + 0.021, 0.3]])
-        r = m.raycast(pose, angles, 30.0)
-        ref = numpy_dda_ranges(m.occupied, m.resolution, m.origin, pose[0], angles, 30.0)
-        assert np.abs(r[0] - ref).max() < 1e-4, np.abs(r[0] - ref).max()
-        print(f"expected ranges, 1 pose × 1800 beams, {name}, median range {np.median(r):.2f} m")
-        t_np = timed(
-            lambda: numpy_dda_ranges(m.occupied, m.resolution, m.origin, pose[0], angles, 30.0), 3, 7
-        )
-        t_rs = timed(lambda: m.raycast(pose, angles, 30.0), 200)
-        line("numpy DDA (all beams in step)", t_np)
-        line("glassrs OccupancyMap.raycast (exact)", t_rs, t_np)
-        poses = np.repeat(pose, 100, 0) + np.random.default_rng(0).normal(0, 0.05, (100, 3))
-        t100 = timed(lambda: m.raycast(poses, angles, 30.0), 5)
-        line("glassrs, 100 poses × 1800 beams (per pose)", (t100[0] / 100, t100[1] / 100))
+        bench_one_map(name, m, at)
+
+
+def bench_one_map(name, m, at):
+    angles = np.linspace(-np.pi, np.pi, 1800, endpoint=False)
+    if at is None:  # a free cell near the middle
+        fr = np.argwhere(m.free)
+        c = fr[np.argmin(np.abs(fr - np.array(m.data.shape) / 2).sum(1))]
+        at = (m.origin[0] + (c[1] + 0.5) * m.resolution, m.origin[1] + (c[0] + 0.5) * m.resolution)
+    pose = np.array([[at[0] + 0.013, at[1] + 0.021, 0.3]])
+    r = m.raycast(pose, angles, 30.0)
+    ref = numpy_dda_ranges(m.occupied, m.resolution, m.origin, pose[0], angles, 30.0)
+    assert np.abs(r[0] - ref).max() < 1e-4, np.abs(r[0] - ref).max()
+    print(f"expected ranges, 1 pose × 1800 beams, {name}, median range {np.median(r):.2f} m")
+    t_np = timed(lambda: numpy_dda_ranges(m.occupied, m.resolution, m.origin, pose[0], angles, 30.0), 3, 7)
+    t_rs = timed(lambda: m.raycast(pose, angles, 30.0), 200)
+    line("numpy DDA (all beams in step)", t_np)
+    line("glassrs OccupancyMap.raycast (exact)", t_rs, t_np)
+    poses = np.repeat(pose, 100, 0) + np.random.default_rng(0).normal(0, 0.05, (100, 3))
+    t100 = timed(lambda: m.raycast(poses, angles, 30.0), 5)
+    line("glassrs, 100 poses × 1800 beams (per pose)", (t100[0] / 100, t100[1] / 100))
 
 
 def numpy_dda_update(log_odds, res, origin, o, ends, l_free=-0.4, l_occ=0.85):
@@ -170,8 +171,7 @@ def bench_update():
 
 
 if __name__ == "__main__":
-    print(
-        f"{platform.machine()} {platform.processor() or ''}, RAYON_NUM_THREADS={os.environ.get('RAYON_NUM_THREADS', 'all')}"
-    )
+    threads = os.environ.get("RAYON_NUM_THREADS", "all")
+    print(f"{platform.machine()} {platform.processor() or ''}, RAYON_NUM_THREADS={threads}")
     bench_raycast()
     bench_update()
