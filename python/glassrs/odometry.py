@@ -43,12 +43,15 @@ class GlassAwareOdometry:
 
             self._labeller: Any = RingVarianceDetector()
 
-    def predict(self, frame: Any) -> np.ndarray:
-        """Register ``frame`` and return its pose."""
+    def predict(self, frame: Any, labels: np.ndarray | None = None) -> np.ndarray:
+        """Register ``frame`` and return its pose. ``labels`` (R, C), when given, say which returns
+        are behind glass instead of the ring-variance filter (e.g. the simulator's truth)."""
         t0 = time.perf_counter()
         x, y, z = (np.asarray(a, np.float64) for a in (frame.x, frame.y, frame.z))
         keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
-        if self.exclude_glass:
+        if labels is not None:
+            keep &= np.asarray(labels)[:, : keep.shape[1]] != Label.BEHIND_GLASS
+        elif self.exclude_glass:
             keep &= self._labeller.detect(frame).labels != Label.BEHIND_GLASS
         pts = np.stack([x[keep], y[keep], z[keep]], 1)
         self._icp.register_frame(pts, np.zeros(len(pts)))
