@@ -151,3 +151,68 @@ def test_build_cli_outputs(trained, tmp_path, capsys):
     assert rep["scores"]["nonglass_right"] >= 0.99
     with pytest.raises(SystemExit):
         main(["confmap", "build", str(sd / "scans.npz")])
+
+
+SICK = [
+    # file, scans (README: 140–175 each), beams, start °, step ° (datasheets: TiM 270° at 1/3°, LMS111
+    # 270° at 0.5°, LMS511 190° at 1/6°), scan period s (TiM 15 Hz, LMS111 50 Hz, LMS511 25 Hz), RSSI
+    ("20210113_tim871s_elephant.pcapng.json", 150, 811, -45.0, 1 / 3, 1 / 15, True),
+    ("20210125-tim781s-scandata.pcapng.json", 140, 811, -45.0, 1 / 3, 1 / 15, True),
+    ("20210302_lms111.pcapng.json", 175, 541, -45.0, 0.5, 1 / 50, False),
+    ("20210302_lms511.pcapng.json", 174, 1141, -5.0, 1 / 6, 1 / 25, True),
+]
+
+
+@pytest.mark.parametrize("name,n,beams,start,step,period,rssi", SICK)
+def test_real_sick_scans(shared_data, name, n, beams, start, step, period, rssi):
+    from glassrs.confmap.sick import read_sick_json
+
+    s = read_sick_json(shared_data("sick_scans", name))
+    assert len(s) == n and s.ranges.shape[1] == beams
+    assert np.rad2deg(s.angle_min) == pytest.approx(start) and np.rad2deg(s.angle_increment) == pytest.approx(
+        step, abs=1e-4
+    )
+    assert np.median(np.diff(s.timestamp_s)) == pytest.approx(period, rel=0.02)
+    assert np.isfinite(s.intensities).all() == rssi and (np.isnan(s.intensities).all() == (not rssi))
+    assert 0.3 < np.nanmedian(s.ranges) < 3.0  # an indoor test bench
+
+
+def test_real_scans_through_build(trained, shared_data, tmp_path, capsys):
+    """No labels: the real TiM871S scans (a standing sensor) through `confmap build` with a map built
+    from them; the Hokuyo bag has no intensities: a clear error."""
+    from glassrs.confmap.sick import read_sick_json
+    from glassrs.maps import OccupancyGrid
+    from glassrs.trajectory import write_tum
+
+    _, model = trained
+    s = read_sick_json(shared_data("sick_scans", "20210113_tim871s_elephant.pcapng.json"))
+    s.save(tmp_path / "scans.npz")
+    g = OccupancyGrid(0.05, (-4.0, -4.0), 160, 160)
+    for r in s.ranges:
+        g.integrate_scan(r, s.angle_min, s.angle_increment, (0.0, 0.0, 0.0), max_range=10.0)
+    p = g.probability()
+    data = np.where(p > 0.65, 100, np.where(p < 0.25, 0, -1)).astype(np.int8)
+    OccupancyMap(data, 0.05, (-4.0, -4.0, 0.0)).save(tmp_path / "map.yaml")
+    poses = np.tile(np.eye(4), (len(s), 1, 1))
+    write_tum(tmp_path / "poses.tum", s.timestamp_s, poses)
+    out = tmp_path / "out"
+    args = ["confmap", "build", str(tmp_path / "scans.npz"), "--poses", str(tmp_path / "poses.tum")]
+    assert main([*args, "--map", str(tmp_path / "map.yaml"), "--model", str(model), "--out", str(out)]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["scans"] == 150 and rep["cells_observed"] > 100
+    print("TiM871S: cells observed", rep["cells_observed"], "flagged glass", rep["glass_cells"])
+    bag = shared_data("hokuyo_scan_bag", "laser_scan_matcher_demo.bag")
+    hs = cm.load_scans(bag)
+    assert len(hs) == 360 and hs.ranges.shape[1] == 681
+    write_tum(tmp_path / "h.tum", hs.timestamp_s, np.tile(np.eye(4), (len(hs), 1, 1)))
+    args = [
+        "confmap",
+        "build",
+        str(bag),
+        "--poses",
+        str(tmp_path / "h.tum"),
+        "--map",
+        str(tmp_path / "map.yaml"),
+    ]
+    assert main([*args, "--model", str(model), "--out", str(tmp_path / "h")]) == 1
+    assert "no intensities" in capsys.readouterr().err

@@ -113,6 +113,8 @@ def build_confidence(
     **kw: Any,
 ) -> ConfidenceBuilder:
     """The map of the paper, in batch: per pose the nearest scan, integrated in time order."""
+    if np.isnan(scans.intensities).all():
+        raise InputError("scans: they carry no intensities, and the classifier needs them")
     s, p2 = _paired(scans, pose_times, poses)
     b = ConfidenceBuilder(map_, model, **kw)
     b.add(s.ranges, s.intensities, s.angle_min, s.angle_increment, p2)

@@ -100,34 +100,15 @@ def load_scans(path: str | os.PathLike[str], *, topic: str | None = None) -> Sca
             r = z["ranges"]
             inten = z["intensities"] if "intensities" in z else np.full(r.shape, np.nan, np.float32)
             return Scans(r, inten, float(z["angle_min"]), float(z["angle_increment"]), z["timestamp_s"])
-    from ..io.bag import bag_topics, read_bag
+    from ..io.bag import read_bag
 
-    topics = bag_topics(p)
-    scan_topics = [t for t, (typ, _) in topics.items() if typ and typ.endswith("LaserScan")]
-    if topic is None:
-        if not scan_topics:
-            raise FormatError(f"{p}: no sensor_msgs/LaserScan topic (topics: {', '.join(topics)})")
-        topic = scan_topics[0]
-    rows, ints, ts = [], [], []
-    amin = ainc = None
-    for msg in read_bag(p, topic=topic, raw=True):
-        r = np.asarray(msg.ranges, np.float32)
-        bad = ~((r >= msg.range_min) & (r <= msg.range_max))
-        r = np.where(bad, np.nan, r).astype(np.float32)
-        inten = np.asarray(getattr(msg, "intensities", []), np.float32)
-        if inten.shape != r.shape:
-            inten = np.full(r.shape, np.nan, np.float32)
-        if amin is None:
-            amin, ainc = float(msg.angle_min), float(msg.angle_increment)
-        elif len(r) != len(rows[0]):
-            raise FormatError(f"{p}: LaserScan messages with {len(rows[0])} and {len(r)} beams")
-        rows.append(r)
-        ints.append(inten)
-        st = msg.header.stamp
-        ts.append(float(getattr(st, "sec", 0)) + 1e-9 * float(getattr(st, "nanosec", 0)))
-    if not rows:
-        raise FormatError(f"{p}: no LaserScan messages on {topic}")
-    return Scans(np.stack(rows), np.stack(ints), float(amin), float(ainc), np.asarray(ts))  # type: ignore[arg-type]
+    frames = list(read_bag(p, topic=topic))
+    if not frames or frames[0].range.shape[0] != 1:
+        raise FormatError(f"{p}: expected sensor_msgs/LaserScan messages (one-ring frames)")
+    scans = Scans.from_frames(frames)
+    if not np.any(scans.intensities):  # messages without intensities
+        scans.intensities = np.full(scans.ranges.shape, np.nan, np.float32)
+    return scans
 
 
 def poses_2d(poses: npt.ArrayLike) -> npt.NDArray[np.float64]:
