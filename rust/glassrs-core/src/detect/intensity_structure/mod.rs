@@ -144,8 +144,14 @@ impl IntensityStructure {
         };
         for c in &cands {
             let Some(pk) = candidates::evaluate(frame, &cols, c, cfg, &mut scratch) else { continue };
-            let feat = structure::features(&pk, &frame.intensity, cfg, &mut hist);
-            let stage = if cfg.use_intensity && pk.divergence < cfg.div_threshold {
+            // the structure is only looked at past DivThreshold (NaN features otherwise)
+            let div_fails = cfg.use_intensity && pk.divergence < cfg.div_threshold;
+            let feat = if div_fails {
+                Features::unknown()
+            } else {
+                structure::features(&pk, &frame.intensity, cfg, &mut hist)
+            };
+            let stage = if div_fails {
                 Stage::Divergence
             } else if cfg.use_structure && !structure::passes(&feat, cfg) {
                 Stage::Structure

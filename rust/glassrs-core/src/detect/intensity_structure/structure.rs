@@ -37,6 +37,25 @@ pub struct Features {
     pub rim_share: f64,
 }
 
+impl Features {
+    /// Features not computed (a candidate that failed DivThreshold): NaN, no points.
+    pub fn unknown() -> Features {
+        Features {
+            right_peak: usize::MAX,
+            left_peak: usize::MAX,
+            right_off: f64::NAN,
+            left_off: f64::NAN,
+            dispersion_m2: f64::NAN,
+            lambda1_deg: f64::NAN,
+            lambda2_deg: f64::NAN,
+            points: 0,
+            bright_points: 0,
+            aspect: f64::NAN,
+            rim_share: f64::NAN,
+        }
+    }
+}
+
 /// The features of `peak`'s sub-cloud (coordinates in its candidate frame).
 pub fn features(peak: &Peak, intensity: &[f32], cfg: &Config, hist: &mut Vec<u32>) -> Features {
     let local = &peak.local;
