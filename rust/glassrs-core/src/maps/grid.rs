@@ -97,9 +97,6 @@ impl OccupancyGrid {
         let (lf, lo, lmin, lmax, w) = (self.l_free, self.l_occ, self.l_min, self.l_max, self.width);
         let lo_end = if mark { lo } else { lf };
         let cells = &mut self.log_odds;
-        if fast_ray(g, cells, x0, y0, x1, y1, lf, lo_end, lmin, lmax) {
-            return;
-        }
         traverse_cells(g, x0, y0, x1, y1, |i, j, end| {
             let v = &mut cells[i * w + j];
             *v = (*v + if end { lo_end } else { lf }).clamp(lmin, lmax);
@@ -336,75 +333,6 @@ struct Geometry {
     h: i64,
 }
 
-/// The traversal of [`traverse_cells`] with its updates, for a segment whose two ends lie inside
-/// the grid (then every cell between does too): no bounds test per cell, and the step along x or
-/// y selected without a branch (the choice alternates unpredictably along a slanted ray). The
-/// same cells in the same order; returns false (and does nothing) when an end lies outside.
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn fast_ray(
-    g: Geometry,
-    cells: &mut [f32],
-    x0: f64,
-    y0: f64,
-    x1: f64,
-    y1: f64,
-    lf: f32,
-    l_end: f32,
-    lmin: f32,
-    lmax: f32,
-) -> bool {
-    if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
-        return false;
-    }
-    let (gx0, gy0) = ((x0 - g.ox) / g.res, (y0 - g.oy) / g.res);
-    let (gx1, gy1) = ((x1 - g.ox) / g.res, (y1 - g.oy) / g.res);
-    let (cx, cy) = (gx0.floor() as i64, gy0.floor() as i64);
-    let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
-    let inside = |x: i64, y: i64| x >= 0 && y >= 0 && x < g.w && y < g.h;
-    if !(inside(cx, cy) && inside(ex, ey)) {
-        return false;
-    }
-    let (dx, dy) = (gx1 - gx0, gy1 - gy0);
-    let sx: i64 = if dx > 0.0 { 1 } else { -1 };
-    let sy: i64 = if dy > 0.0 { 1 } else { -1 };
-    let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
-    let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
-    let mut tmx = if dx > 0.0 {
-        (gx0.floor() + 1.0 - gx0) * tdx
-    } else if dx < 0.0 {
-        (gx0 - gx0.floor()) * tdx
-    } else {
-        f64::INFINITY
-    };
-    let mut tmy = if dy > 0.0 {
-        (gy0.floor() + 1.0 - gy0) * tdy
-    } else if dy < 0.0 {
-        (gy0 - gy0.floor()) * tdy
-    } else {
-        f64::INFINITY
-    };
-    let w = g.w;
-    let (mut cx, mut cy) = (cx, cy);
-    let mut idx = cy * w + cx;
-    let steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs();
-    for _ in 0..steps {
-        let v = &mut cells[idx as usize];
-        *v = (*v + lf).clamp(lmin, lmax);
-        // the same choice as traverse_cells, as 0 / 1
-        let ystep = (cy != ey) & ((cx == ex) | (tmy <= tmx));
-        let m = ystep as i64;
-        tmy += if ystep { tdy } else { 0.0 };
-        tmx += if ystep { 0.0 } else { tdx };
-        cy += sy * m;
-        cx += sx * (1 - m);
-        idx += sy * w * m + sx * (1 - m);
-    }
-    let v = &mut cells[idx as usize];
-    *v = (*v + l_end).clamp(lmin, lmax);
-    true
-}
-
 /// Amanatides–Woo traversal of the segment (x0, y0) → (x1, y1): every cell it crosses, in order,
 /// the end cell last with `true` (only cells inside the grid are visited).
 #[inline]
@@ -485,7 +413,7 @@ mod tests {
     }
 
     #[test]
-    fn the_fast_ray_updates_the_traversed_cells() {
+    fn a_ray_updates_the_traversed_cells() {
         let mut s = 99u64;
         let mut rnd = || {
             s ^= s << 13;
