@@ -48,9 +48,10 @@ def test_registry_and_config_come_from_the_core():
     assert det.name == "structure" and det.config.cell_m == 0.1
 
 
+@pytest.mark.parametrize("sensor", ["VLP-16", "RS-16"])
 @pytest.mark.parametrize("dist", [0.75, 1.25, 1.5])
-def test_framed_pane_is_found_and_reconstructed_onto_the_true_pane(dist):
-    fr, tr = framed_pane(dist, 0).simulate("VLP-16", frames=3, seed=3)
+def test_framed_pane_is_found_and_reconstructed_onto_the_true_pane(dist, sensor):
+    fr, tr = framed_pane(dist, 0).simulate(sensor, frames=3, seed=3)
     det = IntensityStructureDetector()
     found = 0
     err = []
