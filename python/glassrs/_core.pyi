@@ -34,6 +34,7 @@ __all__ = [
     "detect_methods",
     "elevation_table",
     "encode_packets",
+    "frame_incidence",
     "label_names",
     "map_supplement",
     "occupancy_to_pgm",
@@ -566,3 +567,4 @@ class ConfidenceMap:
 def scene_true_map(
     scene_json: str, z: float, resolution: float, origin: tuple[float, float], width: int, height: int
 ) -> npt.NDArray[np.uint8]: ...
+def frame_incidence(frame: Frame, max_neighbour_m: float = 0.5) -> npt.NDArray[np.float32]: ...

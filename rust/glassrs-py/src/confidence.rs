@@ -19,7 +19,28 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMlp>()?;
     m.add_class::<PyConfidenceMap>()?;
     m.add_function(wrap_pyfunction!(scene_true_map, m)?)?;
+    m.add_function(wrap_pyfunction!(frame_incidence, m)?)?;
     Ok(())
+}
+
+/// Incidence angle (degrees) float32 (rings, columns) of every beam of layer 0 on the surface
+/// normal from the frame's neighbours (the `confmap` detector's θ); NaN where undefined.
+#[pyfunction]
+#[pyo3(signature = (frame, max_neighbour_m=0.5))]
+fn frame_incidence<'py>(
+    py: Python<'py>,
+    frame: &Bound<'py, crate::frame::PyFrame>,
+    max_neighbour_m: f64,
+) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    if !(max_neighbour_m.is_finite() && max_neighbour_m > 0.0) {
+        return Err(input_error("max_neighbour_m", "a finite value > 0 m", max_neighbour_m));
+    }
+    let f = &frame.get().inner;
+    let v = py.detach(|| glassrs_core::detect::confidence::points::frame_incidence(f, max_neighbour_m));
+    Ok(PyArray2::from_owned_array(
+        py,
+        Array2::from_shape_vec((f.rings, f.columns), v).map_err(|e| input_error("frame", "consistent", e))?,
+    ))
 }
 
 /// Classes uint8 (H, W) of the slice at height `z` of a scene (given as its JSON): 0 free,
