@@ -163,12 +163,10 @@ fn evaluate_at(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &m
     // angular window holding the cylinder: its nearest face lies at range − H/2
     let near = (c.range - h2).max(0.05);
     let half_deg = (r / near).atan().to_degrees() + 0.5;
-    let az = (c.p.y).atan2(c.p.x).to_degrees();
     let el = (c.p.z / c.range).clamp(-1.0, 1.0).asin().to_degrees();
     let rings = ring_window(&frame.elevation_deg, el, half_deg);
     // columns: the window is in azimuth; at elevation el a horizontal offset r spans r / (near cos el)
     let col_half = (r / (near * el.to_radians().cos().max(0.1))).atan().to_degrees() + 0.5;
-    let _ = az;
     let windows = cols.window(c.column, col_half);
     let mut subcloud = Vec::new();
     let mut local = Vec::new();

@@ -161,7 +161,7 @@ pub fn reconstruct(
     };
     // side search: returns (boundary found, x′ of the last column inside, that column)
     let side = |step: isize, extent: f64| -> (bool, f64, usize, usize) {
-        let mut last = (0.0, c0);
+        let mut last = c0; // the last column inside
         for k in 1..cols_n as isize / 2 {
             let Some(col) = cols.offset(c0, step * k) else { break };
             let Some((x, _)) = ctx.hit(r0, col) else { break };
@@ -177,11 +177,10 @@ pub fn reconstruct(
                 }
             }
             if total > 0 && hits as f64 >= cfg.boundary_coverage * total as f64 {
-                return (true, x, last.1, col);
+                return (true, x, last, col);
             }
-            last = (x, col);
+            last = col;
         }
-        let _ = last;
         (false, extent, c0, c0)
     };
     let (right, xr, cr, br) = side(right_step, sx1);
@@ -452,9 +451,9 @@ mod tests {
         }
         assert!(moved > 100 && moved == reg.reconstructed);
         // frame bars and wall stay opaque
-        for i in 0..n {
-            if f.intensity[i] == 40.0 {
-                assert_eq!(labels[i], 1);
+        for (l, it) in labels.iter().zip(&f.intensity) {
+            if *it == 40.0 {
+                assert_eq!(*l, 1);
             }
         }
     }
