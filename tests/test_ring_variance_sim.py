@@ -100,9 +100,7 @@ def test_grid_on_the_office_scene(config):
     x0, y0 = raw.origin
     h, w = raw.shape
     bounds = (x0, y0, x0 + w * 0.05, y0 + h * 0.05)
-    cor = grid_from_frames(
-        frames, poses, points=[d.points for d in dets], bounds=bounds, **kw
-    )
+    cor = grid_from_frames(frames, poses, points=[d.points for d in dets], bounds=bounds, **kw)
     cells = set()
     for f, pose, gr in zip(frames, truth.poses, truth.glass_range_m, strict=True):
         ok = np.isfinite(gr) & np.isfinite(np.asarray(f.range))

@@ -138,6 +138,7 @@ def rolling_stats(
 # detect
 def detect_methods() -> list[dict[str, Any]]: ...
 def label_names() -> list[tuple[int, str]]: ...
+
 @final
 class Detector:
     """Any detector of the registry, by name."""
@@ -393,6 +394,7 @@ def intensity_structure_calibrate(
 
 # stream
 def stream_defaults() -> dict[str, Any]: ...
+
 @final
 class Pipeline:
     """The per-frame pipeline: every cue, their fusion, the glass map and the occupancy grid."""

@@ -4,8 +4,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glassrs_core::frame::Frame;
-use glassrs_core::io::sensors::encode::encode_packets;
 use glassrs_core::io::pcap::CaptureReader;
+use glassrs_core::io::sensors::encode::encode_packets;
 use glassrs_core::io::sensors::{decode_scan, PacketDecoder, Sensor};
 use std::hint::black_box;
 use std::path::PathBuf;

@@ -3,13 +3,13 @@
 
 use pyo3::prelude::*;
 
+mod confidence;
 mod convert;
 mod coverage;
 mod depth;
 mod detect;
 mod errors;
 mod frame;
-mod confidence;
 mod grid;
 mod intensity_structure;
 mod io;

@@ -1,7 +1,7 @@
 //! Bindings: sensor decoding (packets and captures → frames) and encoding (frames → packets, pcap).
 
-use glassrs_core::io::sensors::encode::{encode_packets as core_encode, write_pcap as core_write_pcap};
 use glassrs_core::io::pcap::CaptureFrames;
+use glassrs_core::io::sensors::encode::{encode_packets as core_encode, write_pcap as core_write_pcap};
 use glassrs_core::io::sensors::{
     decode_scan as core_decode_scan, Calibration, DecodeStats, PacketDecoder, Sensor,
 };

@@ -3,8 +3,8 @@
 pub mod coverage;
 pub mod glass_map;
 pub mod grid;
-pub mod supplement;
 pub mod map_server;
 pub mod normals;
 pub mod raycast;
 pub mod scene_map;
+pub mod supplement;
