@@ -235,13 +235,23 @@ impl Pipeline {
         if let Some(p) = &pose {
             let t = Instant::now();
             if let Some(map) = self.glass_map.as_mut() {
-                // glass seen by a single-frame cue (the map's own labels don't confirm it)
+                // glass the single-frame cues see on their own: their fused evidence alone passes
+                // the threshold (the map's labels never confirm the map)
                 let singles = self.detectors.len();
+                let weights: Vec<f32> =
+                    self.names[..singles].iter().map(|n| self.config.fusion.weight(n)).collect();
+                let thr = self.config.fusion.threshold;
                 let cue_glass: Vec<bool> = (0..fused.detection.labels.len())
                     .map(|i| {
-                        cues[..singles].iter().any(|d| {
-                            d.labels[i] == Label::Glass as u8 || d.labels[i] == Label::BehindGlass as u8
-                        })
+                        let keep = cues[..singles].iter().zip(&weights).fold(1.0f32, |k, (d, w)| {
+                            let l = d.labels[i];
+                            if l == Label::Glass as u8 || l == Label::BehindGlass as u8 {
+                                k * (1.0 - (w * d.glass_prob[i]).clamp(0.0, 1.0))
+                            } else {
+                                k
+                            }
+                        });
+                        1.0 - keep > thr
                     })
                     .collect();
                 map.observe(&fused.detection, p, map_cue.as_ref(), &cue_glass);

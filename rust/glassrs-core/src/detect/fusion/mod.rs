@@ -59,7 +59,8 @@ impl Config {
         Ok(())
     }
 
-    fn weight(&self, cue: &str) -> f32 {
+    /// The weight of a cue (1 where not named).
+    pub fn weight(&self, cue: &str) -> f32 {
         self.weights.get(cue).copied().unwrap_or(1.0)
     }
 }
