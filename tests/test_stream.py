@@ -231,3 +231,39 @@ def test_real_capture_replays_without_poses():
     # an ordinary scene: the fused pipeline flags no more than the ring filter alone does there
     ring = sum(int(np.isin(r.cue_labels[r.cue_names.index("ring")], (2, 3)).sum()) for r in results)
     assert flagged / returns < 0.2 and flagged >= ring
+
+
+def test_cli_config_file_sets_the_fusion(tmp_path):
+    cfg = tmp_path / "precise.json"
+    cfg.write_text('{"fusion": {"weights": {"ring": 0.3}}}')
+    ok = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "glassrs",
+            "stream",
+            "sim:office_glass_wall",
+            "--frames",
+            "3",
+            "--config",
+            str(cfg),
+            "--cues",
+            "ring",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert ok.returncode == 0, ok.stderr
+    # the ring filter alone never passes the threshold at weight 0.3 (0.3 · p ≤ 0.3)
+    fused = [line for line in ok.stdout.splitlines() if line.startswith("fused")][0]
+    assert fused.split()[1] == "0.0%"
+    cfg.write_text('{"cues": []}')
+    bad = subprocess.run(
+        [sys.executable, "-m", "glassrs", "stream", "sim:office_glass_wall", "--config", str(cfg)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert bad.returncode != 0 and "--cues" in bad.stderr

@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         topic=None,
         clouds=False,
         quiet=True,
+        config=None,
     )
     stream.run(ns)
 

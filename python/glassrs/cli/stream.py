@@ -52,6 +52,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--cues", metavar="LIST", help="comma-separated cues (default: every cue); 'map' is the glass map"
     )
+    p.add_argument(
+        "--config",
+        metavar="FILE.json",
+        help="pipeline parameters overriding glassrs.pipeline.defaults(): fusion, map, grid "
+        '(e.g. {"fusion": {"weights": {"ring": 0.3}}}: see docs/stream.md)',
+    )
     p.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
     p.add_argument(
         "--frames", type=int, default=100, metavar="N", help="frames of a sim: source (default 100)"
@@ -128,7 +134,20 @@ def run(args: argparse.Namespace) -> int:
         if args.topic:
             kw["topic"] = args.topic
         frames = glassrs.open(args.source, **kw)
-    pipe = Pipeline(cues, glass_map=use_map)
+    config = None
+    if args.config:
+        try:
+            config = json.loads(Path(args.config).read_text())
+        except (OSError, ValueError) as e:
+            raise InputError(
+                f"--config {args.config}: expected a JSON file of pipeline parameters ({e})"
+            ) from e
+        if not isinstance(config, dict):
+            raise InputError(f"--config {args.config}: expected a JSON object, got {type(config).__name__}")
+        for k in ("cues", "glass_map"):
+            if k in config:
+                raise InputError(f"--config {args.config}: {k!r} is set by --cues, not the config file")
+    pipe = Pipeline(cues, glass_map=use_map, config=config)
 
     poses_of: Any = None
     if args.poses:
