@@ -60,8 +60,8 @@ class DetectionWriter:
 
     def close(self) -> Path | None:
         """Pack the npz; returns its path (None when no frame was added)."""
-        for f in (*self._files.values(), self._az):
-            f.close()
+        for fh in (*self._files.values(), self._az):
+            fh.close()
         try:
             if not self._cols:
                 return None

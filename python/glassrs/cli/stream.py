@@ -195,8 +195,8 @@ def run(args: argparse.Namespace) -> int:
         f"frames {summary['frames']}  dropped {summary['dropped_frames']}  bad {summary['bad_frames']}  "
         f"latency p50 {lat['p50']:.2f} ms  p99 {lat['p99']:.2f} ms  max {lat['max']:.2f} ms"
     )
-    for e in stats.errors[:5]:
-        print(f"  {e}", file=sys.stderr)
+    for err in stats.errors[:5]:
+        print(f"  {err}", file=sys.stderr)
     if "table" in summary_extra:
         print(_table(summary_extra["table"]))
     if out is not None:

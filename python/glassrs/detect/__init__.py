@@ -25,7 +25,7 @@ import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 import tomllib
@@ -33,7 +33,11 @@ import tomllib
 from .. import _core
 from ..errors import InputError, SourceError
 
+if TYPE_CHECKING:
+    from typing_extensions import Self
+
 __all__ = [
+    "CoreDetector",
     "Detection",
     "Detector",
     "MethodConfig",
@@ -129,6 +133,33 @@ class Detector(Protocol):
     def reset(self) -> None: ...
 
 
+class CoreDetector:
+    """A method of the compiled core behind the common interface, with its config: the Python
+    module of a method that needs nothing beyond the core subclasses it with its ``name`` and
+    ``Config`` (see ``glassrs.detect.dual_return``). Multi-frame state lives in the core detector."""
+
+    name: str = ""
+    Config: type[MethodConfig]
+
+    def __init__(self, config: MethodConfig | dict[str, Any] | None = None, **overrides: Any) -> None:
+        self.config = self.Config({**(dict(config) if config is not None else {}), **overrides})
+        self._core = _core.Detector(self.name, dict(self.config))
+
+    def detect(self, frame: Any, pose: np.ndarray | None = None) -> Detection:
+        return Detection.from_core(frame, self._core.detect(frame, pose), pose)
+
+    def detect_many(
+        self, frames: Iterable[Any], poses: Sequence[np.ndarray | None] | None = None
+    ) -> list[Detection]:
+        fl = list(frames)
+        ps = list(poses) if poses is not None else [None] * len(fl)
+        return [self.detect(f, p) for f, p in zip(fl, ps, strict=True)]
+
+    def reset(self) -> None:
+        """Forget the state kept across frames."""
+        self._core.reset()
+
+
 def methods() -> dict[str, dict[str, Any]]:
     """The registry: method name → ``{"module", "summary", "defaults"}``."""
     return {m["name"]: m for m in _core.detect_methods()}
@@ -172,7 +203,7 @@ class MethodConfig(dict[str, Any]):
         except KeyError:
             raise AttributeError(key) from None
 
-    def replace(self, **kw: Any) -> MethodConfig:
+    def replace(self, **kw: Any) -> Self:
         """A copy with some values changed."""
         return type(self)(dict(self), sensor=self.sensor, **kw)
 
@@ -219,7 +250,7 @@ def stack(detections: Sequence[Detection]) -> dict[str, np.ndarray]:
     (r,) = rings
     f = len(detections)
     c = max(d.shape[1] for d in detections)
-    out = {
+    out: dict[str, np.ndarray] = {
         "labels": np.zeros((f, r, c), np.uint8),
         "glass_prob": np.full((f, r, c), np.nan, np.float32),
         "range_m": np.full((f, r, c), np.nan, np.float32),

@@ -10,13 +10,7 @@ reconstructed. Single-return frames give no evidence (every return OPAQUE, proba
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-from typing import Any
-
-import numpy as np
-
-from .. import _core
-from . import Detection, MethodConfig
+from . import CoreDetector, MethodConfig
 
 __all__ = ["Config", "Detector", "DualReturnDetector"]
 
@@ -27,27 +21,11 @@ class Config(MethodConfig):
     method = "dual"
 
 
-class DualReturnDetector:
+class DualReturnDetector(CoreDetector):
     """The cue with one config (single-frame: no state, no pose)."""
 
     name = "dual"
-
-    def __init__(self, config: Config | dict[str, Any] | None = None, **overrides: Any) -> None:
-        self.config = Config({**(dict(config) if config is not None else {}), **overrides})
-        self._core = _core.Detector("dual", dict(self.config))
-
-    def detect(self, frame: Any, pose: np.ndarray | None = None) -> Detection:
-        return Detection.from_core(frame, self._core.detect(frame), pose)
-
-    def detect_many(
-        self, frames: Iterable[Any], poses: Sequence[np.ndarray | None] | None = None
-    ) -> list[Detection]:
-        fl = list(frames)
-        ps = list(poses) if poses is not None else [None] * len(fl)
-        return [self.detect(f, p) for f, p in zip(fl, ps, strict=True)]
-
-    def reset(self) -> None:
-        """Nothing to forget."""
+    Config = Config
 
 
 Detector = DualReturnDetector

@@ -9,13 +9,7 @@ For the whole job — maps, outputs, rerun, pacing — use :class:`glassrs.pipel
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-from typing import Any
-
-import numpy as np
-
-from .. import _core
-from . import Detection, MethodConfig
+from . import CoreDetector, MethodConfig
 
 __all__ = ["Config", "Detector", "FusedDetector"]
 
@@ -26,28 +20,11 @@ class Config(MethodConfig):
     method = "fused"
 
 
-class FusedDetector:
+class FusedDetector(CoreDetector):
     """The fused pipeline with one config."""
 
     name = "fused"
-
-    def __init__(self, config: Config | dict[str, Any] | None = None, **overrides: Any) -> None:
-        self.config = Config({**(dict(config) if config is not None else {}), **overrides})
-        self._core = _core.Detector("fused", dict(self.config))
-
-    def detect(self, frame: Any, pose: np.ndarray | None = None) -> Detection:
-        return Detection.from_core(frame, self._core.detect(frame, pose), pose)
-
-    def detect_many(
-        self, frames: Iterable[Any], poses: Sequence[np.ndarray | None] | None = None
-    ) -> list[Detection]:
-        fl = list(frames)
-        ps = list(poses) if poses is not None else [None] * len(fl)
-        return [self.detect(f, p) for f, p in zip(fl, ps, strict=True)]
-
-    def reset(self) -> None:
-        """Forget the glass map."""
-        self._core.reset()
+    Config = Config
 
 
 Detector = FusedDetector

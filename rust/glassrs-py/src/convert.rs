@@ -1,7 +1,7 @@
 //! numpy ⇄ Rust conversions shared by every binding: views in, Rust-owned buffers out.
 
 use numpy::ndarray::{ArrayView, IxDyn};
-use numpy::{Element, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{Element, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::errors::input_error;
@@ -72,6 +72,18 @@ pub unsafe fn view<'py, T: Element>(
     let arr = unsafe { PyArrayDyn::borrow_from_array(&v, owner) };
     arr.readwrite().make_nonwriteable();
     arr
+}
+
+/// A Rust-owned `rows × cols` buffer handed to numpy as a 2-D array without a copy.
+pub fn grid<T: Element>(
+    py: Python<'_>,
+    v: Vec<T>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'_, PyArray2<T>>> {
+    let a = numpy::ndarray::Array2::from_shape_vec((rows, cols), v)
+        .map_err(|e| input_error("result", format!("a {rows}×{cols} array"), e))?;
+    Ok(PyArray2::from_owned_array(py, a))
 }
 
 // Parameter structs of the core cross the boundary as dicts, through their serde form: one

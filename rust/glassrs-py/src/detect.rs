@@ -2,13 +2,11 @@
 
 use glassrs_core::detect::{self as detect, Detection, Detector, METHODS};
 use glassrs_core::labels::Label;
-use numpy::ndarray::Array2;
-use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{dict_of, from_json, json_of};
-use crate::errors::{input_error, IntoPyResult};
+use crate::convert::{dict_of, from_json, grid, json_of};
+use crate::errors::IntoPyResult;
 use crate::frame::{pose_from_py, PyFrame};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -38,17 +36,6 @@ fn detect_methods(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
 #[pyfunction]
 fn label_names() -> Vec<(u8, &'static str)> {
     Label::ALL.iter().map(|&l| (l as u8, l.name())).collect()
-}
-
-fn grid<'py, T: numpy::Element>(
-    py: Python<'py>,
-    v: Vec<T>,
-    r: usize,
-    c: usize,
-) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let a =
-        Array2::from_shape_vec((r, c), v).map_err(|e| input_error("result", "a rings×columns array", e))?;
-    Ok(PyArray2::from_owned_array(py, a))
 }
 
 /// The common result as a dict of (rings, columns) arrays.

@@ -8,7 +8,7 @@ use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{array_of, dict_of, to_vec, with_overrides};
+use crate::convert::{array_of, dict_of, grid, to_vec, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::{pose_from_py, PyFrame};
 
@@ -29,17 +29,6 @@ fn config_from(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Co
 #[pyfunction]
 fn intensity_structure_defaults(py: Python<'_>) -> PyResult<Py<PyAny>> {
     dict_of(py, &Config::default())
-}
-
-fn grid<'py, T: numpy::Element>(
-    py: Python<'py>,
-    v: Vec<T>,
-    r: usize,
-    c: usize,
-) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let a =
-        Array2::from_shape_vec((r, c), v).map_err(|e| input_error("result", "a rings×columns array", e))?;
-    Ok(PyArray2::from_owned_array(py, a))
 }
 
 fn rows<'py>(py: Python<'py>, v: Vec<f64>, k: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {

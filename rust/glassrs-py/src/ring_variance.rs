@@ -3,12 +3,11 @@
 use glassrs_core::detect::ring_variance::{self as ring_variance, Config, Output};
 use glassrs_core::frame::Frame;
 use glassrs_core::kernels::rolling::Edge;
-use numpy::ndarray::Array2;
-use numpy::{PyArray1, PyArray2};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{array_of, dict_of, to_vec, with_overrides};
+use crate::convert::{array_of, dict_of, grid, to_vec, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
@@ -30,17 +29,6 @@ fn config_from(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<C
 #[pyfunction]
 fn ring_variance_defaults(py: Python<'_>) -> PyResult<Py<PyAny>> {
     dict_of(py, &Config::default())
-}
-
-fn grid<'py, T: numpy::Element>(
-    py: Python<'py>,
-    v: Vec<T>,
-    r: usize,
-    c: usize,
-) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let a =
-        Array2::from_shape_vec((r, c), v).map_err(|e| input_error("result", "a rings×columns array", e))?;
-    Ok(PyArray2::from_owned_array(py, a))
 }
 
 fn detection_to_dict(py: Python<'_>, d: Output) -> PyResult<Bound<'_, PyDict>> {

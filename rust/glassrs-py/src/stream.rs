@@ -1,12 +1,10 @@
 //! Bindings: stream (the per-frame pipeline, its glass map and its occupancy grid).
 
 use glassrs_core::stream::{Config, Pipeline};
-use numpy::ndarray::Array2;
-use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{dict_of, with_overrides};
+use crate::convert::{dict_of, grid, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::{pose_from_py, PyFrame};
 
@@ -20,17 +18,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[pyfunction]
 fn stream_defaults(py: Python<'_>) -> PyResult<Py<PyAny>> {
     dict_of(py, &Config::default())
-}
-
-fn grid<'py, T: numpy::Element>(
-    py: Python<'py>,
-    v: Vec<T>,
-    r: usize,
-    c: usize,
-) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let a =
-        Array2::from_shape_vec((r, c), v).map_err(|e| input_error("result", "a rows×columns array", e))?;
-    Ok(PyArray2::from_owned_array(py, a))
 }
 
 /// The per-frame pipeline: every cue, their fusion, the glass map and the occupancy grid.

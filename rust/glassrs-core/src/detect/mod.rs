@@ -21,6 +21,7 @@ pub mod ring_variance;
 
 use crate::error::{Error, Result};
 use crate::frame::{Frame, Pose};
+use crate::labels::Label;
 
 /// Per-point result of a detector on one frame (layer 0 of the frame): every array holds
 /// `rings × columns` values, row-major, ring 0 lowest.
@@ -42,6 +43,29 @@ pub struct Detection {
     pub z: Vec<f32>,
     /// Whether the range was moved onto the pane.
     pub reconstructed: Vec<bool>,
+}
+
+impl Detection {
+    /// The frame as measured (layer 0), with no glass in it: every return OPAQUE, no return NONE,
+    /// probability 0, ranges and points raw — where a cue starts before it marks what it sees.
+    pub fn unlabelled(frame: &Frame) -> Detection {
+        let n = frame.layer_len();
+        Detection {
+            rings: frame.rings,
+            columns: frame.columns,
+            labels: frame.range[..n]
+                .iter()
+                .map(|r| if r.is_nan() { Label::None as u8 } else { Label::Opaque as u8 })
+                .collect(),
+            glass_prob: vec![0.0; n],
+            range: frame.range[..n].to_vec(),
+            raw_range: frame.range[..n].to_vec(),
+            x: frame.x[..n].to_vec(),
+            y: frame.y[..n].to_vec(),
+            z: frame.z[..n].to_vec(),
+            reconstructed: vec![false; n],
+        }
+    }
 }
 
 /// A glass detector.

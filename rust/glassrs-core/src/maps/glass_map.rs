@@ -229,21 +229,7 @@ impl GlassMap {
     pub fn label(&self, frame: &Frame, pose: &Pose) -> MapCue {
         let n = frame.layer_len();
         let (rings, cols) = (frame.rings, frame.columns);
-        let mut d = Detection {
-            rings,
-            columns: cols,
-            labels: frame.range[..n]
-                .iter()
-                .map(|r| if r.is_nan() { Label::None as u8 } else { Label::Opaque as u8 })
-                .collect(),
-            glass_prob: vec![0.0; n],
-            range: frame.range[..n].to_vec(),
-            raw_range: frame.range[..n].to_vec(),
-            x: frame.x[..n].to_vec(),
-            y: frame.y[..n].to_vec(),
-            z: frame.z[..n].to_vec(),
-            reconstructed: vec![false; n],
-        };
+        let mut d = Detection::unlabelled(frame);
         let mut crossed = vec![u32::MAX; n];
         if self.panes.is_empty() {
             return MapCue { detection: d, crossed };

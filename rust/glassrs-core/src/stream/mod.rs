@@ -223,7 +223,7 @@ impl Pipeline {
         if self.config.glass_map {
             let d = match &map_cue {
                 Some(c) => c.detection.clone(),
-                None => unlabelled(frame),
+                None => Detection::unlabelled(frame),
             };
             cues.push(d);
         }
@@ -311,25 +311,6 @@ pub const METHOD: detect::Method = detect::Method {
         Ok(Box::new(Pipeline::new(config)?))
     },
 };
-
-fn unlabelled(frame: &Frame) -> Detection {
-    let n = frame.layer_len();
-    Detection {
-        rings: frame.rings,
-        columns: frame.columns,
-        labels: frame.range[..n]
-            .iter()
-            .map(|r| if r.is_nan() { Label::None as u8 } else { Label::Opaque as u8 })
-            .collect(),
-        glass_prob: vec![0.0; n],
-        range: frame.range[..n].to_vec(),
-        raw_range: frame.range[..n].to_vec(),
-        x: frame.x[..n].to_vec(),
-        y: frame.y[..n].to_vec(),
-        z: frame.z[..n].to_vec(),
-        reconstructed: vec![false; n],
-    }
-}
 
 #[cfg(test)]
 mod tests {

@@ -55,21 +55,7 @@ impl Config {
 pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
     cfg.validate()?;
     let n = frame.layer_len();
-    let mut d = Detection {
-        rings: frame.rings,
-        columns: frame.columns,
-        labels: frame.range[..n]
-            .iter()
-            .map(|r| if r.is_nan() { Label::None as u8 } else { Label::Opaque as u8 })
-            .collect(),
-        glass_prob: vec![0.0; n],
-        range: frame.range[..n].to_vec(),
-        raw_range: frame.range[..n].to_vec(),
-        x: frame.x[..n].to_vec(),
-        y: frame.y[..n].to_vec(),
-        z: frame.z[..n].to_vec(),
-        reconstructed: vec![false; n],
-    };
+    let mut d = Detection::unlabelled(frame);
     if frame.returns < 2 {
         return Ok(d);
     }
