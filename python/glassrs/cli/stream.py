@@ -185,8 +185,6 @@ def run(args: argparse.Namespace) -> int:
         )
     finally:
         summary_extra = sinks.close()
-    if args.odometry and poses_of is not None and not args.poses and pose_list is None:
-        pass
     summary = {**stats.summary(), **summary_extra}
     if out is not None:
         (out / "stats.json").write_text(json.dumps(summary, indent=2) + "\n")

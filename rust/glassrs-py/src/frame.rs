@@ -279,3 +279,26 @@ impl PyFrame {
         )
     }
 }
+
+/// The frames of a Python iterable (each must be a `glassrs.Frame`; the error names the index).
+pub(crate) fn frames_of<'py>(frames: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py, PyFrame>>> {
+    let mut v = Vec::new();
+    for (i, item) in frames.try_iter()?.enumerate() {
+        let item = item?;
+        let f = item.cast_into::<PyFrame>().map_err(|e| {
+            input_error(&format!("frames[{i}]"), "a glassrs.Frame", e.into_inner().get_type())
+        })?;
+        v.push(f);
+    }
+    Ok(v)
+}
+
+/// Per-frame label arrays (uint8, any shape) of a Python iterable, as flat vectors.
+pub(crate) fn labels_of(labels: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<u8>>> {
+    let mut labs = Vec::new();
+    for (i, l) in labels.try_iter()?.enumerate() {
+        let a = array_of::<u8>(&l?, &format!("labels[{i}]"), "uint8")?;
+        labs.push(to_vec(&a.as_array()));
+    }
+    Ok(labs)
+}

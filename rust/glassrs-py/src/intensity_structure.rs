@@ -8,9 +8,9 @@ use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{array_of, dict_of, grid, to_vec, with_overrides};
+use crate::convert::{dict_of, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
-use crate::frame::{pose_from_py, PyFrame};
+use crate::frame::{frames_of, labels_of, pose_from_py, PyFrame};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyIntensityStructure>()?;
@@ -38,17 +38,7 @@ fn rows<'py>(py: Python<'py>, v: Vec<f64>, k: usize) -> PyResult<Bound<'py, PyAr
 }
 
 fn output_to_dict(py: Python<'_>, o: Output) -> PyResult<Bound<'_, PyDict>> {
-    let d = o.detection;
-    let (r, c) = (d.rings, d.columns);
-    let out = PyDict::new(py);
-    out.set_item("labels", grid(py, d.labels, r, c)?)?;
-    out.set_item("glass_prob", grid(py, d.glass_prob, r, c)?)?;
-    out.set_item("range_m", grid(py, d.range, r, c)?)?;
-    out.set_item("raw_range_m", grid(py, d.raw_range, r, c)?)?;
-    out.set_item("x", grid(py, d.x, r, c)?)?;
-    out.set_item("y", grid(py, d.y, r, c)?)?;
-    out.set_item("z", grid(py, d.z, r, c)?)?;
-    out.set_item("reconstructed", grid(py, d.reconstructed, r, c)?)?;
+    let out = crate::detect::detection_dict(py, o.detection)?;
     out.set_item("candidates", o.candidates)?;
     out.set_item("curve_reconstructed", o.curve_reconstructed)?;
     // peaks after the cone suppression
@@ -186,18 +176,6 @@ impl PyIntensityStructure {
     }
 }
 
-fn frames_of<'py>(frames: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py, PyFrame>>> {
-    let mut v = Vec::new();
-    for (i, item) in frames.try_iter()?.enumerate() {
-        let item = item?;
-        let f = item.cast_into::<PyFrame>().map_err(|e| {
-            input_error(&format!("frames[{i}]"), "a glassrs.Frame", e.into_inner().get_type())
-        })?;
-        v.push(f);
-    }
-    Ok(v)
-}
-
 /// Set IntensityThreshold and DivThreshold from frames and their (rings, columns) label arrays.
 #[pyfunction]
 #[pyo3(signature = (frames, labels, config=None))]
@@ -209,11 +187,7 @@ fn intensity_structure_calibrate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = config_from(py, config)?;
     let held = frames_of(frames)?;
-    let mut labs: Vec<Vec<u8>> = Vec::new();
-    for (i, l) in labels.try_iter()?.enumerate() {
-        let a = array_of::<u8>(&l?, &format!("labels[{i}]"), "uint8")?;
-        labs.push(to_vec(&a.as_array()));
-    }
+    let labs = labels_of(labels)?;
     let refs: Vec<&Frame> = held.iter().map(|f| &f.get().inner).collect();
     let lrefs: Vec<&[u8]> = labs.iter().map(|v| v.as_slice()).collect();
     let c = py.detach(|| is::calibrate(&refs, &lrefs, &cfg)).py_err()?;

@@ -7,9 +7,9 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{array_of, dict_of, grid, to_vec, with_overrides};
-use crate::errors::{input_error, IntoPyResult};
-use crate::frame::PyFrame;
+use crate::convert::{dict_of, grid, with_overrides};
+use crate::errors::IntoPyResult;
+use crate::frame::{frames_of, labels_of, PyFrame};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ring_variance_defaults, m)?)?;
@@ -31,21 +31,16 @@ fn ring_variance_defaults(py: Python<'_>) -> PyResult<Py<PyAny>> {
     dict_of(py, &Config::default())
 }
 
-fn detection_to_dict(py: Python<'_>, d: Output) -> PyResult<Bound<'_, PyDict>> {
+fn detection_to_dict(py: Python<'_>, mut d: Output) -> PyResult<Bound<'_, PyDict>> {
     let (r, c) = (d.rings, d.columns);
-    let out = PyDict::new(py);
-    out.set_item("labels", grid(py, d.labels, r, c)?)?;
-    out.set_item("glass_prob", grid(py, d.glass_prob, r, c)?)?;
-    out.set_item("range_m", grid(py, d.range, r, c)?)?;
-    out.set_item("raw_range_m", grid(py, d.raw_range, r, c)?)?;
-    out.set_item("x", grid(py, d.x, r, c)?)?;
-    out.set_item("y", grid(py, d.y, r, c)?)?;
-    out.set_item("z", grid(py, d.z, r, c)?)?;
-    out.set_item("reconstructed", grid(py, d.reconstructed, r, c)?)?;
-    out.set_item("sigma_m", grid(py, d.sigma, r, c)?)?;
+    let sigma = std::mem::take(&mut d.sigma);
+    let spans_of = std::mem::take(&mut d.spans);
+    let (edge, used_intensity) = (d.edge, d.used_intensity);
+    let out = crate::detect::detection_dict(py, d.into())?;
+    out.set_item("sigma_m", grid(py, sigma, r, c)?)?;
     let spans = PyDict::new(py);
-    let col = |f: &dyn Fn(&ring_variance::Span) -> i64| -> Vec<i64> { d.spans.iter().map(f).collect() };
-    let colf = |f: &dyn Fn(&ring_variance::Span) -> f32| -> Vec<f32> { d.spans.iter().map(f).collect() };
+    let col = |f: &dyn Fn(&ring_variance::Span) -> i64| -> Vec<i64> { spans_of.iter().map(f).collect() };
+    let colf = |f: &dyn Fn(&ring_variance::Span) -> f32| -> Vec<f32> { spans_of.iter().map(f).collect() };
     spans.set_item("ring", PyArray1::from_vec(py, col(&|s| s.ring as i64)))?;
     spans.set_item("first_column", PyArray1::from_vec(py, col(&|s| s.first_column as i64)))?;
     spans.set_item("last_column", PyArray1::from_vec(py, col(&|s| s.last_column as i64)))?;
@@ -55,8 +50,8 @@ fn detection_to_dict(py: Python<'_>, d: Output) -> PyResult<Bound<'_, PyDict>> {
     spans.set_item("width_m", PyArray1::from_vec(py, colf(&|s| s.width_m)))?;
     spans.set_item("candidate_fraction", PyArray1::from_vec(py, colf(&|s| s.candidate_fraction)))?;
     out.set_item("spans", spans)?;
-    out.set_item("edge", if d.edge == Edge::Wrap { "wrap" } else { "truncate" })?;
-    out.set_item("used_intensity", d.used_intensity)?;
+    out.set_item("edge", if edge == Edge::Wrap { "wrap" } else { "truncate" })?;
+    out.set_item("used_intensity", used_intensity)?;
     Ok(out)
 }
 
@@ -72,18 +67,6 @@ fn ring_variance_detect<'py>(
     let f: &Frame = &frame.get().inner;
     let d = py.detach(|| ring_variance::detect(f, &cfg)).py_err()?;
     detection_to_dict(py, d)
-}
-
-fn frames_of<'py>(frames: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py, PyFrame>>> {
-    let mut v = Vec::new();
-    for (i, item) in frames.try_iter()?.enumerate() {
-        let item = item?;
-        let f = item.cast_into::<PyFrame>().map_err(|e| {
-            input_error(&format!("frames[{i}]"), "a glassrs.Frame", e.into_inner().get_type())
-        })?;
-        v.push(f);
-    }
-    Ok(v)
 }
 
 /// Run the filter on many frames in parallel; returns one dict per frame.
@@ -116,11 +99,7 @@ fn ring_variance_calibrate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let cfg = config_from(py, config)?;
     let held = frames_of(frames)?;
-    let mut labs: Vec<Vec<u8>> = Vec::new();
-    for (i, l) in labels.try_iter()?.enumerate() {
-        let a = array_of::<u8>(&l?, &format!("labels[{i}]"), "uint8")?;
-        labs.push(to_vec(&a.as_array()));
-    }
+    let labs = labels_of(labels)?;
     let refs: Vec<&Frame> = held.iter().map(|f| &f.get().inner).collect();
     let lrefs: Vec<&[u8]> = labs.iter().map(|v| v.as_slice()).collect();
     let c = py.detach(|| ring_variance::calibrate(&refs, &lrefs, &cfg)).py_err()?;

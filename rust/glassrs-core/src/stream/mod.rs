@@ -17,7 +17,6 @@ use crate::detect::fusion::{self, Fused};
 use crate::detect::{self, Detection, Detector};
 use crate::error::{Error, Result};
 use crate::frame::{Frame, Pose};
-use crate::labels::Label;
 use crate::maps::glass_map::{self, GlassMap, MapCue};
 use crate::maps::grid::OccupancyGrid;
 
@@ -243,14 +242,10 @@ impl Pipeline {
                 let thr = self.config.fusion.threshold;
                 let cue_glass: Vec<bool> = (0..fused.detection.labels.len())
                     .map(|i| {
-                        let keep = cues[..singles].iter().zip(&weights).fold(1.0f32, |k, (d, w)| {
-                            let l = d.labels[i];
-                            if l == Label::Glass as u8 || l == Label::BehindGlass as u8 {
-                                k * (1.0 - (w * d.glass_prob[i]).clamp(0.0, 1.0))
-                            } else {
-                                k
-                            }
-                        });
+                        let keep = cues[..singles]
+                            .iter()
+                            .zip(&weights)
+                            .fold(1.0f32, |k, (d, &w)| k * (1.0 - fusion::evidence(w, d, i)));
                         1.0 - keep > thr
                     })
                     .collect();
@@ -315,6 +310,7 @@ pub const METHOD: detect::Method = detect::Method {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::labels::Label;
     use crate::sim::trajectory::Trajectory;
     use crate::sim::{lidar, scenes, GlassPhysics, LidarModel};
 

@@ -80,6 +80,16 @@ fn is_glass(label: u8) -> bool {
     label == Label::Glass as u8 || label == Label::BehindGlass as u8
 }
 
+/// A cue's evidence of glass at point `i`: `w · p` clamped to [0, 1] where it labels the point
+/// GLASS or BEHIND_GLASS, else 0.
+pub fn evidence(weight: f32, d: &Detection, i: usize) -> f32 {
+    if is_glass(d.labels[i]) {
+        (weight * d.glass_prob[i]).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
 /// Fuse the cues' detections of one frame (`(name, detection)` each, all of one shape; at most 254).
 #[allow(clippy::needless_range_loop)] // one index into a dozen parallel arrays
 pub fn fuse(cues: &[(&str, &Detection)], cfg: &Config) -> Result<Fused> {
@@ -126,10 +136,7 @@ pub fn fuse(cues: &[(&str, &Detection)], cfg: &Config) -> Result<Fused> {
         let (mut moved, mut moved_key) = (NO_CUE, (usize::MAX, 0.0f32));
         let better = |k: (usize, f32), than: (usize, f32)| k.0 < than.0 || (k.0 == than.0 && k.1 > than.1);
         for (c, (_, d)) in cues.iter().enumerate() {
-            if !is_glass(d.labels[i]) {
-                continue;
-            }
-            let e = (weights[c] * d.glass_prob[i]).clamp(0.0, 1.0);
+            let e = evidence(weights[c], d, i);
             keep *= 1.0 - e;
             if e <= 0.0 {
                 continue;
