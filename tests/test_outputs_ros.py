@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import glassrs
 import numpy as np
 import pytest
 from glassrs import Label, detect, sim
@@ -133,6 +134,10 @@ def test_bag_read_back_by_rosbags(run, tmp_path):
     (map_qos,) = qos["/glassrs/map"]
     assert map_qos.durability.name == "TRANSIENT_LOCAL" and map_qos.depth == 1
     assert qos["/glassrs/cloud"] == []
+    # and glassrs's own bag reader takes the cloud topic as frames again
+    back = list(glassrs.open(bag, topic="/glassrs/cloud"))
+    assert [b.timestamp for b in back] == pytest.approx([f.timestamp for f in frames], abs=1e-9)
+    assert [b.rings for b in back] == [16, 16, 16]
 
 
 def test_mcap_read_back_by_the_mcap_ros2_decoder(run, tmp_path):
