@@ -1,6 +1,7 @@
 """``glassrs demo`` end to end on a short run: every output exists and agrees with the ground truth."""
 
 import numpy as np
+import pytest
 from glassrs.cli import main
 
 
@@ -32,5 +33,7 @@ def test_demo_writes_every_output(tmp_path, capsys):
     assert (tmp_path / "map_after.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_demo_rejects_zero_frames(tmp_path):
-    assert main(["demo", "--frames", "0", "--out", str(tmp_path)]) == 1
+def test_demo_rejects_zero_frames(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["demo", "--frames", "0", "--out", str(tmp_path)])
+    assert e.value.code == 2 and "argument --frames" in capsys.readouterr().err

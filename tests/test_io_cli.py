@@ -48,5 +48,5 @@ def test_progress_line_goes_to_stderr_only(capsys):
     path = data_path("hokuyo_scan_bag", "laser_scan_matcher_demo.bag")
     assert main(["info", str(path), "--progress", "--frames", "5"]) == 0
     cap = capsys.readouterr()
-    assert "frames" in cap.err and "%" in cap.err  # the bag's message count gives a percentage
+    assert "frame" in cap.err and "/360" in cap.err  # the bag's message count gives the total
     assert "frames           5 (0 partial)" in cap.out and "\r" not in cap.out

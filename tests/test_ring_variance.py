@@ -215,7 +215,7 @@ def test_config_round_trip_and_npz_contract(tmp_path, calibrated):
     )
     out = tmp_path / "out.npz"
     res = subprocess.run(
-        [sys.executable, "-m", "glassrs", "detect", str(src), "--calibration", str(p), "--out", str(out)],
+        [sys.executable, "-m", "glassrs", "detect", str(src), "--config", str(p), "--out", str(out)],
         capture_output=True,
         text=True,
         check=False,

@@ -186,9 +186,11 @@ def test_info_reads_a_calibration_file(tmp_path):
     cal.write_text(ros_yaml(published_vlp16()))
     run = [sys.executable, "-m", "glassrs", "info", str(pcap), "--no-progress"]
     ref = subprocess.run(run, capture_output=True, text=True, check=True).stdout
-    got = subprocess.run([*run, "--calibration", str(cal)], capture_output=True, text=True, check=True).stdout
+    got = subprocess.run(
+        [*run, "--sensor-calibration", str(cal)], capture_output=True, text=True, check=True
+    ).stdout
     assert got == ref and "frames" in got
     bad = tmp_path / "bad.yaml"
     bad.write_text(ros_yaml(published_vlp16()[:15]))
-    out = subprocess.run([*run, "--calibration", str(bad)], capture_output=True, text=True)
+    out = subprocess.run([*run, "--sensor-calibration", str(bad)], capture_output=True, text=True)
     assert out.returncode != 0 and "15 lasers" in out.stderr

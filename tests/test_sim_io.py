@@ -36,7 +36,7 @@ def test_pcap_round_trip_reproduces_the_frames(tmp_path, sensor, mode):
         assert np.max(np.abs(d)) < 0.01
 
 
-def test_cli_list_and_truth(tmp_path, capsys):
+def test_cli_list_and_truth(tmp_path, capsys, monkeypatch):
     assert main(["sim", "--list"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out == sim.list_scenes()
@@ -52,8 +52,13 @@ def test_cli_list_and_truth(tmp_path, capsys):
     _, truth = sim.scene("two_panes").simulate("VLP-16", frames=2, seed=4)
     np.testing.assert_array_equal(z["labels"], truth.labels)
     assert main(["sim", "no_such_scene", "--truth", str(t)]) == 1
-    assert main(["sim", "two_panes"]) == 1  # no output asked for
     assert "error" in capsys.readouterr().err
+    # no output named: the capture and the truth go to the current folder, named after the scene
+    monkeypatch.chdir(tmp_path)
+    assert main(["sim", "two_panes", "--frames", "2"]) == 0
+    assert "two_panes.pcap" in capsys.readouterr().err
+    assert len(list(glassrs.open(tmp_path / "two_panes.pcap"))) == 2
+    assert np.load(tmp_path / "two_panes.truth.npz")["labels"].shape[0] == 2
 
 
 def test_scene_file_round_trip_and_errors(tmp_path):

@@ -110,8 +110,10 @@ def test_bad_input_is_input_error(kwargs, match):
 
 
 def test_negative_window_is_rejected():
-    with pytest.raises(OverflowError):
+    with pytest.raises(glassrs.InputError, match="before"):
         rolling_std(np.ones(5), -1, 2)
+    with pytest.raises(glassrs.InputError, match="ddof"):
+        rolling_std(np.ones(5), 1, 2, ddof=-1)
 
 
 @settings(max_examples=60, deadline=None)

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import itertools
 import queue
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -250,7 +249,7 @@ def run(
     rate_hz: float | None = None,
     queue_frames: int = 2,
     on_result: Callable[[StreamResult, Any], None] | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     max_frames: int | None = None,
     max_jump_m: float = 2.0,
 ) -> RunStats:
@@ -262,16 +261,21 @@ def run(
     pipeline rejects (bad pose, broken frame) is counted in ``bad_frames`` with its error, and the
     run goes on; consecutive poses more than ``max_jump_m`` apart are counted as pose jumps. The
     source's own counters (``frames.stats``: a capture's corrupt packets, gaps, return-mode changes)
-    are copied into the stats at the end. ``on_result(result, frame)`` sees every processed frame."""
+    are copied into the stats at the end. ``on_result(result, frame)`` sees every processed frame.
+    An error raised by ``poses`` itself (a trajectory that does not cover the frame) ends the run.
+    ``progress``: a progress bar on stderr (None: only when stderr is a terminal)."""
+    from .progress import bar
+
     stats = RunStats()
     t0 = time.perf_counter()
     last_line = 0.0
     last_pose: list[np.ndarray] = []
+    pbar = bar("stream", enabled=progress)
 
     def handle(k: int, frame: Any) -> None:
         nonlocal last_line
+        pose = poses(frame) if poses is not None else None
         try:
-            pose = poses(frame) if poses is not None else None
             r = pipeline.process(frame, pose, index=k)
         except GlassrsError as e:
             stats.bad_frames += 1
@@ -284,12 +288,34 @@ def run(
             last_pose[:] = [np.asarray(r.pose)]
         if on_result is not None:
             on_result(r, frame)
+        pbar.update(1)
         now = time.perf_counter()
-        if progress and now - last_line > 0.5:
+        if now - last_line > 0.5:
             last_line = now
-            print(f"\rglassrs stream: {stats.line()}", end="", file=sys.stderr, flush=True)
+            pbar.set_postfix_str(stats.line(), refresh=False)
 
     src: Iterable[Any] = frames if max_frames is None else itertools.islice(frames, max_frames)
+    try:
+        _drive(src, handle, realtime, rate_hz, queue_frames, stats)
+    finally:
+        pbar.close()
+    stats.wall_s = time.perf_counter() - t0
+    counters = getattr(frames, "stats", None)
+    if isinstance(counters, dict):
+        stats.source = {k: v for k, v in counters.items() if isinstance(v, (int, float, str))}
+    return stats
+
+
+def _drive(
+    src: Iterable[Any],
+    handle: Callable[[int, Any], None],
+    realtime: bool,
+    rate_hz: float | None,
+    queue_frames: int,
+    stats: RunStats,
+) -> None:
+    """Feed the frames to ``handle``: in order, or paced on a reader thread that drops the oldest
+    waiting frame when the consumer falls behind."""
     if not realtime:
         for k, f in enumerate(src):
             handle(k, f)
@@ -327,10 +353,3 @@ def run(
         th.join()
         if failure:
             raise failure[0]
-    stats.wall_s = time.perf_counter() - t0
-    counters = getattr(frames, "stats", None)
-    if isinstance(counters, dict):
-        stats.source = {k: v for k, v in counters.items() if isinstance(v, (int, float, str))}
-    if progress:
-        print(f"\rglassrs stream: {stats.line()}", file=sys.stderr, flush=True)
-    return stats

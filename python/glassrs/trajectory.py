@@ -14,7 +14,7 @@ import numpy.typing as npt
 from . import _core
 from .errors import InputError
 
-__all__ = ["pose_at", "quat_to_matrix", "read_tum", "write_tum"]
+__all__ = ["TumPoses", "pose_at", "quat_to_matrix", "read_tum", "write_tum"]
 
 
 def read_tum(path: str | os.PathLike[str]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -54,3 +54,43 @@ def pose_at(times: npt.ArrayLike, poses: npt.ArrayLike, t: float) -> npt.NDArray
         raise InputError("times: expected at least one pose, got none")
     i = int(np.argmin(np.abs(ts - t)))
     return np.asarray(poses, np.float64)[i]
+
+
+class TumPoses:
+    """The poses of a TUM file, looked up by frame time (the nearest pose).
+
+    A frame time (plus ``offset_s``, for a trajectory on another clock) outside the file's span by
+    more than ``tolerance_s`` is an :class:`glassrs.InputError` giving both time ranges: a file
+    that does not cover the frames would otherwise give them all its first or last pose."""
+
+    def __init__(self, path: str | os.PathLike[str], offset_s: float = 0.0, tolerance_s: float = 0.5) -> None:
+        if not (np.isfinite(offset_s) and np.isfinite(tolerance_s) and tolerance_s >= 0):
+            raise InputError(
+                f"offset_s / tolerance_s: expected finite values (tolerance ≥ 0), got "
+                f"{offset_s} / {tolerance_s}"
+            )
+        self.path = Path(path)
+        self.times, self.poses = read_tum(path)
+        if self.times.size == 0:
+            raise InputError(f"{self.path}: holds no pose")
+        order = np.argsort(self.times, kind="stable")
+        self.times, self.poses = self.times[order], self.poses[order]
+        self.offset_s, self.tolerance_s = float(offset_s), float(tolerance_s)
+        self._first_frame: float | None = None
+
+    def __call__(self, t: float) -> npt.NDArray[np.float64]:
+        if self._first_frame is None:
+            self._first_frame = float(t)
+        q = float(t) + self.offset_s
+        t0, t1 = float(self.times[0]), float(self.times[-1])
+        if not (t0 - self.tolerance_s <= q <= t1 + self.tolerance_s):
+            shift = " + offset" if self.offset_s else ""
+            raise InputError(
+                f"poses {self.path}: frame time {t:.3f} s{shift} = {q:.3f} s lies outside the "
+                f"trajectory's {t0:.3f}–{t1:.3f} s (frames from {self._first_frame:.3f} s); the clocks "
+                f"differ? give --pose-offset {t0 - float(t):.3f} to start the trajectory at this frame"
+            )
+        i = int(np.searchsorted(self.times, q))
+        if i > 0 and (i == self.times.size or q - self.times[i - 1] <= self.times[i] - q):
+            i -= 1
+        return self.poses[i]

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from . import _common
 
 
 def add_parser(sub: Any) -> None:
@@ -27,7 +27,12 @@ def add_parser(sub: Any) -> None:
         "pictures of the map before and after the glass correction.",
     )
     p.add_argument("--scene", default="office_glass_wall", help="built-in scene (see: glassrs sim --list)")
-    p.add_argument("--frames", type=int, default=40, help="frames to simulate (default 40 = 4 s at 10 Hz)")
+    p.add_argument(
+        "--frames",
+        type=_common.positive_int,
+        default=40,
+        help="frames to simulate (default 40 = 4 s at 10 Hz)",
+    )
     p.add_argument("--seed", type=int, default=1000, help="random seed of the simulation (default 1000)")
     p.add_argument(
         "--out", type=Path, default=Path("glassrs-demo"), help="output folder (default ./glassrs-demo)"
@@ -48,10 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from ..outputs import map_picture, write_png
     from . import stream
 
-    if args.frames < 1:
-        raise InputError(f"--frames: expected ≥ 1, got {args.frames}")
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out: Path = _common.output_dir(args.out)
     rerun = None
     if not args.no_rerun and importlib.util.find_spec("rerun") is not None:
         rerun = str(out / "demo.rrd")
@@ -67,13 +69,17 @@ def run(args: argparse.Namespace) -> int:
         rerun=rerun,
         realtime=False,
         cues=None,
-        max_frames=None,
         frames=args.frames,
         seed=args.seed,
         sensor="VLP-16",
         topic=None,
+        port=None,
+        sensor_calibration=None,
+        idle=None,
+        pose_offset=0.0,
         clouds=False,
-        quiet=True,
+        progress=None,
+        quiet=False,
         config=None,
     )
     stream.run(ns)

@@ -5,13 +5,21 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FormatError, InputError
+from . import _common
+
+EPILOG = """\
+examples:
+  glassrs detect capture.pcap --out labels.npz
+  glassrs detect run_2024-05-01/ --topic /velodyne_packets --method structure --poses run.tum --out l.npz
+  glassrs detect udp://0.0.0.0:2368 --out live.npz        (Ctrl-C stops it; what was detected is kept)
+"""
 
 
 def add_parser(sub: Any) -> None:
@@ -23,8 +31,12 @@ def add_parser(sub: Any) -> None:
         help="detect glass in every frame of a source and write labels + corrected ranges to an npz",
         description="Detect glass in every frame of SOURCE and write OUT.npz with " + fields + ". "
         "Frames with fewer columns are padded with NaN / NONE to the largest column count.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("source", help="a source glassrs.open reads (pcap, bag, udp://...), or an .npz of frames")
+    p.add_argument(
+        "source", help="pcap/pcapng capture, ROS bag (file or folder), udp://HOST:PORT, or an .npz of frames"
+    )
     reg = methods()
     p.add_argument(
         "--method",
@@ -33,100 +45,132 @@ def add_parser(sub: Any) -> None:
         help="detector (default: ring): " + "; ".join(f"{k}: {v['summary']}" for k, v in sorted(reg.items())),
     )
     p.add_argument(
-        "--calibration", metavar="CONFIG", help="the method's config (JSON / TOML, as calibration writes it)"
+        "--config",
+        metavar="FILE",
+        help="the method's parameters (JSON / TOML, as glassrs.detect.save_config writes)",
     )
     p.add_argument("--poses", metavar="TUM_FILE", help="TUM trajectory: writes each frame's pose as 'poses'")
-    p.add_argument("--out", required=True, metavar="OUT.npz", help="output file")
-    p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--pose-offset",
+        type=_common.finite_float,
+        default=0.0,
+        metavar="S",
+        help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
+    )
+    p.add_argument(
+        "--out", required=True, metavar="OUT.npz", help="output file (.npz is appended if missing)"
+    )
+    _common.add_frames_option(p)
+    _common.add_source_options(p)
+    _common.add_progress_option(p)
     p.set_defaults(func=run)
 
 
-def _frames(source: str) -> Any:
-    import glassrs
-
-    if source.endswith(".npz") and Path(source).exists():
-        return _frames_from_npz(Path(source))
-    opener = getattr(glassrs, "open", None)
-    if opener is None:
-        raise InputError(
-            f"source: expected an .npz of frames (glassrs.open is not available), got {source!r}"
-        )
-    return opener(source)
+def _frames(args: argparse.Namespace) -> Any:
+    if args.source.endswith(".npz") and Path(args.source).is_file():
+        return _frames_from_npz(Path(args.source))
+    return _common.open_source(args)
 
 
-def _frames_from_npz(path: Path) -> Any:
+_NPZ_KEYS = "range (F, R, C), azimuth_deg (F, C) or (C,), elevation_deg (R,)"
+
+
+def _frames_from_npz(path: Path) -> Iterator[Any]:
     """Frames from an npz with range (F, R, C), azimuth_deg (F, C) or (C,), elevation_deg (R,), and
     optional intensity (F, R, C) and timestamp_s (F,)."""
+    import zipfile
+
     import glassrs
 
-    z = np.load(path)
-    if "range" not in z and "range_m" not in z:
-        raise InputError(f"source {path}: expected an array 'range' (F, R, C)")
-    rng = z["range"] if "range" in z else z["range_m"]
-    az = z["azimuth_deg"]
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, zipfile.BadZipFile) as e:
+        raise FormatError(f"source {path}: not an npz archive of arrays ({e})") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise FormatError(f"source {path}: a single .npy array, expected an npz archive with {_NPZ_KEYS}")
+    with z:
+        rng_key = "range" if "range" in z else "range_m"
+        missing = [k for k in (rng_key, "azimuth_deg", "elevation_deg") if k not in z]
+        if missing:
+            raise InputError(
+                f"source {path}: missing {', '.join(missing)}; expected {_NPZ_KEYS} "
+                f"(has {', '.join(sorted(z.files)) or 'nothing'})"
+            )
+        rng, az, el = z[rng_key], z["azimuth_deg"], z["elevation_deg"]
+        inten = z["intensity"] if "intensity" in z else None
+        stamps = z["timestamp_s"] if "timestamp_s" in z else None
+    if rng.ndim != 3:
+        raise InputError(f"source {path}: {rng_key} has shape {rng.shape}, expected (frames, rings, columns)")
+    if az.ndim not in (1, 2):
+        raise InputError(
+            f"source {path}: azimuth_deg has shape {az.shape}, expected (columns,) or (frames, columns)"
+        )
+    for name, a in (("intensity", inten), ("timestamp_s", stamps)):
+        if a is not None and len(a) != rng.shape[0]:
+            raise InputError(f"source {path}: {name} has {len(a)} frames, {rng_key} {rng.shape[0]}")
+    if az.ndim == 2 and az.shape[0] != rng.shape[0]:
+        raise InputError(f"source {path}: azimuth_deg has {az.shape[0]} frames, {rng_key} {rng.shape[0]}")
     for i in range(rng.shape[0]):
         yield glassrs.Frame(
             rng[i],
             az[i] if az.ndim == 2 else az,
-            z["elevation_deg"],
-            intensity=z["intensity"][i] if "intensity" in z else None,
-            timestamp=float(z["timestamp_s"][i]) if "timestamp_s" in z else float(i),
+            el,
+            intensity=None if inten is None else inten[i],
+            timestamp=float(stamps[i]) if stamps is not None else float(i),
         )
 
 
 def run(args: argparse.Namespace) -> int:
     from ..detect import get, load_config, write_npz
+    from ..io import source_kind
 
-    config = load_config(args.calibration, method=args.method) if args.calibration else None
+    out = _common.output_file(args.out, ".npz")  # before any work
+    config = load_config(args.config, method=args.method) if args.config else None
     detector = get(args.method, config)
-    poses_of: Any = None
+    lookup: Any = None
     if args.poses:
-        from ..maps import pose_at, read_tum
+        from ..trajectory import TumPoses
 
-        times, traj = read_tum(args.poses)
-
-        def poses_of(frames: list[Any]) -> list[Any]:
-            return [pose_at(times, traj, float(f.timestamp)) for f in frames]
-
-    dets = []
-    t0 = time.perf_counter()
+        lookup = TumPoses(args.poses, offset_s=args.pose_offset)
+    live = args.source.startswith("udp:") and source_kind(args.source) == "udp"
+    source = _frames(args)
+    dets: list[Any] = []
     batch: list[Any] = []
 
     def flush() -> None:
-        dets.extend(detector.detect_many(batch, poses_of(batch) if poses_of else None))
+        poses = [lookup(float(f.timestamp)) for f in batch] if lookup else None
+        dets.extend(detector.detect_many(batch, poses))
         batch.clear()
-        if not args.quiet:
-            n = len(dets)
-            print(
-                f"\rglassrs detect: {n} frames, {n / (time.perf_counter() - t0):.1f} frames/s",
-                end="",
-                file=sys.stderr,
-                flush=True,
-            )
 
-    for k, frame in enumerate(_frames(args.source)):
-        if args.max_frames is not None and k >= args.max_frames:
-            break
-        batch.append(frame)
-        if len(batch) == 32:
+    interrupted = False
+    try:
+        for frame in _common.progress(_common.frames_or_explain(args.source, source), args, desc="detect"):
+            batch.append(frame)
+            if len(batch) == 32:
+                flush()
+            if args.frames is not None and len(dets) + len(batch) >= args.frames:
+                break
+        if batch:
             flush()
-    if batch:
-        flush()
-    if not args.quiet:
-        print(file=sys.stderr)
+    except KeyboardInterrupt:
+        interrupted = True
+        if batch:
+            flush()
     if not dets:
+        if interrupted:
+            raise KeyboardInterrupt
         raise InputError(f"source {args.source!r}: no frames")
     extra: dict[str, np.ndarray] = {}
     if args.poses:
         extra["poses"] = np.stack([d.pose for d in dets])
     extra.update(getattr(detector, "npz_extra", lambda _d: {})(dets))  # a method's own arrays
-    arrays = write_npz(args.out, dets, **extra)
+    arrays = write_npz(out, dets, **extra)
     if not args.quiet:
         share = float((arrays["labels"] == 3).sum()) / max(1, int((arrays["labels"] != 0).sum()))
         print(
-            f"glassrs detect: wrote {args.out} ({len(dets)} frames, {100 * share:.2f} % of returns "
-            f"through glass)",
+            f"glassrs detect: {'interrupted: ' if interrupted else ''}wrote {out} ({len(dets)} frames"
+            f"{' detected so far' if interrupted else ''}, {100 * share:.2f} % of returns through glass)",
             file=sys.stderr,
         )
-    return 0
+    # a live stream ends with Ctrl-C; a file cut short by it is an interrupted run (130)
+    return 130 if interrupted and not live else 0

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
+
+from ..errors import SourceError
+from . import _common
 
 DESCRIPTION = """\
 Summarise a LiDAR or laser-scanner source: how many frames (one sensor rotation, or one LaserScan),
@@ -24,7 +26,7 @@ examples:
   glassrs info capture.pcap
   glassrs info run_2024-05-01/ --topic /velodyne_packets
   glassrs info udp://0.0.0.0:2368 --frames 50
-  glassrs info capture.pcap --calibration VLP16db.yaml
+  glassrs info capture.pcap --sensor-calibration VLP16db.yaml
 """
 
 PERCENTILES = (1, 5, 50, 95, 99)
@@ -42,52 +44,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "source", metavar="SOURCE", help="pcap/pcapng file, ROS bag (file or folder) or udp://HOST:PORT"
     )
-    p.add_argument("--sensor", default="auto", help="VLP-16, RS-16 or auto (default: auto, from the data)")
-    p.add_argument("--topic", default=None, help="bag topic to read (needed only when a bag has several)")
-    p.add_argument("--port", type=int, default=None, help="UDP port of the data packets inside a pcap")
-    p.add_argument(
-        "--calibration",
-        default=None,
-        metavar="FILE",
-        help="VLP-16 calibration: ROS velodyne_pointcloud YAML or VeloView XML (default: factory table)",
-    )
-    p.add_argument("--frames", type=int, default=None, metavar="N", help="stop after N frames")
-    p.add_argument(
-        "--idle", type=float, default=None, metavar="S", help="live UDP: stop after S seconds without data"
-    )
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress line on stderr (default: only when stderr is a terminal)",
-    )
+    _common.add_source_options(p)
+    _common.add_frames_option(p)
+    _common.add_progress_option(p)
     p.set_defaults(func=run)
-
-
-class _Progress:
-    """A one-line, dependency-free progress display on a stream, redrawn at most 10 times a second."""
-
-    def __init__(self, stream: TextIO, total: int | None) -> None:
-        self.stream, self.total, self.t0, self.last = stream, total, time.monotonic(), 0.0
-
-    def update(self, n: int, force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now - self.last < 0.1:
-            return
-        self.last = now
-        el = now - self.t0
-        if self.total:
-            frac = min(1.0, n / self.total)
-            bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-            msg = f"\r[{bar}] {100 * frac:5.1f}%  {n} frames  {el:6.1f} s"
-        else:
-            msg = f"\r{n} frames  {el:6.1f} s"
-        self.stream.write(msg)
-        self.stream.flush()
-
-    def close(self) -> None:
-        self.stream.write("\r\033[K")
-        self.stream.flush()
 
 
 def _pct(v: np.ndarray) -> str:
@@ -122,20 +82,28 @@ def bag_path(source: str) -> Any:
     return _single_bag_inside(Path(source))
 
 
+def _rotation(f: Any) -> tuple[float, float]:
+    """(degrees swept, seconds) of a frame's columns, from the azimuths and the per-point times of
+    its packets; (0, 0) when the source has no point times (LaserScan, clouds without a time field)."""
+    if f.columns < 2:
+        return 0.0, 0.0
+    t = np.asarray(f.time_offset, np.float64)
+    if not np.isfinite(t).any():
+        return 0.0, 0.0
+    col_t = np.nanmin(np.where(np.isfinite(t), t, np.inf), axis=0)
+    ok = np.isfinite(col_t)
+    if ok.sum() < 2:
+        return 0.0, 0.0
+    az = np.unwrap(np.deg2rad(np.asarray(f.azimuth_deg, np.float64)[ok]))
+    ct = col_t[ok]
+    dur = float(ct.max() - ct.min())
+    return (float(np.rad2deg(abs(az[-1] - az[0]))), dur) if dur > 0 else (0.0, 0.0)
+
+
 def run(args: argparse.Namespace) -> int:
-    from ..io import open as open_source
-
-    kw: dict[str, Any] = {}
-    if str(args.source).startswith("udp://"):
-        kw["idle_timeout"] = args.idle
-        kw["max_frames"] = args.frames
-    if args.calibration is not None:
-        from ..sensors import load_calibration
-
-        kw["calibration"] = load_calibration(args.calibration)
-    it = open_source(args.source, sensor=args.sensor, topic=args.topic, port=args.port, **kw)
-    show = sys.stderr.isatty() if args.progress is None else args.progress
-    prog = _Progress(sys.stderr, _expected_frames(args) if show else None) if show else None
+    it = _common.open_source(args)
+    on = _common.progress_enabled(args)
+    total = _expected_frames(args) if on is not False else None
     stamps: list[float] = []
     points: list[int] = []
     ranges: list[np.ndarray] = []
@@ -144,10 +112,11 @@ def run(args: argparse.Namespace) -> int:
     rings: set[int] = set()
     columns: list[int] = []
     returns = 1
+    swept = spun = 0.0
     rng = np.random.default_rng(0)
     n = 0
     try:
-        for f in it:
+        for f in _common.progress(it, args, desc="info", total=total):
             n += 1
             stamps.append(f.timestamp)
             points.append(f.valid_points)
@@ -155,6 +124,8 @@ def run(args: argparse.Namespace) -> int:
             rings.add(f.rings)
             columns.append(f.columns)
             returns = max(returns, f.returns)
+            deg, sec = _rotation(f)
+            swept, spun = swept + deg, spun + sec
             r = f.range
             ok = np.isfinite(r)
             rv, iv = r[ok], f.intensity[ok]
@@ -163,25 +134,23 @@ def run(args: argparse.Namespace) -> int:
                 rv, iv = rv[pick], iv[pick]
             ranges.append(rv)
             intens.append(iv)
-            if prog:
-                prog.update(n)
             if args.frames is not None and n >= args.frames:
                 break
     except KeyboardInterrupt:
         pass
-    finally:
-        if prog:
-            prog.close()
     out = sys.stdout
     print(f"source           {args.source}", file=out)
     print(f"frames           {n}" + (f" ({partial} partial)" if n else ""), file=out)
     if n == 0:
-        return 0
+        raise SourceError(_common.why_no_frames(args.source, it))
     st = np.asarray(stamps)
-    dt = np.diff(st)
-    dt = dt[dt > 0]
-    rate = f"{1.0 / np.median(dt):.2f} Hz" if dt.size else "n/a"
-    print(f"rate             {rate}  (median frame interval; span {st[-1] - st[0]:.3f} s)", file=out)
+    if spun > 0:
+        rate = f"{swept / 360.0 / spun:.2f} Hz  (rotation rate, from the packets' azimuths and times)"
+    else:
+        dt = np.diff(st)
+        dt = dt[dt > 0]
+        rate = f"{1.0 / np.median(dt):.2f} Hz  (median frame interval)" if dt.size else "n/a"
+    print(f"rate             {rate}; span {st[-1] - st[0]:.3f} s", file=out)
     ring_s = "/".join(map(str, sorted(rings)))
     cols = f"{min(columns)}" if min(columns) == max(columns) else f"{min(columns)}–{max(columns)}"
     shape = f"{ring_s} ring{'s' if rings != {1} else ''} × {cols} columns"
@@ -206,4 +175,9 @@ def run(args: argparse.Namespace) -> int:
         if stats.get("other_port"):
             n_other = stats["other_port"]
             print(f"other ports      {n_other} packets (e.g. position packets, not decoded)", file=out)
+        if stats.get("bad_messages"):
+            first = getattr(it, "first_error", None)
+            print(f"bad messages     {stats['bad_messages']} skipped (first: {first})", file=out)
+        if stats.get("dropped"):
+            print(f"dropped          {stats['dropped']} datagrams (the reader fell behind)", file=out)
     return 0

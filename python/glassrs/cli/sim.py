@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from . import _common
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -15,13 +16,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "sim",
         help="simulate a glass scene: a pcap capture and its ground truth",
         description="Simulate LiDAR frames of a built-in scene or a scene file (.toml / .json) "
-        "with per-point ground truth. --list prints the built-in scenes.",
+        "with per-point ground truth. --list prints the built-in scenes. Without --out / --truth, "
+        "writes SCENE.pcap and SCENE.truth.npz in the current folder.",
     )
     p.add_argument("scene", nargs="?", help="built-in scene name or scene file")
     p.add_argument("--list", action="store_true", help="print the built-in scenes, one per line")
     p.add_argument("--out", type=Path, help="write the frames as a pcap of sensor packets")
     p.add_argument("--truth", type=Path, help="write the ground truth as .npz")
-    p.add_argument("--frames", type=int, default=10, help="frames to simulate (default 10)")
+    _common.add_frames_option(p, default=10, what=" (the frames simulated)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--sensor", default="VLP-16", choices=["VLP-16", "RS-16"], help="sensor model")
     p.add_argument(
@@ -41,9 +43,11 @@ def run(args: argparse.Namespace) -> int:
     if not args.scene:
         raise InputError("scene: expected a built-in scene name or a scene file (see glassrs sim --list)")
     if args.out is None and args.truth is None:
-        raise InputError("--out / --truth: expected at least one output")
-    if args.frames < 1:
-        raise InputError(f"--frames: expected ≥ 1, got {args.frames}")
+        stem = Path(args.scene).stem if Path(args.scene).suffix else args.scene
+        args.out, args.truth = Path(f"{stem}.pcap"), Path(f"{stem}.truth.npz")
+    # checked before the work
+    out = _common.output_file(args.out, ".pcap") if args.out is not None else None
+    truth_path = _common.output_file(args.truth, ".npz", "--truth") if args.truth is not None else None
     scene = sim.scene(args.scene)
     poses = timestamps = None
     if args.trajectory is not None:
@@ -59,15 +63,15 @@ def run(args: argparse.Namespace) -> int:
         timestamps=timestamps,
         return_mode=args.return_mode,
     )
-    if args.truth is not None:
-        truth.save_npz(args.truth)
-    if args.out is not None:
-        _write_capture(args.out, frames, args.sensor)
+    if truth_path is not None:
+        truth.save_npz(truth_path)
+    if out is not None:
+        _write_capture(out, frames, args.sensor)
     n = sum(f.valid_points for f in frames)
     print(
         f"{scene.name}: {len(frames)} {args.sensor} frames, {n} points"
-        + (f", capture {args.out}" if args.out else "")
-        + (f", truth {args.truth}" if args.truth else ""),
+        + (f", capture {out}" if out else "")
+        + (f", truth {truth_path}" if truth_path else ""),
         file=sys.stderr,
     )
     return 0

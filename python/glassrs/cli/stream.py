@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from . import _common
 
 DESCRIPTION = """\
 Run the fused glass pipeline over SOURCE, frame by frame: every cue (ring variance, intensity +
@@ -42,7 +43,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--odometry", action="store_true", help="poses from KISS-ICP on the points not behind glass (extra)"
     )
-    p.add_argument("--out", type=Path, metavar="DIR", help="write detections, clouds, maps, stats here")
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="write detections, clouds, maps, stats here (made if missing)"
+    )
     p.add_argument("--rerun", metavar="FILE.rrd|spawn", help="log every step to rerun (a file, or a viewer)")
     p.add_argument(
         "--realtime",
@@ -58,17 +61,20 @@ def add_parser(sub: Any) -> None:
         help="pipeline parameters overriding glassrs.pipeline.defaults(): fusion, map, grid "
         '(e.g. {"fusion": {"weights": {"ring": 0.3}}}: see docs/stream.md)',
     )
-    p.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
-    p.add_argument(
-        "--frames", type=int, default=100, metavar="N", help="frames of a sim: source (default 100)"
-    )
+    _common.add_frames_option(p, what="; a sim: source simulates N frames (default 100)")
     p.add_argument("--seed", type=int, default=1000, help="seed of a sim: source (default 1000)")
-    p.add_argument("--sensor", choices=("VLP-16", "RS-16"), help="sensor model of a capture or sim: source")
-    p.add_argument("--topic", help="bag topic")
+    _common.add_source_options(p)
+    p.add_argument(
+        "--pose-offset",
+        type=_common.finite_float,
+        default=0.0,
+        metavar="S",
+        help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
+    )
     p.add_argument(
         "--clouds", action="store_true", help="also write each corrected cloud as PLY (DIR/clouds)"
     )
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    _common.add_progress_option(p)
     p.set_defaults(func=run)
 
 
@@ -97,10 +103,9 @@ def _sim_source(name: str, args: argparse.Namespace, scratch: Path) -> tuple[Any
     from .. import sim
     from ..sensors import write_pcap
 
-    if args.frames < 1:
-        raise InputError(f"--frames: expected ≥ 1, got {args.frames}")
-    sensor = args.sensor or "VLP-16"
-    frames, truth = sim.scene(name).simulate(sensor, frames=args.frames, seed=args.seed)
+    sensor = "VLP-16" if args.sensor in (None, "auto") else args.sensor
+    n = 100 if args.frames is None else args.frames
+    frames, truth = sim.scene(name).simulate(sensor, frames=n, seed=args.seed)
     cap = scratch / "capture.pcap"
     write_pcap(cap, frames, sensor)
     truth.save_npz(scratch / "truth.npz")
@@ -111,29 +116,21 @@ def _sim_source(name: str, args: argparse.Namespace, scratch: Path) -> tuple[Any
 
 
 def run(args: argparse.Namespace) -> int:
-    import glassrs
 
     from ..pipeline import Pipeline
     from ..pipeline import run as run_pipeline
 
     cues, use_map = _cues(args.cues)
-    if args.max_frames is not None and args.max_frames < 1:
-        raise InputError(f"--max-frames: expected ≥ 1, got {args.max_frames}")
-    out: Path | None = args.out
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
+    out: Path | None = _common.output_dir(args.out) if args.out is not None else None
     scratch = Path(tempfile.mkdtemp(prefix="glassrs-stream-"))
     truth = None
     pose_list: list[Any] | None = None
+    max_frames = args.frames
     if args.source.startswith("sim:"):
         frames, pose_list, truth = _sim_source(args.source[4:], args, out if out is not None else scratch)
+        max_frames = None
     else:
-        kw: dict[str, Any] = {}
-        if args.sensor:
-            kw["sensor"] = args.sensor
-        if args.topic:
-            kw["topic"] = args.topic
-        frames = glassrs.open(args.source, **kw)
+        frames = _common.frames_or_explain(args.source, _common.open_source(args))
     config = None
     if args.config:
         try:
@@ -151,12 +148,12 @@ def run(args: argparse.Namespace) -> int:
 
     poses_of: Any = None
     if args.poses:
-        from ..trajectory import pose_at, read_tum
+        from ..trajectory import TumPoses
 
-        times, traj = read_tum(args.poses)
+        lookup = TumPoses(args.poses, offset_s=args.pose_offset)
 
         def poses_of(frame: Any) -> Any:
-            return pose_at(times, traj, float(frame.timestamp))
+            return lookup(float(frame.timestamp))
 
     elif pose_list is not None:
         it = iter(pose_list)
@@ -180,8 +177,8 @@ def run(args: argparse.Namespace) -> int:
             poses=poses_of,
             realtime=args.realtime,
             on_result=sinks.add,
-            progress=not args.quiet,
-            max_frames=args.max_frames,
+            progress=_common.progress_enabled(args),
+            max_frames=max_frames,
         )
     finally:
         summary_extra = sinks.close()

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from .._core import Frame
-from ..errors import FormatError, SourceError
+from ..errors import FormatError, InputError, SourceError
 
 __all__ = ["SUPPORTED_TYPES", "BagFrames", "bag_topics", "read_bag"]
 
@@ -141,13 +141,16 @@ def read_bag(
 
 
 class BagFrames(Iterator[Frame]):
-    """The lazy iterator :func:`read_bag` returns; ``stats`` counts messages (and, for VelodyneScan,
-    the packet decoder's counters: packets, skips). ``close()`` closes the bag early."""
+    """The lazy iterator :func:`read_bag` returns; ``stats`` counts messages, ``bad_messages``
+    (messages that could not be deserialised or converted: skipped, as a capture skips a corrupt
+    packet; ``first_error`` says what was wrong with the first) and, for VelodyneScan, the packet
+    decoder's counters (packets, skips). ``close()`` closes the bag early."""
 
     def __init__(
         self, b: _Bag, topic: str, msgtype: str, sensor: str, calibration: Any, organize_kw: dict[str, Any]
     ) -> None:
-        self.topic, self.msgtype, self.messages = topic, msgtype, 0
+        self.topic, self.msgtype, self.messages, self.bad_messages = topic, msgtype, 0, 0
+        self.first_error: str | None = None
         self._bag = b
         self._decoder: Any = None
         self._gen = self._frames(sensor, calibration, organize_kw)
@@ -160,8 +163,12 @@ class BagFrames(Iterator[Frame]):
         self._bag.close()
 
     @property
+    def sensor(self) -> str | None:
+        return None if self._decoder is None else str(self._decoder.sensor)
+
+    @property
     def stats(self) -> dict[str, int]:
-        out = {"messages": self.messages}
+        out = {"messages": self.messages, "bad_messages": self.bad_messages}
         if self._decoder is not None:
             out.update(self._decoder.stats)
         return out
@@ -170,10 +177,30 @@ class BagFrames(Iterator[Frame]):
         b = self._bag
         try:
             conns = [c for c in b.reader.connections if c.topic == self.topic]
-            for conn, _t, raw in b.reader.messages(connections=conns):
-                msg = _deserialize(b, raw, conn)
+            messages = b.reader.messages(connections=conns)
+            while True:
+                try:
+                    conn, stamp_ns, raw = next(messages)
+                except StopIteration:
+                    break
+                except Exception as e:  # the storage itself is damaged: nothing after it can be read
+                    raise SourceError(
+                        f"{b.path}: reading {self.topic} stopped after message {self.messages}: "
+                        f"{type(e).__name__}: {e}"
+                    ) from None
                 self.messages += 1
-                yield from self._convert(msg, sensor, calibration, organize_kw)
+                where = f"{b.path}: message {self.messages} on {self.topic} (t = {stamp_ns * 1e-9:.6f} s)"
+                try:
+                    msg = b.reader.deserialize(raw, conn.msgtype)
+                    frames = list(self._convert(msg, sensor, calibration, organize_kw))
+                except InputError as e:  # the options do not fit the data: every message would fail
+                    raise InputError(f"{where}: {e}") from None
+                except Exception as e:  # one corrupt message is skipped and counted, as a bad packet is
+                    self.bad_messages += 1
+                    if self.first_error is None:
+                        self.first_error = f"{where}: {type(e).__name__}: {e}"
+                    continue
+                yield from frames
             if self._decoder is not None:
                 yield from self._decoder.finish()
         finally:
@@ -189,7 +216,11 @@ class BagFrames(Iterator[Frame]):
                 name = "VLP-16" if sensor == "auto" else sensor
                 self._decoder = PacketDecoder(sensor=name, calibration=calibration)
             for pkt in msg.packets:
-                yield from self._decoder.push(bytes(pkt.data), _time(pkt.stamp))
+                try:
+                    frames = self._decoder.push(bytes(pkt.data), _time(pkt.stamp))
+                except FormatError:  # counted by the decoder (bad_packets, wrong_size) and skipped
+                    continue
+                yield from frames
         elif self.msgtype == _POINTCLOUD2:
             from .pointcloud import frame_from_pointcloud2
 
@@ -201,12 +232,3 @@ class BagFrames(Iterator[Frame]):
             from .laserscan import frame_from_laserscan
 
             yield frame_from_laserscan(msg)
-
-
-def _deserialize(b: _Bag, raw: bytes, conn: Any) -> Any:
-    try:
-        return b.reader.deserialize(raw, conn.msgtype)
-    except Exception as e:
-        raise FormatError(
-            f"{b.path}: cannot deserialise a {conn.msgtype} message on {conn.topic}: {e}"
-        ) from None

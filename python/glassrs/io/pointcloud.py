@@ -42,6 +42,8 @@ __all__ = [
 #: ``sensor_msgs/PointField`` datatype codes → numpy type (little-endian unless ``is_bigendian``).
 POINTFIELD_DTYPES: dict[int, str] = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 _CODE_OF_KIND = {v: k for k, v in POINTFIELD_DTYPES.items()}
+#: The most beams of a spinning LiDAR (ring ids above it are refused unless ``rings=`` is given).
+_MAX_BEAMS = 128
 
 #: The Velodyne driver's point layout (x, y, z, padding, intensity, ring, padding, time; 32 bytes).
 VELODYNE_DTYPE = np.dtype(
@@ -224,7 +226,12 @@ def organize(
         elif ring is not None and ring.size:
             # the next common beam count, so that a cloud missing its top rings keeps its shape
             top = int(ring.max()) + 1
-            rings = next((c for c in (1, 2, 4, 8, 16, 32, 64, 128) if c >= top), top)
+            if top > _MAX_BEAMS:
+                raise InputError(
+                    f"ring: id {top - 1} at point {int(ring.argmax())}, expected ids below {_MAX_BEAMS} "
+                    "(no spinning LiDAR has more beams); pass rings= to organise such a cloud anyway"
+                )
+            rings = next(c for c in (1, 2, 4, 8, 16, 32, 64, 128) if c >= top)
         elif organised:
             rings = points.shape[0]
         else:

@@ -11,7 +11,7 @@ use numpy::{PyArray1, PyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use crate::convert::{array_of, expect_ndim, to_vec};
+use crate::convert::{array_of, expect_ndim, to_vec, unsigned};
 use crate::errors::{input_error, IntoPyResult};
 use crate::grid::poses_arg;
 
@@ -52,9 +52,11 @@ fn scene_true_map<'py>(
     z: f64,
     resolution: f64,
     origin: (f64, f64),
-    width: usize,
-    height: usize,
+    width: i128,
+    height: i128,
 ) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    let width: usize = unsigned("width", width)?;
+    let height: usize = unsigned("height", height)?;
     let scene = file::scene_from_json(scene_json).py_err()?;
     let m = py
         .detach(|| scene_map::rasterize(&scene, z, resolution, [origin.0, origin.1], width, height))
@@ -159,10 +161,11 @@ impl PyConfidenceMap {
         origin: (f64, f64, f64),
         tolerance_m: f64,
         max_range_m: f64,
-        normal_radius: usize,
+        normal_radius: i128,
         fusion: &str,
         bayes_clamp: f32,
     ) -> PyResult<Self> {
+        let normal_radius: usize = unsigned("normal_radius", normal_radius)?;
         let o = array_of::<bool>(occupied, "occupied", "bool")?;
         let f = array_of::<bool>(free, "free", "bool")?;
         expect_ndim(&o, "occupied", &[2])?;

@@ -31,13 +31,70 @@ pub fn array_of<'py, T: Element>(
     }
     let py = obj.py();
     let np = py.import("numpy")?;
-    let converted = np.call_method1("asarray", (obj, dtype)).map_err(|e| {
-        input_error(name, format!("an array convertible to {dtype}"), e.value(py).to_string())
-    })?;
+    let not_convertible =
+        |e: PyErr| input_error(name, format!("an array convertible to {dtype}"), e.value(py).to_string());
+    let src = np.call_method1("asarray", (obj,)).map_err(not_convertible)?;
+    let kind: String = src.getattr("dtype")?.getattr("kind")?.extract()?;
+    if kind == "c" {
+        return Err(input_error(name, format!("real values ({dtype})"), "complex values"));
+    }
+    let converted = src.call_method1("astype", (dtype,)).map_err(not_convertible)?;
+    lossless(&np, name, dtype, &kind, &src, &converted)?;
     let a = converted.cast_into::<PyArrayDyn<T>>().map_err(|_| {
         input_error(name, format!("an array of {dtype}"), "an object numpy could not convert")
     })?;
     Ok(a.readonly())
+}
+
+/// A conversion may round, never change a value beyond that: finite values that overflow float32
+/// (1e300 would become inf, "no return") and values an integer dtype cannot hold (300 as uint8,
+/// NaN as an index) are refused.
+fn lossless(
+    np: &Bound<'_, PyModule>,
+    name: &str,
+    dtype: &str,
+    kind: &str,
+    src: &Bound<'_, PyAny>,
+    converted: &Bound<'_, PyAny>,
+) -> PyResult<()> {
+    let any = |a: Bound<'_, PyAny>| -> PyResult<bool> { a.call_method0("any")?.extract() };
+    let (float_target, int_target) =
+        (dtype.starts_with("float"), dtype.starts_with("int") || dtype.starts_with("uint"));
+    if float_target && kind == "f" {
+        let overflow = np.call_method1(
+            "logical_and",
+            (np.call_method1("isinf", (converted,))?, np.call_method1("isfinite", (src,))?),
+        )?;
+        if any(overflow)? {
+            return Err(input_error(name, format!("values within {dtype}'s range"), "larger finite values"));
+        }
+    } else if int_target && matches!(kind, "f" | "i" | "u" | "b") {
+        let back = converted.call_method1("astype", (src.getattr("dtype")?,))?;
+        if any(np.call_method1("not_equal", (back, src))?)? {
+            return Err(input_error(
+                name,
+                format!("whole numbers that {dtype} holds"),
+                "values it cannot hold (fractions, NaN, out of range)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// An unsigned integer type an argument converts to (see [`unsigned`]).
+pub trait Unsigned: TryFrom<i128> {
+    const MAX: u128;
+}
+macro_rules! unsigned_types {
+    ($($t:ty),*) => { $(impl Unsigned for $t { const MAX: u128 = <$t>::MAX as u128; })* };
+}
+unsigned_types!(u8, u16, u32, u64, usize);
+
+/// A count, index, port or seed from Python. Arguments are taken as `i128` so that a negative
+/// value reaches this check (instead of failing pyo3's unsigned conversion with an unnamed
+/// OverflowError): out of range, it is an `InputError` naming the argument.
+pub fn unsigned<T: Unsigned>(name: &str, v: i128) -> PyResult<T> {
+    T::try_from(v).map_err(|_| input_error(name, format!("an integer in 0..={}", T::MAX), v))
 }
 
 /// Check the number of dimensions of an array argument.

@@ -5,6 +5,8 @@ use glassrs_core::maps::supplement::{self, SupplementParams};
 use numpy::ndarray::Array1;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+
+use crate::convert::unsigned;
 use pyo3::types::PyDict;
 
 use crate::errors::{input_error, IntoPyResult};
@@ -65,12 +67,15 @@ fn depth_repair<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
     mask: Option<&Bound<'py, PyAny>>,
-    median_max_hole_px: usize,
+    median_max_hole_px: i128,
     replace_glass_depth: bool,
-    mask_margin_px: usize,
-    max_search_px: usize,
+    mask_margin_px: i128,
+    max_search_px: i128,
     idw_power: f32,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+    let median_max_hole_px: usize = unsigned("median_max_hole_px", median_max_hole_px)?;
+    let mask_margin_px: usize = unsigned("mask_margin_px", mask_margin_px)?;
+    let max_search_px: usize = unsigned("max_search_px", max_search_px)?;
     if !(idw_power.is_finite() && idw_power >= 0.0) {
         return Err(input_error("idw_power", "a finite value ≥ 0 (0 = Eq. 4)", idw_power));
     }

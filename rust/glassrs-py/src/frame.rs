@@ -6,7 +6,7 @@ use numpy::{PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{array_of, expect_ndim, to_vec, view};
+use crate::convert::{array_of, expect_ndim, to_vec, unsigned, view};
 use crate::errors::{input_error, IntoPyResult};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -249,7 +249,8 @@ impl PyFrame {
     }
     /// The arrays of one return layer (0 = primary/strongest, 1 = last in dual mode) as a dict of
     /// read-only (rings, columns) views: range, intensity, x, y, z, time_offset, return_type.
-    fn layer<'py>(slf: &Bound<'py, Self>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn layer<'py>(slf: &Bound<'py, Self>, index: i128) -> PyResult<Bound<'py, PyDict>> {
+        let index: usize = unsigned("index", index)?;
         let n = slf.get().inner.returns;
         if index >= n {
             return Err(input_error("index", format!("a return layer 0..{}", n - 1), index));

@@ -10,7 +10,7 @@ use numpy::ndarray::{Array2, Array3};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::convert::{array_of, expect_ndim, to_vec};
+use crate::convert::{array_of, expect_ndim, to_vec, unsigned};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::pose_from_py;
 
@@ -68,12 +68,13 @@ fn write_pgm(path: PathBuf, pixels: &Bound<'_, PyAny>) -> PyResult<()> {
 fn pgm_to_occupancy<'py>(
     py: Python<'py>,
     pixels: &Bound<'_, PyAny>,
-    maxval: u16,
+    maxval: i128,
     mode: &str,
     negate: bool,
     occupied_thresh: f64,
     free_thresh: f64,
 ) -> PyResult<Bound<'py, PyArray2<i8>>> {
+    let maxval: u16 = unsigned("maxval", maxval)?;
     let t = thresholds(mode, negate, occupied_thresh, free_thresh)?;
     let (h, w, v) = grid_arg::<u16>(pixels, "pixels", "uint16")?;
     if maxval == 0 {
@@ -136,8 +137,9 @@ fn cell_normals<'py>(
     py: Python<'py>,
     occupied: &Bound<'_, PyAny>,
     free: &Bound<'_, PyAny>,
-    radius: usize,
+    radius: i128,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    let radius: usize = unsigned("radius", radius)?;
     let (h, w, o) = grid_arg::<bool>(occupied, "occupied", "bool")?;
     let (h2, w2, f) = grid_arg::<bool>(free, "free", "bool")?;
     if (h, w) != (h2, w2) {
@@ -234,13 +236,15 @@ impl PyOccupancyGrid {
     fn py_new(
         resolution: f64,
         origin: (f64, f64),
-        width: usize,
-        height: usize,
+        width: i128,
+        height: i128,
         l_occ: f32,
         l_free: f32,
         l_min: f32,
         l_max: f32,
     ) -> PyResult<Self> {
+        let width: usize = unsigned("width", width)?;
+        let height: usize = unsigned("height", height)?;
         let mut g = OccupancyGrid::new(resolution, origin.0, origin.1, width, height).py_err()?;
         if !(l_occ > 0.0 && l_free < 0.0 && l_min < 0.0 && l_max > 0.0) {
             return Err(input_error(

@@ -9,7 +9,7 @@ use numpy::{PyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-use crate::convert::{array_of, expect_ndim, to_vec};
+use crate::convert::{array_of, expect_ndim, to_vec, unsigned};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
@@ -60,17 +60,20 @@ fn organize_cloud<'py>(
     x: &Bound<'py, PyAny>,
     y: &Bound<'py, PyAny>,
     z: &Bound<'py, PyAny>,
-    rings: usize,
+    rings: i128,
     intensity: Option<&Bound<'py, PyAny>>,
     ring: Option<&Bound<'py, PyAny>>,
     time: Option<&Bound<'py, PyAny>>,
     column: Option<&Bound<'py, PyAny>>,
-    columns: Option<usize>,
+    columns: Option<i128>,
     resolution_deg: f64,
     elevation_table_deg: Option<&Bound<'py, PyAny>>,
-    returns: usize,
+    returns: i128,
     timestamp: f64,
 ) -> PyResult<(PyFrame, Bound<'py, PyDict>)> {
+    let rings: usize = unsigned("rings", rings)?;
+    let columns: Option<usize> = columns.map(|v| unsigned("columns", v)).transpose()?;
+    let returns: usize = unsigned("returns", returns)?;
     let xs = f32_column(x, "x", None)?;
     let n = xs.len();
     let ys = f32_column(y, "y", Some(n))?;
@@ -144,7 +147,9 @@ pub struct PyUdpReceiver {
 impl PyUdpReceiver {
     #[new]
     #[pyo3(signature = (address, *, capacity=1024, max_datagram=2048, poll=0.05))]
-    fn py_new(address: &str, capacity: usize, max_datagram: usize, poll: f64) -> PyResult<Self> {
+    fn py_new(address: &str, capacity: i128, max_datagram: i128, poll: f64) -> PyResult<Self> {
+        let capacity: usize = unsigned("capacity", capacity)?;
+        let max_datagram: usize = unsigned("max_datagram", max_datagram)?;
         if !(poll.is_finite() && poll > 0.0 && poll <= 10.0) {
             return Err(input_error("poll", "seconds in (0, 10]", poll));
         }

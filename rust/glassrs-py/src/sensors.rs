@@ -11,7 +11,7 @@ use pyo3::types::{PyBytes, PyDict, PyList};
 use std::fs::File;
 use std::io::BufReader;
 
-use crate::convert::{array_of, expect_ndim, to_vec};
+use crate::convert::{array_of, expect_ndim, to_vec, unsigned};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
@@ -186,7 +186,8 @@ impl PyPacketDecoder {
 /// Frames of a pcap / pcapng capture, decoded lazily in Rust.
 #[pyclass(name = "PcapFrames", module = "glassrs._core")]
 pub struct PyPcapFrames {
-    inner: CaptureFrames<BufReader<File>>,
+    // behind a lock, so that threads sharing one iterator each get the next frame
+    inner: std::sync::Mutex<CaptureFrames<BufReader<File>>>,
 }
 
 #[pymethods]
@@ -199,22 +200,23 @@ impl PyPcapFrames {
     fn py_new(
         path: std::path::PathBuf,
         sensor: &str,
-        port: Option<u16>,
+        port: Option<i128>,
         calibration: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let port: Option<u16> = port.map(|v| unsigned("port", v)).transpose()?;
         let s = if sensor.eq_ignore_ascii_case("auto") { None } else { Some(sensor_of(sensor)?) };
         let cal = calibration_of(calibration)?;
         let inner = CaptureFrames::open(&path, s, port, cal).py_err()?;
-        Ok(PyPcapFrames { inner })
+        Ok(PyPcapFrames { inner: std::sync::Mutex::new(inner) })
     }
 
     fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
         slf
     }
 
-    fn __next__(&mut self, py: Python<'_>) -> PyResult<PyFrame> {
-        let inner = &mut self.inner;
-        match py.detach(|| inner.next_frame()).py_err()? {
+    fn __next__(&self, py: Python<'_>) -> PyResult<PyFrame> {
+        let inner = &self.inner;
+        match py.detach(|| lock(inner).next_frame()).py_err()? {
             Some(f) => Ok(PyFrame::wrap(f)),
             None => Err(PyStopIteration::new_err(())),
         }
@@ -223,14 +225,20 @@ impl PyPcapFrames {
     /// The sensor ("VLP-16", "RS-16"), or None until detected.
     #[getter]
     fn sensor(&self) -> Option<&'static str> {
-        self.inner.sensor().map(|s| s.name())
+        lock(&self.inner).sensor().map(|s| s.name())
     }
 
     /// Counters: packets, frames, wrong_size, bad_packets, difop, non_udp, other_port, truncated.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        stats_dict(py, &self.inner.stats())
+        stats_dict(py, &lock(&self.inner).stats())
     }
+}
+
+/// The lock of a shared reader (a panic while it was held cannot leave it half-updated: the
+/// readers only return errors, so a poisoned lock is taken as it is).
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Decode the packets of one scan (e.g. a ROS VelodyneScan) into one frame, without cutting at

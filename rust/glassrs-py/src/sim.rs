@@ -9,7 +9,7 @@ use numpy::{IntoPyArray, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{array_of, dict_of, to_vec, with_overrides};
+use crate::convert::{array_of, dict_of, to_vec, unsigned, with_overrides};
 use crate::errors::{input_error, IntoPyResult};
 use crate::frame::PyFrame;
 
@@ -114,12 +114,14 @@ impl PySimScene {
     #[staticmethod]
     #[pyo3(signature = (seed, objects=20, glass_fraction=0.3, room_min_m=8.0, room_max_m=25.0))]
     fn random(
-        seed: u64,
-        objects: usize,
+        seed: i128,
+        objects: i128,
         glass_fraction: f64,
         room_min_m: f64,
         room_max_m: f64,
     ) -> PyResult<Self> {
+        let seed: u64 = unsigned("seed", seed)?;
+        let objects: usize = unsigned("objects", objects)?;
         let p = scenes::RandomSceneParams { objects, glass_fraction, room_min_m, room_max_m };
         Ok(PySimScene { inner: scenes::random_scene(seed, &p).py_err()? })
     }
@@ -151,10 +153,11 @@ impl PySimScene {
     fn default_trajectory<'py>(
         &self,
         py: Python<'py>,
-        frames: usize,
+        frames: i128,
         rate_hz: f64,
         t0: f64,
     ) -> PyResult<TimedPoses<'py>> {
+        let frames: usize = unsigned("frames", frames)?;
         let t = trajectory::Trajectory::for_scene(&self.inner, frames, rate_hz, t0).py_err()?;
         let n = t.timestamps.len();
         Ok((arr(py, t.timestamps, &[n]), poses_to_py(py, &t.poses)))
@@ -173,11 +176,12 @@ impl PySimScene {
         poses: &Bound<'py, PyAny>,
         sensor: &str,
         timestamps: Option<&Bound<'py, PyAny>>,
-        seed: u64,
+        seed: i128,
         return_mode: &str,
         physics: Option<&Bound<'py, PyAny>>,
         sensor_params: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyDict>)> {
+        let seed: u64 = unsigned("seed", seed)?;
         let mut model = LidarModel::by_name(sensor).py_err()?;
         model.return_mode = ReturnMode::parse(return_mode).py_err()?;
         model.sensor = with_overrides(py, &model.sensor, sensor_params, "sensor_params")?;
@@ -215,9 +219,11 @@ impl PySimScene {
         pose: &Bound<'py, PyAny>,
         camera: &str,
         camera_params: Option<&Bound<'py, PyAny>>,
-        seed: u64,
-        frame: u64,
+        seed: i128,
+        frame: i128,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let seed: u64 = unsigned("seed", seed)?;
+        let frame: u64 = unsigned("frame", frame)?;
         let base = depth_preset(camera)?;
         let cam: DepthCamera = with_overrides(py, &base, camera_params, "camera_params")?;
         let a = array_of::<f64>(pose, "pose", "float64")?;
@@ -346,7 +352,8 @@ fn sim_family_names() -> (Vec<&'static str>, Vec<&'static str>) {
 /// (height_m, pitch_deg, roll_deg, speed_mps), `waypoints` ((K, 2) float64), `flanked` (bool) and
 /// `path_length_m`.
 #[pyfunction]
-fn sim_family<'py>(py: Python<'py>, name: &str, seed: u64) -> PyResult<Bound<'py, PyDict>> {
+fn sim_family<'py>(py: Python<'py>, name: &str, seed: i128) -> PyResult<Bound<'py, PyDict>> {
+    let seed: u64 = unsigned("seed", seed)?;
     let fam = sim::families::family(name, seed).py_err()?;
     let d = PyDict::new(py);
     d.set_item("family", fam.family)?;
@@ -380,10 +387,12 @@ fn sim_family<'py>(py: Python<'py>, name: &str, seed: u64) -> PyResult<Bound<'py
 fn sim_family_trajectory<'py>(
     py: Python<'py>,
     name: &str,
-    seed: u64,
-    frames: usize,
+    seed: i128,
+    frames: i128,
     rate_hz: f64,
 ) -> PyResult<TimedPoses<'py>> {
+    let seed: u64 = unsigned("seed", seed)?;
+    let frames: usize = unsigned("frames", frames)?;
     let fam = sim::families::family(name, seed).py_err()?;
     let t = fam.trajectory(frames, rate_hz).py_err()?;
     let n = t.timestamps.len();

@@ -5,7 +5,7 @@ use numpy::ndarray::IxDyn;
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::convert::{array_of, to_vec};
+use crate::convert::{array_of, to_vec, unsigned};
 use crate::errors::{input_error, IntoPyResult};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -41,15 +41,19 @@ type MeanStd<'py> = (Option<Bound<'py, PyAny>>, Option<Bound<'py, PyAny>>);
 fn rolling_stats<'py>(
     py: Python<'py>,
     a: &Bound<'py, PyAny>,
-    before: usize,
-    after: usize,
-    min_count: usize,
-    ddof: usize,
+    before: i128,
+    after: i128,
+    min_count: i128,
+    ddof: i128,
     edge: &str,
     mean: bool,
     std: bool,
     float32: bool,
 ) -> PyResult<MeanStd<'py>> {
+    let before: usize = unsigned("before", before)?;
+    let after: usize = unsigned("after", after)?;
+    let min_count: usize = unsigned("min_count", min_count)?;
+    let ddof: usize = unsigned("ddof", ddof)?;
     let win = Window { before, after, min_count, ddof, edge: Edge::parse(edge).py_err()? };
     let (data, shape) = if let Ok(x) = a.cast::<PyArrayDyn<f32>>() {
         let r = x.readonly();

@@ -211,6 +211,13 @@ impl Frame {
         if self.rings == 1 && !self.elevation_deg[0].is_finite() {
             return Err(Error::input("elevation_deg[0]", "a finite angle", self.elevation_deg[0]));
         }
+        if let Some(r) = self.elevation_deg.iter().position(|e| !(-90.0..=90.0).contains(e)) {
+            return Err(Error::input(
+                &format!("elevation_deg[{r}]"),
+                "an angle in [-90, 90] degrees",
+                self.elevation_deg[r],
+            ));
+        }
         // (tested without a branch per value, the first negative one found after)
         if let Some(i) = any_negative(&self.range).then(|| self.range.iter().position(|&r| r < 0.0)).flatten()
         {
@@ -265,6 +272,10 @@ mod tests {
         assert!(Frame::new(1, 10, 3).is_err());
         let e = Frame::from_ranges(vec![1.0; 4], vec![0.0; 2], vec![5.0, 1.0]).unwrap_err();
         assert!(e.to_string().contains("elevation_deg"));
+        // above the zenith is no elevation (a table in the wrong unit, say)
+        let e = Frame::from_ranges(vec![1.0; 4], vec![0.0; 2], vec![5.0, 1000.0]).unwrap_err();
+        assert!(e.to_string().contains("elevation_deg[1]"), "{e}");
+        assert!(Frame::from_ranges(vec![1.0; 4], vec![0.0; 2], vec![-90.0, 90.0]).is_ok());
         let e = Frame::from_ranges(vec![-1.0; 2], vec![0.0; 2], vec![1.0]).unwrap_err();
         assert!(e.to_string().contains("range"));
     }

@@ -259,6 +259,14 @@ impl<R: Read> CaptureReader<R> {
                     self.records += 1;
                     let body_end = len - 12; // excluding the trailing length
                     let b = &self.buf;
+                    let trailing = u32_at(b, body_end, le) as usize;
+                    if trailing != len {
+                        return Err(Error::format(format!(
+                            "pcapng block {}: its leading length {len} and trailing length {trailing} \
+                             disagree (corrupt file)",
+                            self.records - 1
+                        )));
+                    }
                     match btype {
                         1 => {
                             // interface description
@@ -595,7 +603,16 @@ impl<R: Read> CaptureFrames<R> {
                         s
                     }
                     None => {
-                        self.own.other_port += 1;
+                        // on a sensor's data port but of no data packet's size: another sensor
+                        // or another protocol, counted apart from the traffic of other ports
+                        let data_port = self
+                            .port
+                            .map_or(dst == velodyne::DATA_PORT || dst == robosense::MSOP_PORT, |p| dst == p);
+                        if data_port {
+                            self.own.wrong_size += 1;
+                        } else {
+                            self.own.other_port += 1;
+                        }
                         continue;
                     }
                 },

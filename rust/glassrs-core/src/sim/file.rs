@@ -85,6 +85,12 @@ fn with_line(text: &str, msg: &str) -> String {
 /// Parse a JSON scene (the same fields; objects under `"object"`). Errors name the line and
 /// column, and the field as a path (`object[1].size[2]`).
 pub fn scene_from_json(text: &str) -> Result<Scene> {
+    // serde reads a struct from a JSON array too (`[]` would be a scene with nothing in it)
+    if !text.trim_start().starts_with('{') {
+        return Err(Error::Input(
+            "scene file: expected a JSON object ({\"name\": ..., \"object\": [...]}) at the top".into(),
+        ));
+    }
     let spec: SceneSpec = serde_json::from_str(text).map_err(|e| {
         let full = e.to_string();
         // serde_json appends " at line L column C": the position goes in front instead

@@ -454,6 +454,9 @@ fn json_scene_errors_name_field_line_and_column() {
         ("{\"object\": [{\"kind\": \"box\",\n \"center\": [1, 0, 0]}]}", "line 2", "size"),
         // syntax
         ("{\"object\": [\n  {\"kind\": \"box\",,}]}", "line 2 column", ""),
+        // an array at the top is no scene (serde would read it as one with nothing in it)
+        ("[]", "scene file", "JSON object"),
+        ("  [\"two_panes\"]", "scene file", "JSON object"),
     ];
     for (text, line, word) in cases {
         let e = scene_from_json(text).unwrap_err();

@@ -487,10 +487,31 @@ fn pcapng_sections_and_resolutions() {
     assert!(r.next_datagram().unwrap().is_some());
     assert!(r.next_datagram().unwrap().is_none());
     // a packet block naming an interface that was never described is a counted skip
-    let bad = [shb, block(6, &epb_body)].concat();
+    let bad = [shb.clone(), block(6, &epb_body)].concat();
     let mut r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bad)).unwrap();
     assert!(r.next_datagram().unwrap().is_none());
     assert_eq!(r.stats.non_udp, 1);
+    // a block whose trailing length disagrees with its leading one: the file is corrupt
+    let mut torn = block(6, &epb_body);
+    let n = torn.len();
+    torn[n - 4..].copy_from_slice(&((n + 4) as u32).to_le_bytes());
+    let bytes = [shb, block(1, &[1, 0, 0, 0, 0, 0, 0, 0]), torn].concat();
+    let mut r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+    let e = r.next_datagram().unwrap_err().to_string();
+    assert!(e.contains("trailing length") && e.contains("disagree"), "{e}");
+}
+
+#[test]
+fn auto_detection_counts_unknown_sizes_on_a_data_port_as_wrong_size() {
+    // another protocol on the VLP-16 port: not a position packet of another port
+    let junk = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ipv4_udp(2368, &[7; 500])].concat();
+    let pos = [vec![0xFF; 6], vec![2; 6], vec![0x08, 0x00], ipv4_udp(8308, &[0; 512])].concat();
+    let bytes = pcap_of(1, &[junk.clone(), junk, pos]);
+    let r = crate::io::pcap::CaptureReader::new(std::io::Cursor::new(bytes)).unwrap();
+    let mut it = CaptureFrames::new(r, None, None, None).unwrap();
+    assert!(it.by_ref().next().is_none());
+    let s = it.stats();
+    assert_eq!((s.wrong_size, s.other_port, s.packets), (2, 1, 0));
 }
 
 #[test]
