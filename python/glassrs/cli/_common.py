@@ -254,3 +254,16 @@ def output_dir(path: str | Path, what: str = "--out") -> Path:
     if not os.access(p, os.W_OK):
         raise InputError(f"{what} {path}: the folder is not writable")
     return p
+
+
+def new_output_dir(path: str | Path, what: str = "--out") -> Path:
+    """A folder a command creates (a ROS 2 bag): it must not exist, its parent must."""
+    p = Path(path)
+    if p.exists():
+        raise InputError(f"{what} {path}: exists already (written to a new folder, nothing is overwritten)")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{what} {path}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise InputError(f"{what} {path}: the folder {parent} is not writable")
+    return p

@@ -57,8 +57,15 @@ def add_parser(sub: Any) -> None:
         metavar="S",
         help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
     )
+    p.add_argument("--out", metavar="OUT.npz", help="output file (.npz is appended if missing)")
     p.add_argument(
-        "--out", required=True, metavar="OUT.npz", help="output file (.npz is appended if missing)"
+        "--bag",
+        metavar="DIR",
+        help="also write a ROS 2 bag (a new folder): the labelled corrected clouds as "
+        "sensor_msgs/PointCloud2 on /glassrs/cloud, and the poses on /glassrs/pose and /tf",
+    )
+    p.add_argument(
+        "--bag-storage", choices=("mcap", "sqlite3"), default="mcap", help="the bag's storage (default mcap)"
     )
     _common.add_frames_option(p)
     _common.add_source_options(p)
@@ -124,7 +131,11 @@ def run(args: argparse.Namespace) -> int:
     from ..detect import get, load_config, write_npz
     from ..io import source_kind
 
-    out = _common.output_file(args.out, ".npz")  # before any work
+    if args.out is None and args.bag is None:
+        raise InputError("--out / --bag: expected at least one output")
+    # the outputs are checked before any work
+    out = _common.output_file(args.out, ".npz") if args.out is not None else None
+    bag = _common.new_output_dir(args.bag, "--bag") if args.bag is not None else None
     config = load_config(args.config, method=args.method) if args.config else None
     detector = get(args.method, config)
     lookup: Any = None
@@ -137,9 +148,19 @@ def run(args: argparse.Namespace) -> int:
     dets: list[Any] = []
     batch: list[Any] = []
 
+    writer: Any = None
+    if bag is not None:
+        from ..io.bag_writer import RosbagWriter
+
+        writer = RosbagWriter(bag, storage=args.bag_storage).open()
+
     def flush() -> None:
         poses = [lookup(float(f.timestamp)) for f in batch] if lookup else None
-        dets.extend(detector.detect_many(batch, poses))
+        got = detector.detect_many(batch, poses)
+        if writer is not None:
+            for d, f in zip(got, batch, strict=True):
+                writer.write(d, frame=f)
+        dets.extend(got)
         batch.clear()
 
     interrupted = False
@@ -156,6 +177,9 @@ def run(args: argparse.Namespace) -> int:
         interrupted = True
         if batch:
             flush()
+    finally:
+        if writer is not None:
+            writer.close()
     if not dets:
         if interrupted:
             raise KeyboardInterrupt
@@ -164,12 +188,16 @@ def run(args: argparse.Namespace) -> int:
     if args.poses:
         extra["poses"] = np.stack([d.pose for d in dets])
     extra.update(getattr(detector, "npz_extra", lambda _d: {})(dets))  # a method's own arrays
-    arrays = write_npz(out, dets, **extra)
+    written = [str(p) for p in (out, bag) if p is not None]
+    labels = np.concatenate([np.asarray(d.labels).reshape(-1) for d in dets])
+    if out is not None:
+        write_npz(out, dets, **extra)
     if not args.quiet:
-        share = float((arrays["labels"] == 3).sum()) / max(1, int((arrays["labels"] != 0).sum()))
+        share = float((labels == 3).sum()) / max(1, int((labels != 0).sum()))
         print(
-            f"glassrs detect: {'interrupted: ' if interrupted else ''}wrote {out} ({len(dets)} frames"
-            f"{' detected so far' if interrupted else ''}, {100 * share:.2f} % of returns through glass)",
+            f"glassrs detect: {'interrupted: ' if interrupted else ''}wrote {' and '.join(written)} "
+            f"({len(dets)} frames{' detected so far' if interrupted else ''}, {100 * share:.2f} % of "
+            "returns through glass)",
             file=sys.stderr,
         )
     # a live stream ends with Ctrl-C; a file cut short by it is an interrupted run (130)

@@ -72,7 +72,18 @@ def add_parser(sub: Any) -> None:
         help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
     )
     p.add_argument(
-        "--clouds", action="store_true", help="also write each corrected cloud as PLY (DIR/clouds)"
+        "--clouds",
+        nargs="?",
+        const="ply",
+        choices=("ply", "pcd"),
+        help="also write each corrected, labelled cloud to DIR/clouds as PLY (default) or PCD",
+    )
+    p.add_argument(
+        "--bag",
+        metavar="DIR",
+        help="also write a ROS 2 bag (a new folder, mcap): labelled clouds (sensor_msgs/PointCloud2 "
+        "on /glassrs/cloud), poses (/glassrs/pose, /tf) and the final map (nav_msgs/OccupancyGrid on "
+        "/glassrs/map)",
     )
     _common.add_progress_option(p)
     p.set_defaults(func=run)
@@ -122,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
 
     cues, use_map = _cues(args.cues)
     out: Path | None = _common.output_dir(args.out) if args.out is not None else None
+    bag = _common.new_output_dir(args.bag, "--bag") if args.bag is not None else None
+    if args.clouds and out is None:
+        raise InputError("--clouds: needs --out DIR (the clouds go to DIR/clouds)")
     scratch = Path(tempfile.mkdtemp(prefix="glassrs-stream-"))
     truth = None
     pose_list: list[Any] | None = None
@@ -169,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
         def poses_of(frame: Any) -> Any:
             return odo.predict(frame)
 
-    sinks = _Sinks(out, args, pipe, truth)
+    sinks = _Sinks(out, bag, args, pipe, truth)
     try:
         stats = run_pipeline(
             pipe,
@@ -216,14 +230,22 @@ def _table(rows: dict[str, dict[str, float]]) -> str:
 class _Sinks:
     """Where each result goes: the detection file, clouds, rerun, the score against the truth."""
 
-    def __init__(self, out: Path | None, args: argparse.Namespace, pipe: Any, truth: Any) -> None:
+    def __init__(
+        self, out: Path | None, bag: Path | None, args: argparse.Namespace, pipe: Any, truth: Any
+    ) -> None:
         from ..outputs import DetectionWriter
 
         self.out, self.pipe, self.truth = out, pipe, truth
         self.writer = DetectionWriter(out / "detections.npz") if out is not None else None
         self.clouds = out / "clouds" if (out is not None and args.clouds) else None
+        self.cloud_format = args.clouds
         if self.clouds is not None:
             self.clouds.mkdir(exist_ok=True)
+        self.bag = None
+        if bag is not None:
+            from ..io.bag_writer import RosbagWriter
+
+            self.bag = RosbagWriter(bag).open()
         self.viz = None
         if args.rerun:
             from ..viz import RerunLogger
@@ -238,9 +260,16 @@ class _Sinks:
         if self.writer is not None:
             self.writer.add(d)
         if self.clouds is not None:
-            from ..outputs import write_ply
+            if self.cloud_format == "pcd":
+                from ..io.pcd import write_pcd
 
-            write_ply(self.clouds / f"{r.index:06d}.ply", d, np.asarray(frame.intensity))
+                write_pcd(self.clouds / f"{r.index:06d}.pcd", d, frame=frame)
+            else:
+                from ..outputs import write_ply
+
+                write_ply(self.clouds / f"{r.index:06d}.ply", d, np.asarray(frame.intensity))
+        if self.bag is not None:
+            self.bag.write(d, frame=frame)
         if r.pose is not None:
             self.times.append(d.timestamp_s)
             self.poses.append(np.asarray(r.pose))
@@ -272,6 +301,11 @@ class _Sinks:
             extra["rerun_s"] = self.viz.seconds
         if self.writer is not None:
             self.writer.close()
+        if self.bag is not None:
+            occ = self.pipe.occupancy()
+            if occ is not None:
+                self.bag.write_grid(occ)
+            self.bag.close()
         if self.out is not None:
             self._maps()
         if self.counts:
