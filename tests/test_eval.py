@@ -189,13 +189,15 @@ def test_bad_inputs_name_the_option(capsys):
         (["--method", "nope"], "--method"),
         (["--seeds", "1005-1000"], "--seeds"),
         (["--seeds", "a-b"], "--seeds"),
-        (["--frames", "0"], "--frames"),
         (["--sensor", "HDL-64"], "--sensor"),
         (["--return-mode", "both"], "--return-mode"),
     ]:
         assert main(["eval", *argv]) == 1
         err = capsys.readouterr().err
         assert "error" in err and opt in err, (argv, err)
+    with pytest.raises(SystemExit) as e:  # argparse's usage error
+        main(["eval", "--frames", "0"])
+    assert e.value.code == 2 and "argument --frames" in capsys.readouterr().err
 
 
 def test_cli_lists_families_and_runs(tmp_path, capsys):
@@ -218,12 +220,13 @@ def test_cli_lists_families_and_runs(tmp_path, capsys):
             str(out),
             "--workers",
             "2",
+            "--progress",
         ]
     )
     assert rc == 0
     cap = capsys.readouterr()
     assert "glass_door" in cap.out and "all (pooled)" in cap.out
-    assert "[4/4]" in cap.err  # progress on stderr
+    assert "4/4" in cap.err and "4/4" not in cap.out  # the progress bar on stderr
     d = json.loads(out.read_text())
     assert d["method"] == "ring" and d["seeds"] == [1000, 1001] and len(d["scenes"]) == 4
     rows = {r["family"]: r for r in d["table"]}

@@ -345,13 +345,14 @@ def evaluate(
     *,
     config: dict[str, Any] | None = None,
     workers: int | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     grid: bool = True,
     return_mode: str = "strongest",
 ) -> EvalReport:
     """Score ``method`` (a registry name, or a picklable factory of detectors) on every
     (family, seed). ``workers``: processes (default: one per core; 1 runs in this process).
-    Progress goes to stderr."""
+    ``progress``: a progress bar on stderr (None: only when stderr is a terminal); a scene that
+    fails is reported there too."""
     fams = _check_families(families)
     seed_list = parse_seeds(seeds) if isinstance(seeds, str) else [int(s) for s in seeds]
     if not seed_list:
@@ -373,11 +374,27 @@ def evaluate(
     n = len(jobs)
     nw = min(workers or os.cpu_count() or 1, n)
 
-    def note(k: int, r: SceneResult) -> None:
-        if progress:
-            st = "ERROR" if r.error else f"{r.seconds:.1f} s"
-            print(f"[{k}/{n}] {r.family} seed {r.seed}: {st}", file=sys.stderr, flush=True)
+    from .progress import bar
 
+    pbar = bar(f"eval {name}", total=n, enabled=progress, unit="scene")
+
+    def note(k: int, r: SceneResult) -> None:
+        pbar.update(1)
+        pbar.set_postfix_str(f"{r.family} seed {r.seed}", refresh=False)
+        if r.error and progress is not False:
+            pbar.write(f"{r.family} seed {r.seed}: ERROR {r.error}", file=sys.stderr)
+
+    try:
+        _run_jobs(jobs, nw, report, note)
+    finally:
+        pbar.close()
+    order = {(f, s): i for i, (_, f, s, *_) in enumerate(jobs)}
+    report.results.sort(key=lambda r: order[(r.family, r.seed)])
+    report.seconds = time.perf_counter() - t0
+    return report
+
+
+def _run_jobs(jobs: list[Any], nw: int, report: EvalReport, note: Any) -> None:
     if nw <= 1:
         for k, j in enumerate(jobs, 1):
             r = _job(j)
@@ -392,7 +409,3 @@ def evaluate(
                 r = fu.result()
                 report.results.append(r)
                 note(k, r)
-    order = {(f, s): i for i, (_, f, s, *_) in enumerate(jobs)}
-    report.results.sort(key=lambda r: order[(r.family, r.seed)])
-    report.seconds = time.perf_counter() - t0
-    return report

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from . import _common
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -29,7 +30,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--seeds", default="1000-1019", help="seeds A-B (inclusive), A, or a comma list (default 1000-1019)"
     )
-    p.add_argument("--frames", type=int, default=40, help="frames per scene (default 40 = 4 s at 10 Hz)")
+    p.add_argument(
+        "--frames", type=_common.positive_int, default=40, help="frames per scene (default 40 = 4 s at 10 Hz)"
+    )
     p.add_argument("--sensor", default="VLP-16", help="VLP-16 (default) or RS-16")
     p.add_argument(
         "--return-mode",
@@ -37,10 +40,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="strongest (default), last or dual (both echoes; layer 0 scored)",
     )
     p.add_argument("--config", metavar="CONFIG", help="the method's config file (JSON / TOML)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    p.add_argument(
+        "--workers", type=_common.positive_int, default=None, help="processes (default: one per core)"
+    )
     p.add_argument("--no-grid", action="store_true", help="skip the grid-level metrics (faster)")
     p.add_argument("--json", type=Path, metavar="OUT.json", help="write the tables and every scene's counts")
     p.add_argument("--list-families", action="store_true", help="print the families, one per line")
+    _common.add_progress_option(p)
     p.set_defaults(func=run)
 
 
@@ -72,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers: expected ≥ 1, got {args.workers}")
     config = dict(load_config(args.config, args.method)) if args.config else None
+    json_out = _common.output_file(args.json, ".json", "--json") if args.json else None  # before the work
     report = evaluate(
         args.method,
         fams,
@@ -82,9 +89,10 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         grid=not args.no_grid,
         return_mode=args.return_mode,
+        progress=_common.progress_enabled(args),
     )
     print(report.table())
-    if args.json:
-        report.save_json(args.json)
-        print(f"wrote {args.json}", file=sys.stderr)
+    if json_out is not None:
+        report.save_json(json_out)
+        print(f"wrote {json_out}", file=sys.stderr)
     return 1 if report.errors else 0

@@ -292,8 +292,11 @@ def run_eval(args: argparse.Namespace) -> int:
     if args.resolution == "resized" and not size:
         raise InputError("--size: needed for --resolution resized (the baseline has no network size)")
     ev = SegmentationEvaluator()
+    from ..progress import bar
+
     t0 = time.perf_counter()
-    for i, p in enumerate(pairs):
+    pbar = bar("seg eval", total=len(pairs), unit="image")
+    for p in pairs:
         gt = read_mask(p.mask)
         rgb = read_image(p.image) if pred is not None else None
         if rgb is not None and rgb.shape[:2] != gt.shape:
@@ -307,11 +310,8 @@ def run_eval(args: argparse.Namespace) -> int:
             if prob.shape != gt.shape:
                 raise InputError(f"--size: the network answered {prob.shape}, the mask is {gt.shape}")
         ev.update(prob, gt)
-        if sys.stderr.isatty():
-            sys.stderr.write(f"\r{i + 1}/{len(pairs)}")
-            sys.stderr.flush()
-    if sys.stderr.isatty():
-        sys.stderr.write("\r\033[K")
+        pbar.update(1)
+    pbar.close()
     secs = time.perf_counter() - t0
     what = str(args.model) if args.model is not None else f"all-{args.baseline} baseline"
     res_txt = "original resolution" if args.resolution == "original" else f"resized to {size}×{size}"
