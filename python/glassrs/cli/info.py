@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         raise SourceError(_common.why_no_frames(args.source, it))
     st = np.asarray(stamps)
     if spun > 0:
-        rate = f"{swept / 360.0 / spun:.2f} Hz  (rotation rate, from the packets' azimuths and times)"
+        rate = f"{swept / 360.0 / spun:.2f} Hz  (rotation rate, from the beams' azimuths and times)"
     else:
         dt = np.diff(st)
         dt = dt[dt > 0]
