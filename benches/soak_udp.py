@@ -53,7 +53,7 @@ def stream_packets(frames: list) -> list[bytes]:
     return out
 
 
-def sender(port: int, packets: list[bytes], per_frame: int, seconds: float, start: float) -> None:
+def sender(port: int, packets: list[bytes], per_frame: float, seconds: float, start: float) -> None:
     """Send the packets in a loop, each at its due time (10 rotations a second)."""
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     dt = 0.1 / per_frame
@@ -79,7 +79,7 @@ def main() -> None:
 
     frames, truth = sim.scene("office_glass_wall").simulate("VLP-16", frames=args.frames, seed=1000)
     packets = stream_packets(frames)
-    per_frame = round(len(packets) / len(frames))
+    per_frame = len(packets) / len(frames)  # 75.34: packets straddle the rotations
     poses = list(truth.poses)
 
     rx = _core.UdpReceiver("127.0.0.1:0", capacity=1024)

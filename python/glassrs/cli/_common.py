@@ -199,7 +199,7 @@ def why_no_frames(source: str, it: Any) -> str:
     return f"{source}: no frame decoded: " + "; ".join(causes)
 
 
-class frames_or_explain(Iterator[Any]):  # noqa: N801 - used like a function
+class ExplainedFrames(Iterator[Any]):
     """The frames of ``it`` (its ``stats`` kept readable); when it ends without any, a SourceError
     that says why."""
 

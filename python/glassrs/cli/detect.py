@@ -165,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
 
     interrupted = False
     try:
-        for frame in _common.progress(_common.frames_or_explain(args.source, source), args, desc="detect"):
+        for frame in _common.progress(_common.ExplainedFrames(args.source, source), args, desc="detect"):
             batch.append(frame)
             if len(batch) == 32:
                 flush()

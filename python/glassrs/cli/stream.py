@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         frames, pose_list, truth = _sim_source(args.source[4:], args, out if out is not None else scratch)
         max_frames = None
     else:
-        frames = _common.frames_or_explain(args.source, _common.open_source(args))
+        frames = _common.ExplainedFrames(args.source, _common.open_source(args))
     config = None
     if args.config:
         try:

@@ -38,8 +38,8 @@ pub fn array_of<'py, T: Element>(
     if kind == "c" {
         return Err(input_error(name, format!("real values ({dtype})"), "complex values"));
     }
+    lossless(&np, name, dtype, &kind, &src)?;
     let converted = src.call_method1("astype", (dtype,)).map_err(not_convertible)?;
-    lossless(&np, name, dtype, &kind, &src, &converted)?;
     let a = converted.cast_into::<PyArrayDyn<T>>().map_err(|_| {
         input_error(name, format!("an array of {dtype}"), "an object numpy could not convert")
     })?;
@@ -48,29 +48,41 @@ pub fn array_of<'py, T: Element>(
 
 /// A conversion may round, never change a value beyond that: finite values that overflow float32
 /// (1e300 would become inf, "no return") and values an integer dtype cannot hold (300 as uint8,
-/// NaN as an index) are refused.
+/// NaN as an index) are refused — checked before converting, so numpy warns of nothing.
 fn lossless(
     np: &Bound<'_, PyModule>,
     name: &str,
     dtype: &str,
     kind: &str,
     src: &Bound<'_, PyAny>,
-    converted: &Bound<'_, PyAny>,
 ) -> PyResult<()> {
     let any = |a: Bound<'_, PyAny>| -> PyResult<bool> { a.call_method0("any")?.extract() };
-    let (float_target, int_target) =
-        (dtype.starts_with("float"), dtype.starts_with("int") || dtype.starts_with("uint"));
-    if float_target && kind == "f" {
-        let overflow = np.call_method1(
-            "logical_and",
-            (np.call_method1("isinf", (converted,))?, np.call_method1("isfinite", (src,))?),
-        )?;
-        if any(overflow)? {
-            return Err(input_error(name, format!("values within {dtype}'s range"), "larger finite values"));
+    let finite_or_zero = || -> PyResult<Bound<'_, PyAny>> {
+        np.call_method1("where", (np.call_method1("isfinite", (src,))?, src, 0.0))
+    };
+    if dtype == "float32" && kind == "f" {
+        let big =
+            np.call_method1("greater", (np.call_method1("abs", (finite_or_zero()?,))?, f32::MAX as f64))?;
+        if any(big)? {
+            return Err(input_error(
+                name,
+                "values within float32's range (|v| ≤ 3.4e38)",
+                "larger finite values",
+            ));
         }
-    } else if int_target && matches!(kind, "f" | "i" | "u" | "b") {
-        let back = converted.call_method1("astype", (src.getattr("dtype")?,))?;
-        if any(np.call_method1("not_equal", (back, src))?)? {
+    } else if (dtype.starts_with("int") || dtype.starts_with("uint")) && matches!(kind, "f" | "i" | "u") {
+        let info = np.call_method1("iinfo", (dtype,))?;
+        let (lo, hi): (f64, f64) = (info.getattr("min")?.extract()?, info.getattr("max")?.extract()?);
+        let outside = np.call_method1(
+            "logical_or",
+            (np.call_method1("less", (src, lo))?, np.call_method1("greater", (src, hi))?),
+        )?;
+        let mut bad = any(outside)?;
+        if kind == "f" {
+            let whole = np.call_method1("equal", (np.call_method1("floor", (src,))?, src))?;
+            bad |= !whole.call_method0("all")?.extract::<bool>()?;
+        }
+        if bad {
             return Err(input_error(
                 name,
                 format!("whole numbers that {dtype} holds"),
