@@ -352,3 +352,20 @@ def test_threads_sharing_one_capture_iterator_each_get_frames(capture):
     for t in threads:
         t.join()
     assert not errors and len(got) == n_alone
+
+
+def test_tum_poses_give_the_nearest_pose_and_refuse_times_outside(tmp_path):
+    from glassrs.trajectory import TumPoses, pose_at
+
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(10, 20, 50))
+    lines = [f"{x:.9f} {i} 0 0 0 0 0 1" for i, x in enumerate(rng.permutation(t))]  # any order
+    p = tmp_path / "t.tum"
+    p.write_text("\n".join(lines) + "\n")
+    look = TumPoses(p)
+    times, poses = glassrs.trajectory.read_tum(p)
+    for q in rng.uniform(9.6, 20.4, 200):
+        np.testing.assert_array_equal(look(q), pose_at(times, poses, q))
+    with pytest.raises(glassrs.InputError, match="outside the trajectory"):
+        look(21.0)
+    assert TumPoses(p, offset_s=10.0)(5.0)[0, 3] == pose_at(times, poses, 15.0)[0, 3]

@@ -84,11 +84,11 @@ class TumPoses:
         q = float(t) + self.offset_s
         t0, t1 = float(self.times[0]), float(self.times[-1])
         if not (t0 - self.tolerance_s <= q <= t1 + self.tolerance_s):
-            shift = " + offset" if self.offset_s else ""
+            when = f"{t:.3f} s" + (f" + offset {self.offset_s:.3f} s = {q:.3f} s" if self.offset_s else "")
             raise InputError(
-                f"poses {self.path}: frame time {t:.3f} s{shift} = {q:.3f} s lies outside the "
-                f"trajectory's {t0:.3f}–{t1:.3f} s (frames from {self._first_frame:.3f} s); the clocks "
-                f"differ? give --pose-offset {t0 - float(t):.3f} to start the trajectory at this frame"
+                f"poses {self.path}: frame time {when} lies outside the trajectory's {t0:.3f}–{t1:.3f} s "
+                f"(frames from {self._first_frame:.3f} s); the clocks differ? give --pose-offset "
+                f"{t0 - float(t):.3f} to start the trajectory at this frame"
             )
         i = int(np.searchsorted(self.times, q))
         if i > 0 and (i == self.times.size or q - self.times[i - 1] <= self.times[i] - q):
