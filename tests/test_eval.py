@@ -226,7 +226,7 @@ def test_cli_lists_families_and_runs(tmp_path, capsys):
     assert rc == 0
     cap = capsys.readouterr()
     assert "glass_door" in cap.out and "all (pooled)" in cap.out
-    assert "4/4" in cap.err and "4/4" not in cap.out  # the progress bar on stderr
+    assert "/4 [" in cap.err and "/4 [" not in cap.out  # the progress bar on stderr
     d = json.loads(out.read_text())
     assert d["method"] == "ring" and d["seeds"] == [1000, 1001] and len(d["scenes"]) == 4
     rows = {r["family"]: r for r in d["table"]}
