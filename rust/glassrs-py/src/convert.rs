@@ -60,7 +60,9 @@ fn lossless(
     let finite_or_zero = || -> PyResult<Bound<'_, PyAny>> {
         np.call_method1("where", (np.call_method1("isfinite", (src,))?, src, 0.0))
     };
-    if dtype == "float32" && kind == "f" {
+    let wide = src.getattr("dtype")?.getattr("itemsize")?.extract::<usize>()? > 4;
+    if dtype == "float32" && kind == "f" && wide {
+        // (float16 and float32 hold nothing float32 cannot)
         let big =
             np.call_method1("greater", (np.call_method1("abs", (finite_or_zero()?,))?, f32::MAX as f64))?;
         if any(big)? {
