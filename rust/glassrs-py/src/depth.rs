@@ -189,8 +189,10 @@ fn map_supplement<'py>(
     epsilon_m: f64,
     rho: f64,
     max_range_m: f64,
-    occupied_value: i8,
+    occupied_value: i128,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let occupied_value = i8::try_from(occupied_value)
+        .map_err(|_| input_error("occupied_value", "an OccupancyGrid value in -128..=127", occupied_value))?;
     let a = cells
         .cast::<PyArray2<i8>>()
         .map_err(|_| input_error("cells", "a 2-D int8 array (ROS OccupancyGrid values)", type_desc(cells)))?;
@@ -210,7 +212,10 @@ fn map_supplement<'py>(
         ranges: crate::convert::to_vec(&r.as_array()),
     };
     let p = SupplementParams { epsilon_m, rho, max_range_m, occupied_value };
-    let mut rw = a.readwrite();
+    // (a read-only array, e.g. one numpy made from bytes, cannot be updated in place)
+    let mut rw = a
+        .try_readwrite()
+        .map_err(|e| input_error("cells", "a writeable array (it is updated in place)", e))?;
     let c = rw.as_slice_mut().map_err(|e| input_error("cells", "contiguous", e))?;
     let st =
         py.detach(|| supplement::supplement(c, w, h, resolution, origin.0, origin.1, &scan, &p)).py_err()?;

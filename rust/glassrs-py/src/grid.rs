@@ -118,9 +118,12 @@ fn occupancy_to_pgm<'py>(
 fn costmap_values<'py>(
     py: Python<'py>,
     data: &Bound<'_, PyAny>,
-    lethal_threshold: i8,
+    lethal_threshold: i128,
     trinary: bool,
 ) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    let lethal_threshold = i8::try_from(lethal_threshold).map_err(|_| {
+        input_error("lethal_threshold", "an OccupancyGrid value in -128..=127", lethal_threshold)
+    })?;
     let (h, w, v) = grid_arg::<i8>(data, "data", "int8")?;
     let c = map_server::costmap_values(&v, lethal_threshold, trinary).py_err()?;
     Ok(PyArray2::from_owned_array(
@@ -182,6 +185,9 @@ impl PyRayCaster {
         origin: (f64, f64, f64),
     ) -> PyResult<Self> {
         let (h, w, o) = grid_arg::<bool>(occupied, "occupied", "bool")?;
+        if h == 0 || w == 0 {
+            return Err(input_error("occupied", "a grid of at least 1×1 cells", format!("shape ({h}, {w})")));
+        }
         let inner =
             py.detach(|| RayCaster::new(&o, w, h, resolution, [origin.0, origin.1, origin.2])).py_err()?;
         Ok(PyRayCaster { inner })

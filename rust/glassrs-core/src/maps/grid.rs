@@ -347,8 +347,35 @@ fn traverse_cells(
     if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
         return;
     }
-    let (gx0, gy0) = ((x0 - g.ox) / g.res, (y0 - g.oy) / g.res);
+    let (mut gx0, mut gy0) = ((x0 - g.ox) / g.res, (y0 - g.oy) / g.res);
     let (gx1, gy1) = ((x1 - g.ox) / g.res, (y1 - g.oy) / g.res);
+    if !(gx0.is_finite() && gy0.is_finite() && gx1.is_finite() && gy1.is_finite()) {
+        return; // (beyond any cell index)
+    }
+    // Cells outside the grid are not visited: a start outside the grid grown by one cell moves
+    // along the segment to where it enters that border (Liang–Barsky clipping), and the walk
+    // stops once it has left the grid (a line crosses a rectangle once), so a segment from or to
+    // far away (1e9 m) costs what its part over the grid costs.
+    let (wf, hf) = (g.w as f64 + 1.0, g.h as f64 + 1.0);
+    if !(gx0 >= -1.0 && gy0 >= -1.0 && gx0 <= wf && gy0 <= hf) {
+        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [(-dx, gx0 + 1.0), (dx, wf - gx0), (-dy, gy0 + 1.0), (dy, hf - gy0)] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return;
+                }
+            } else if p < 0.0 {
+                t0 = t0.max(q / p);
+            } else {
+                t1 = t1.min(q / p);
+            }
+        }
+        if t0 > t1 {
+            return;
+        }
+        (gx0, gy0) = (gx0 + t0 * dx, gy0 + t0 * dy);
+    }
     let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
     let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
     let (dx, dy) = (gx1 - gx0, gy1 - gy0);
@@ -371,9 +398,16 @@ fn traverse_cells(
         f64::INFINITY
     };
     let steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs();
-    for _ in 0..steps {
+    // (from the clipped start the walk enters within a few steps or never: beyond this it has
+    // missed the grid, whatever float rounding did to a start computed from huge coordinates)
+    let enter_by = 2 * (g.w + g.h).unsigned_abs() + 8;
+    let mut entered = false;
+    for k in 0..steps {
         if cx >= 0 && cy >= 0 && cx < g.w && cy < g.h {
             visit(cy as usize, cx as usize, false);
+            entered = true;
+        } else if entered || k > enter_by {
+            return;
         }
         // (a walk that has reached the end's column or row only steps along the other axis, so
         // that float rounding cannot carry it past the end cell)
@@ -410,6 +444,31 @@ mod tests {
             let dj = (w[0].1 as i64 - w[1].1 as i64).abs();
             assert_eq!(di + dj, 1, "4-connected steps");
         }
+    }
+
+    #[test]
+    fn traversal_from_and_to_far_away_visits_the_row_it_crosses_quickly() {
+        // issue 21 (hypothesis): a segment of 2e9 m walked every one of its 4e9 cells outside a
+        // 20×20 grid (seconds per call; 1e12 m hung)
+        let g = OccupancyGrid::new(0.5, -5.0, -5.0, 20, 20).unwrap();
+        let t = std::time::Instant::now();
+        for (x0, x1) in [(-1e9, 1e9), (-1e12, 1e15), (-3.0, 1e300)] {
+            let mut cells = vec![];
+            g.traverse(x0, 0.1, x1, 0.1, |i, j, e| cells.push((i, j, e)));
+            // the row of y = 0.1, every column from the grid's start (or from x0) to its end
+            let j0 = g.cell(x0.max(-5.0), 0.1).unwrap().1;
+            let want: Vec<(usize, usize, bool)> = (j0..20).map(|j| (10, j, false)).collect();
+            assert_eq!(cells, want, "{x0} → {x1}");
+        }
+        let mut back = vec![];
+        g.traverse(1e9, 0.1, 0.3, 0.1, |i, j, e| back.push((i, j, e)));
+        let want: Vec<(usize, usize, bool)> = (10..20).rev().map(|j| (10, j, j == 10)).collect();
+        assert_eq!(back, want);
+        let mut none = 0;
+        g.traverse(-1e9, 100.0, 1e9, 100.0, |_, _, _| none += 1);
+        g.traverse(-1e9, -1e9, 1e9, -1e9 + 1.0, |_, _, _| none += 1);
+        assert_eq!(none, 0);
+        assert!(t.elapsed().as_secs_f64() < 0.5, "{:?}", t.elapsed());
     }
 
     #[test]

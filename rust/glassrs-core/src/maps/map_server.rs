@@ -121,7 +121,9 @@ pub fn parse_pgm(bytes: &[u8], name: &str) -> Result<Pgm> {
     }
     let (w, h) = (w as usize, h as usize);
     let n = w * h;
-    let mut pixels = Vec::with_capacity(n);
+    // (memory after the data: a header alone may announce 2^30 pixels; ASCII pixels take at
+    // least two bytes each, binary ones are checked against the data length first)
+    let mut pixels = Vec::with_capacity(n.min(bytes.len() / 2 + 1));
     if ascii {
         let text = std::str::from_utf8(&bytes[pos..]).map_err(|_| bad("non-ASCII pixel data"))?;
         for tok in text.split_ascii_whitespace().take(n) {
@@ -326,6 +328,16 @@ mod tests {
         // 16-bit big-endian
         let p16 = parse_pgm(b"P5 1 1 65535\n\x01\x02", "x").unwrap();
         assert_eq!(p16.pixels, vec![0x0102]);
+    }
+
+    #[test]
+    fn a_header_announcing_a_huge_image_without_its_data_is_a_format_error() {
+        // issue 21 (review of the fuzz target): 20 bytes announcing 2^30 pixels reserved 2 GiB
+        // before the data length was checked
+        for b in [&b"P5 32768 32768 65535\n\x00"[..], &b"P2 32768 32768 255\n0 1"[..]] {
+            let e = parse_pgm(b, "x").unwrap_err();
+            assert!(matches!(e, Error::Format(_)), "{e:?}");
+        }
     }
 
     #[test]

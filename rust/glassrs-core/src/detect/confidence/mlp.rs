@@ -68,7 +68,7 @@ pub fn read_safetensors_f32(bytes: &[u8], name: &str) -> Result<HashMap<String, 
             .ok_or_else(|| bad(format!("tensor {k}: no data_offsets")))?;
         let (a, b) = (offs[0].as_u64().unwrap_or(u64::MAX) as usize, offs[1].as_u64().unwrap_or(0) as usize);
         let count = shape.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d));
-        if a > b || b > data.len() || count.map(|c| c * 4) != Some(b - a) {
+        if a > b || b > data.len() || count.and_then(|c| c.checked_mul(4)) != Some(b - a) {
             return Err(bad(format!(
                 "tensor {k}: offsets {a}..{b} do not fit shape {shape:?} in {} bytes",
                 data.len()
@@ -244,5 +244,22 @@ mod tests {
         assert!(Mlp::from_safetensors(&b[..b.len() - 4], "t").is_err());
         assert!(Mlp::from_safetensors(&b[..20], "t").is_err());
         assert!(Mlp::from_safetensors(b"\xff\xff\xff\xff\xff\xff\xff\x7f", "t").is_err());
+    }
+
+    #[test]
+    fn a_shape_whose_byte_size_overflows_is_a_format_error() {
+        // issue 21: 2^62 elements × 4 bytes overflowed (a panic in debug builds; in release it
+        // wrapped to 0 bytes and the empty offsets 0..0 were taken for a 2^62-element tensor)
+        let h = br#"{"w":{"dtype":"F32","shape":[4611686018427387904],"data_offsets":[0,0]}}"#;
+        let mut b = (h.len() as u64).to_le_bytes().to_vec();
+        b.extend_from_slice(h);
+        let e = read_safetensors_f32(&b, "t").unwrap_err();
+        assert!(matches!(e, Error::Format(_)), "{e:?}");
+        assert!(e.to_string().contains("tensor w"), "{e}");
+        // the same with two dimensions whose product alone overflows
+        let h = br#"{"w":{"dtype":"F32","shape":[4294967296,4294967296],"data_offsets":[0,0]}}"#;
+        let mut b = (h.len() as u64).to_le_bytes().to_vec();
+        b.extend_from_slice(h);
+        assert!(read_safetensors_f32(&b, "t").is_err());
     }
 }
