@@ -141,11 +141,17 @@ def _number(value: Any, where: str) -> float:
         raise FormatError(f"{where}: expected a number, got {value!r}")
     try:
         v = float(value)
-    except (TypeError, ValueError):
-        raise FormatError(f"{where}: expected a number, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):  # (OverflowError: an integer beyond float range)
+        raise FormatError(f"{where}: expected a number, got {_short(value)}") from None
     if not math.isfinite(v):
         raise FormatError(f"{where}: expected a finite number, got {value!r}")
     return v
+
+
+def _short(value: Any) -> str:
+    """`repr(value)`, cut to 60 characters (a 400-digit number from a hostile file)."""
+    r = repr(value)
+    return r if len(r) <= 60 else r[:57] + "..."
 
 
 def _laser_table(

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import Frame
+from ._npz import read_npz, real_array
 from .errors import FormatError, InputError
 from .trajectory import read_tum, write_tum
 
@@ -157,19 +158,46 @@ class Truth:
     @classmethod
     def load_npz(cls, path: str | os.PathLike[str]) -> Truth:
         """Read a truth file written by :meth:`save_npz`."""
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in _TRUTH_ARRAYS if k not in z]
-            if missing:
-                raise FormatError(f"{path}: not a glassrs truth file (missing {', '.join(missing)})")
-            return cls(
-                **{k: z[k] for k in _TRUTH_ARRAYS},
-                sensor=str(z["sensor"]) if "sensor" in z else "",
-                return_mode=str(z["return_mode"]) if "return_mode" in z else "",
-                seed=int(z["seed"]) if "seed" in z else 0,
-                scene=str(z["scene"]) if "scene" in z else "",
-                labels_second=z["labels_second"] if "labels_second" in z else None,
-                range_second_m=z["range_second_m"] if "range_second_m" in z else None,
-            )
+        p = Path(path)
+        z = read_npz(p, "glassrs truth file")
+        missing = [k for k in _TRUTH_ARRAYS if k not in z]
+        if missing:
+            raise FormatError(f"{path}: not a glassrs truth file (missing {', '.join(missing)})")
+        arrays = {k: real_array(z, k, p) for k in _TRUTH_ARRAYS}
+        shape = arrays["labels"].shape
+        if len(shape) != 3:
+            raise FormatError(f"{p}: labels: expected (frames, rings, columns), got shape {shape}")
+        f, r, c = shape
+        want = {k: shape for k in ("range_m", "glass_range_m", "true_range_m", "pane_id")}
+        want.update(azimuth_deg=(f, c), elevation_deg=(r,), timestamp_s=(f,), poses=(f, 4, 4))
+        for k in ("labels_second", "range_second_m"):
+            if k in z:
+                arrays[k] = real_array(z, k, p)
+                want[k] = shape
+        for k, s in want.items():
+            if arrays[k].shape != s:
+                raise FormatError(f"{p}: {k}: expected shape {s} (as labels {shape}), got {arrays[k].shape}")
+
+        def text(k: str) -> str:
+            v = z.get(k)
+            if v is None:
+                return ""
+            if v.dtype.kind != "U" or v.size != 1:
+                raise FormatError(f"{p}: {k}: expected a string, got dtype {v.dtype} shape {v.shape}")
+            return str(v.reshape(-1)[0])
+
+        seed = z.get("seed")
+        if seed is not None and (seed.dtype.kind not in "iu" or seed.size != 1 or seed.reshape(-1)[0] < 0):
+            raise FormatError(f"{p}: seed: expected one non-negative integer, got {seed!r}")
+        return cls(
+            **{k: arrays[k] for k in _TRUTH_ARRAYS},
+            sensor=text("sensor"),
+            return_mode=text("return_mode"),
+            seed=0 if seed is None else int(seed.reshape(-1)[0]),
+            scene=text("scene"),
+            labels_second=arrays.get("labels_second"),
+            range_second_m=arrays.get("range_second_m"),
+        )
 
 
 def _quat_xyzw(r: npt.NDArray[np.float64]) -> list[float]:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from .._npz import finite_scalar, read_npz, real_array
 from ..errors import FormatError, InputError
 
 __all__ = ["Scans", "load_scans", "nearest_scans", "poses_2d"]
@@ -92,14 +93,20 @@ def load_scans(path: str | os.PathLike[str], *, topic: str | None = None) -> Sca
     [range_min, range_max] become NaN; intensities NaN when the messages carry none)."""
     p = Path(path)
     if p.suffix == ".npz":
-        with np.load(p, allow_pickle=False) as z:
-            need = ("ranges", "angle_min", "angle_increment", "timestamp_s")
-            missing = [k for k in need if k not in z]
-            if missing:
-                raise FormatError(f"{p}: not a scan file (missing {', '.join(missing)})")
-            r = z["ranges"]
-            inten = z["intensities"] if "intensities" in z else np.full(r.shape, np.nan, np.float32)
-            return Scans(r, inten, float(z["angle_min"]), float(z["angle_increment"]), z["timestamp_s"])
+        z = read_npz(p, "scan file")
+        need = ("ranges", "angle_min", "angle_increment", "timestamp_s")
+        missing = [k for k in need if k not in z]
+        if missing:
+            raise FormatError(f"{p}: not a scan file (missing {', '.join(missing)})")
+        r = real_array(z, "ranges", p)
+        inten = (
+            real_array(z, "intensities", p) if "intensities" in z else np.full(r.shape, np.nan, np.float32)
+        )
+        amin, inc = finite_scalar(z, "angle_min", p), finite_scalar(z, "angle_increment", p)
+        try:
+            return Scans(r, inten, amin, inc, real_array(z, "timestamp_s", p))
+        except InputError as e:
+            raise FormatError(f"{p}: {e}") from None
     from ..io.bag import read_bag
 
     frames = list(read_bag(p, topic=topic))

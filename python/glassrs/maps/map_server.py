@@ -28,8 +28,15 @@ def _number(spec: dict[str, Any], key: str, default: float | None, path: Path) -
             raise FormatError(f"{path}: map yaml without the required key {key!r}")
         return default
     v = spec[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise FormatError(f"{path}: {key}: expected a finite number, got {v!r}")
+    try:
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+    except OverflowError:  # an integer beyond float range
+        ok = False
+    if not ok:
+        r = repr(v)
+        raise FormatError(
+            f"{path}: {key}: expected a finite number, got {r if len(r) <= 60 else r[:57] + '...'}"
+        )
     return float(v)
 
 
@@ -210,11 +217,11 @@ def load_map(yaml_path: str | os.PathLike[str]) -> OccupancyMap:
     yaml, with a warning. Missing thresholds default to 0.65 / 0.196, mode to trinary."""
     p = Path(yaml_path)
     try:
-        text = p.read_text()
+        text = p.read_bytes()
     except OSError as e:
         raise SourceError(f"reading {p}: {e}") from e
     try:
-        spec = yaml.safe_load(text)
+        spec = yaml.safe_load(text)  # (bytes: the YAML reader checks the encoding)
     except yaml.YAMLError as e:
         raise FormatError(f"{p}: not YAML ({e})") from e
     if not isinstance(spec, dict) or "image" not in spec:
@@ -226,8 +233,10 @@ def load_map(yaml_path: str | os.PathLike[str]) -> OccupancyMap:
         raise FormatError(f"{p}: origin: expected [x, y, yaw], got {origin!r}")
     try:
         origin_f = tuple(float(v) for v in origin)
-    except (TypeError, ValueError) as e:
-        raise FormatError(f"{p}: origin: expected numbers, got {origin!r}") from e
+    except (TypeError, ValueError, OverflowError) as e:
+        raise FormatError(f"{p}: origin: expected numbers, got {origin!r:.80}") from e
+    if not all(math.isfinite(v) for v in origin_f):
+        raise FormatError(f"{p}: origin: expected finite numbers, got {origin!r:.80}")
     mode = spec.get("mode", "trinary")
     if mode not in _MODES:
         raise FormatError(f"{p}: mode: expected one of {', '.join(_MODES)}, got {mode!r}")
