@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -400,8 +401,6 @@ def test_mutated_calibration(tmp_path: Path, data: st.DataObject, xml: bool) -> 
     text = _xml_calibration() if xml else _yaml_calibration()
     if data.draw(st.booleans()):
         # a value replaced by a hostile one
-        import re
-
         spans = [m.span(1) for m in re.finditer(r"(?:: |>)(-?[0-9.e-]+)", text)]
         a, b = data.draw(st.sampled_from(spans))
         v = data.draw(st.sampled_from(HOSTILE_VALUES))
@@ -473,3 +472,66 @@ def test_shared_data_bag_truncated(shared_data: Any, tmp_path: Path) -> None:
         frames = read_all(glassrs.open, p)
         if frames is not None:
             check_frames(frames)
+
+
+# ---------------------------------------------------------------------------------------------------
+# regressions found by the tests above (issue 21)
+
+
+def test_broken_npz_files_are_format_errors(tmp_path: Path) -> None:
+    from glassrs.confmap.scans import load_scans
+    from glassrs.sim import Truth
+
+    good = _scan_npz()
+    cases = {
+        "cut.npz": good[: len(good) // 2],  # was zipfile.BadZipFile / EOFError
+        "text.npz": b"not an archive at all",  # was ValueError (pickled data refused)
+        "empty.npz": b"",
+    }
+    for name, raw in cases.items():
+        (tmp_path / name).write_bytes(raw)
+        with pytest.raises(glassrs.FormatError, match=name):
+            load_scans(tmp_path / name)
+        with pytest.raises(glassrs.FormatError, match=name):
+            Truth.load_npz(tmp_path / name)
+    # a non-scalar angle was a TypeError from float()
+    p = tmp_path / "s.npz"
+    np.savez(p, ranges=np.ones((2, 3)), angle_min=np.zeros(2), angle_increment=0.1, timestamp_s=np.zeros(2))
+    with pytest.raises(glassrs.FormatError, match="angle_min"):
+        load_scans(p)
+    with pytest.raises(glassrs.SourceError):
+        load_scans(tmp_path / "missing.npz")
+
+
+def test_a_400_digit_number_is_a_format_error(tmp_path: Path) -> None:
+    from glassrs.maps.map_server import load_map
+
+    big = "1" + "0" * 400  # YAML reads it as an int float() cannot convert: was OverflowError
+    p = tmp_path / "c.yaml"
+    p.write_text(
+        re.sub(r"vert_correction: [-0-9.e]+", f"vert_correction: {big}", _yaml_calibration(), count=1)
+    )
+    with pytest.raises(glassrs.FormatError, match="vert_correction"):
+        glassrs.sensors.load_calibration(p)
+    (tmp_path / "map.pgm").write_bytes(_pgm())
+    for line, key in ((f"resolution: {big}", "resolution"), (f"origin: [{big}, 0, 0]", "origin")):
+        y = (
+            _MAP_YAML.replace("resolution: 0.05", line)
+            if key == "resolution"
+            else _MAP_YAML.replace("origin: [-1.0, -2.0, 0.0]", line)
+        )
+        (tmp_path / "map.yaml").write_text(y)
+        with pytest.raises(glassrs.FormatError, match=key):
+            load_map(tmp_path / "map.yaml")
+
+
+def test_map_yaml_not_utf8_or_non_finite_origin_is_a_format_error(tmp_path: Path) -> None:
+    from glassrs.maps.map_server import load_map
+
+    (tmp_path / "map.pgm").write_bytes(_pgm())
+    (tmp_path / "map.yaml").write_bytes(b"\x80" + _MAP_YAML.encode())  # was UnicodeDecodeError
+    with pytest.raises(glassrs.FormatError, match="map.yaml"):
+        load_map(tmp_path / "map.yaml")
+    (tmp_path / "map.yaml").write_text(_MAP_YAML.replace("[-1.0, -2.0, 0.0]", "[.nan, 0, 0]"))  # was accepted
+    with pytest.raises(glassrs.FormatError, match="origin"):
+        load_map(tmp_path / "map.yaml")
