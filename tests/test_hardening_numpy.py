@@ -1044,3 +1044,59 @@ def test_grid_traverse_from_far_away_is_quick_and_exact() -> None:
     cells = np.asarray(g.traverse(-1e12, 0.1, 1e12, 0.1))
     assert time.perf_counter() - t < 0.5
     np.testing.assert_array_equal(cells, np.column_stack([np.full(20, 10), np.arange(20)]))
+
+
+# ---------------------------------------------------------------------------------------------------
+# PointCloud2 parts (the fields, steps and data of a message from a bag)
+
+
+@SETTINGS
+@given(
+    fields=st.lists(
+        st.tuples(
+            st.sampled_from(["x", "y", "z", "intensity", "ring", "time", "", "x"]),
+            st.integers(-4, 40),
+            st.integers(-1, 10),
+            st.integers(-1, 3),
+        ),
+        max_size=6,
+    ),
+    point_step=st.integers(-1, 40),
+    width=st.integers(0, 20),
+    height=st.integers(0, 3),
+    row_extra=st.integers(-8, 8),
+    data=arrays(small_shape(1, 2, 400), [np.uint8, np.float32, np.int16], odd=False),
+    big=st.booleans(),
+)
+def test_pointcloud2_parts(
+    fields: list[tuple[str, int, int, int]],
+    point_step: int,
+    width: int,
+    height: int,
+    row_extra: int,
+    data: np.ndarray,
+    big: bool,
+) -> None:
+    from glassrs.io.pointcloud import cloud_from_pointcloud2, frame_from_pointcloud2
+
+    parts = dict(
+        fields=fields,
+        point_step=point_step,
+        width=width,
+        height=height,
+        row_step=width * point_step + row_extra,
+        data=data,
+        is_bigendian=big,
+    )
+    cloud = call(cloud_from_pointcloud2, **parts, names=("PointField", "PointCloud2", "point_step"))
+    if cloud is None:
+        return
+    assert cloud.shape == (height, width)
+    f = call(
+        frame_from_pointcloud2,
+        parts,
+        sensor="VLP-16",
+        names=("PointField", "PointCloud2", "point_step", "x", "y", "z", "ring", "cloud", "field"),
+    )
+    if f is not None:
+        assert f.valid_points <= height * width

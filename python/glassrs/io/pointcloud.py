@@ -140,9 +140,14 @@ def cloud_from_pointcloud2(msg: Any = None, **parts: Any) -> np.ndarray:
     point_step, row_step = int(part("point_step")), int(part("row_step"))
     dtype = pointcloud2_dtype(list(part("fields")), point_step, bool(part("is_bigendian")))
     data = part("data")
-    buf = (
-        np.frombuffer(data, np.uint8) if not isinstance(data, np.ndarray) else data.reshape(-1).view(np.uint8)
-    )
+    if isinstance(data, np.ndarray):
+        # (a strided array is copied once: its bytes are not one buffer)
+        buf = np.ascontiguousarray(data).reshape(-1).view(np.uint8)
+    else:
+        try:
+            buf = np.frombuffer(data, np.uint8)
+        except (TypeError, ValueError) as e:
+            raise FormatError(f"PointCloud2: data: expected bytes or a uint8 array ({e})") from None
     if height < 0 or width < 0:
         raise FormatError(f"PointCloud2: height {height} × width {width} must not be negative")
     if height * width == 0:
