@@ -4,6 +4,7 @@ packets from the simulator, wrapped in Ethernet / IPv4 / UDP records) so that no
 
 from __future__ import annotations
 
+import json
 import socket
 import struct
 import threading
@@ -369,3 +370,20 @@ def test_tum_poses_give_the_nearest_pose_and_refuse_times_outside(tmp_path):
     with pytest.raises(glassrs.InputError, match="outside the trajectory"):
         look(21.0)
     assert TumPoses(p, offset_s=10.0)(5.0)[0, 3] == pose_at(times, poses, 15.0)[0, 3]
+
+
+def test_ctrl_c_ends_a_stream_and_keeps_its_outputs(tmp_path, capsys, monkeypatch, walk):
+    from glassrs.cli import _common
+
+    frames, _ = walk
+
+    def live(_args):
+        yield from frames[:2]
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(_common, "open_source", live)
+    out = tmp_path / "live"
+    assert main(["stream", "udp://127.0.0.1:0", "--out", str(out)]) == 0
+    assert "stopped by Ctrl-C" in err_of(capsys)
+    assert np.load(out / "detections.npz")["labels"].shape[0] == 2
+    assert json.loads((out / "stats.json").read_text())["interrupted"] is True

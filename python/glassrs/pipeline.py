@@ -185,6 +185,8 @@ class RunStats:
     pose_jumps: int = 0
     #: the source's own counters (a capture's decoder: packets, corrupt packets, gaps, ...)
     source: dict[str, Any] = field(default_factory=dict)
+    #: the run was stopped by Ctrl-C (``stop_on_interrupt``)
+    interrupted: bool = False
 
     def add(self, r: StreamResult) -> None:
         self.frames += 1
@@ -208,6 +210,7 @@ class RunStats:
             "stage_ms_mean": {k: v / max(1, self.frames) for k, v in self.stage_ms.items()},
             "wall_s": self.wall_s,
             "pose_jumps": self.pose_jumps,
+            "interrupted": self.interrupted,
             "source": self.source,
             "errors": self.errors[:20],
         }
@@ -252,6 +255,7 @@ def run(
     progress: bool | None = None,
     max_frames: int | None = None,
     max_jump_m: float = 2.0,
+    stop_on_interrupt: bool = False,
 ) -> RunStats:
     """Run ``pipeline`` over ``frames``. ``poses(frame)`` gives each frame's pose (None: the
     frame's own). With ``realtime`` the frames arrive at the sensor's pace (their timestamps, or
@@ -263,7 +267,9 @@ def run(
     source's own counters (``frames.stats``: a capture's corrupt packets, gaps, return-mode changes)
     are copied into the stats at the end. ``on_result(result, frame)`` sees every processed frame.
     An error raised by ``poses`` itself (a trajectory that does not cover the frame) ends the run.
-    ``progress``: a progress bar on stderr (None: only when stderr is a terminal)."""
+    ``progress``: a progress bar on stderr (None: only when stderr is a terminal).
+    ``stop_on_interrupt``: Ctrl-C ends the run like the end of the source (a live sensor has no
+    other end) and the stats say ``interrupted``; otherwise KeyboardInterrupt propagates."""
     from .progress import bar
 
     stats = RunStats()
@@ -297,6 +303,10 @@ def run(
     src: Iterable[Any] = frames if max_frames is None else itertools.islice(frames, max_frames)
     try:
         _drive(src, handle, realtime, rate_hz, queue_frames, stats)
+    except KeyboardInterrupt:
+        if not stop_on_interrupt:
+            raise
+        stats.interrupted = True
     finally:
         pbar.close()
     stats.wall_s = time.perf_counter() - t0

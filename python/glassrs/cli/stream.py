@@ -31,11 +31,21 @@ poses every frame is labelled by its own cues and no maps are built.
 """
 
 
+EPILOG = """\
+examples:
+  glassrs stream sim:office_glass_wall --out run/ --rerun run.rrd      (no data needed)
+  glassrs stream capture.pcap --poses capture.tum --out run/ --clouds pcd
+  glassrs stream run_2024-05-01/ --topic /velodyne_packets --odometry --bag run_glass/
+  glassrs stream udp://0.0.0.0:2368 --odometry --out live/ --rerun spawn   (Ctrl-C stops it)
+"""
+
+
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "stream",
         help="fused glass detection at sensor rate: labels, corrected clouds, glass-aware maps, rerun",
         description=DESCRIPTION,
+        epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("source", help="capture, bag, udp://HOST:PORT or sim:SCENE")
@@ -193,6 +203,7 @@ def run(args: argparse.Namespace) -> int:
             on_result=sinks.add,
             progress=_common.progress_enabled(args),
             max_frames=max_frames,
+            stop_on_interrupt=True,
         )
     finally:
         summary_extra = sinks.close()
@@ -200,6 +211,8 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         (out / "stats.json").write_text(json.dumps(summary, indent=2) + "\n")
     lat = summary["latency_ms"]
+    if stats.interrupted:
+        print("stopped by Ctrl-C: the outputs hold every frame processed until then", file=sys.stderr)
     print(
         f"frames {summary['frames']}  dropped {summary['dropped_frames']}  bad {summary['bad_frames']}  "
         f"latency p50 {lat['p50']:.2f} ms  p99 {lat['p99']:.2f} ms  max {lat['max']:.2f} ms"
