@@ -97,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InputError, SourceError
     from ..maps import load_map
     from ..trajectory import read_tum
+    from ._common import output_dir
+
+    out = output_dir(args.out)  # before the work
 
     src = Path(args.rgbd)
     grid = load_map(args.map)
@@ -122,7 +125,11 @@ def run(args: argparse.Namespace) -> int:
         seg = Segmenter.load(args.seg)
     scans = []
     per_image = []
+    from ..progress import bar
+
+    pbar = bar("mapfix", total=len(depths), unit="image")
     for f, pose in zip(depths, np.asarray(poses), strict=True):
+        pbar.update(1)
         d = gd.read_depth(f)
         if seg is not None:
             rgb_path = _match(src / "rgb", f.stem, (".png", ".jpg", ".jpeg"), "--rgbd rgb/")
@@ -151,9 +158,8 @@ def run(args: argparse.Namespace) -> int:
         per_image.append(
             {"image": f.name, "glass_px": int(mask.sum()), "bearings": int(np.isfinite(s.ranges).sum())}
         )
+    pbar.close()
     fixed, counts = gd.supplement(grid, scans, epsilon=args.epsilon, rho=args.rho, max_range=args.max_range)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     fixed.save(out / "map.yaml")
     report = {"map": str(args.map), "images": len(depths), **counts, "per_image": per_image}
     (out / "mapfix.json").write_text(json.dumps(report, indent=1))
