@@ -27,14 +27,7 @@ import numpy as np
 from glassrs import _core, sim
 from glassrs.pipeline import Pipeline, run
 from glassrs.sensors import write_pcap
-
-
-def rss_mib() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
+from stream import rss_mib  # the bench beside this one
 
 
 def stream_packets(frames: list) -> list[bytes]:

@@ -21,47 +21,33 @@ SENSORS = ("auto", "VLP-16", "RS-16")
 # --- argparse value types: a bad value is a one-line usage error naming the option ---
 
 
+def _value(text: str, convert: Any, ok: Any, expected: str) -> Any:
+    try:
+        v = convert(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+    if not ok(v):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text}")
+    return v
+
+
 def positive_int(text: str) -> int:
     """An integer ≥ 1 (frame counts)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {v}")
-    return v
+    return int(_value(text, int, lambda v: v >= 1, "a whole number ≥ 1"))
 
 
 def port_number(text: str) -> int:
     """A UDP port, 1–65535."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a UDP port 1–65535, got {text!r}") from None
-    if not 1 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a UDP port 1–65535, got {v}")
-    return v
+    return int(_value(text, int, lambda v: 1 <= v <= 65535, "a UDP port 1–65535"))
 
 
 def seconds(text: str) -> float:
     """A finite duration > 0 (nan and inf are refused: they would wait forever)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text}")
-    return v
+    return float(_value(text, float, lambda v: math.isfinite(v) and v > 0, "a finite number of seconds > 0"))
 
 
 def finite_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
-    return v
+    return float(_value(text, float, math.isfinite, "a finite number"))
 
 
 # --- options ---
@@ -87,6 +73,16 @@ def add_source_options(p: argparse.ArgumentParser, *, sensor_default: str = "aut
     )
     p.add_argument(
         "--idle", type=seconds, default=None, metavar="S", help="live UDP: stop after S seconds without data"
+    )
+
+
+def add_pose_offset_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--pose-offset",
+        type=finite_float,
+        default=0.0,
+        metavar="S",
+        help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
     )
 
 

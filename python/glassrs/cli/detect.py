@@ -50,13 +50,7 @@ def add_parser(sub: Any) -> None:
         help="the method's parameters (JSON / TOML, as glassrs.detect.save_config writes)",
     )
     p.add_argument("--poses", metavar="TUM_FILE", help="TUM trajectory: writes each frame's pose as 'poses'")
-    p.add_argument(
-        "--pose-offset",
-        type=_common.finite_float,
-        default=0.0,
-        metavar="S",
-        help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
-    )
+    _common.add_pose_offset_option(p)
     p.add_argument("--out", metavar="OUT.npz", help="output file (.npz is appended if missing)")
     p.add_argument(
         "--bag",

@@ -74,13 +74,7 @@ def add_parser(sub: Any) -> None:
     _common.add_frames_option(p, what="; a sim: source simulates N frames (default 100)")
     p.add_argument("--seed", type=int, default=1000, help="seed of a sim: source (default 1000)")
     _common.add_source_options(p)
-    p.add_argument(
-        "--pose-offset",
-        type=_common.finite_float,
-        default=0.0,
-        metavar="S",
-        help="seconds added to frame times to look up --poses (for a trajectory on another clock)",
-    )
+    _common.add_pose_offset_option(p)
     p.add_argument(
         "--clouds",
         nargs="?",
