@@ -46,7 +46,10 @@ fuzz_target!(|data: &[u8]| {
             Ok(d) => {
                 let n = f.layer_len();
                 assert_eq!((d.labels.len(), d.glass_prob.len(), d.range.len()), (n, n, n));
-                assert!(d.glass_prob.iter().all(|p| !(*p < 0.0 || *p > 1.0)), "probability out of 0 … 1");
+                assert!(
+                    d.glass_prob.iter().all(|p| p.is_nan() || (0.0..=1.0).contains(p)),
+                    "probability out of 0 … 1"
+                );
             }
             Err(e) => check_error(&e),
         }

@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
         Ok(m) => {
             let p = m.prob(10.0, 20.0, 3.0);
             // (finite weights can still overflow to NaN; never a value outside 0 … 1)
-            assert!(!(p < 0.0 || p > 1.0), "probability {p}");
+            assert!(p.is_nan() || (0.0..=1.0).contains(&p), "probability {p}");
         }
         Err(e) => check_error(&e),
     }
