@@ -267,3 +267,18 @@ def test_cli_config_file_sets_the_fusion(tmp_path):
         check=False,
     )
     assert bad.returncode != 0 and "--cues" in bad.stderr
+
+
+def test_the_glass_map_learns_only_from_the_cues_named():
+    # single-return office walk: the ring-variance cue finds the pane, the dual-return cue sees
+    # nothing (one echo a pulse); a map taught by the dual cue alone learns no pane
+    frames, truth = simulate("office_glass_wall", 8, 1004)
+    taught = {}
+    for learns in ([], ["dual"]):
+        pipe = Pipeline(config={"map_learns_from": learns})
+        for f, p in zip(frames, truth.poses, strict=True):
+            pipe.process(f, p)
+        taught[tuple(learns)] = pipe.glass_map().glass_cells().sum()
+    assert taught[()] > 10 and taught[("dual",)] == 0
+    with pytest.raises(glassrs.InputError, match="map_learns_from"):
+        Pipeline(config={"map_learns_from": ["confmap"]})

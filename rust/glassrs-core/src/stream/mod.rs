@@ -65,6 +65,9 @@ pub struct Config {
     pub cues: Vec<CueSpec>,
     /// Keep a glass map (needs poses).
     pub glass_map: bool,
+    /// The cues whose evidence teaches the glass map (empty: every single-frame cue); a cue left
+    /// out still labels its own frames, but what it alone sees is not kept.
+    pub map_learns_from: Vec<String>,
     pub fusion: fusion::Config,
     pub map: glass_map::Config,
     pub grid: GridConfig,
@@ -81,6 +84,7 @@ impl Default for Config {
                 .map(|m| CueSpec { method: m.to_string(), params: empty_object() })
                 .collect(),
             glass_map: true,
+            map_learns_from: Vec::new(),
             fusion: fusion::Config::default(),
             map: glass_map::Config::default(),
             grid: GridConfig::default(),
@@ -150,6 +154,9 @@ impl Pipeline {
             let m = detect::method(&c.method)?;
             detectors.push((m.build)(&c.params)?);
             names.push(c.method.clone());
+        }
+        if let Some(n) = config.map_learns_from.iter().find(|n| !names.contains(n)) {
+            return Err(Error::input("map_learns_from", format!("cues among {names:?}"), format!("{n:?}")));
         }
         if config.glass_map {
             names.push(MAP_CUE.to_string());
@@ -237,8 +244,13 @@ impl Pipeline {
                 // glass the single-frame cues see on their own: their fused evidence alone passes
                 // the threshold (the map's labels never confirm the map)
                 let singles = self.detectors.len();
-                let weights: Vec<f32> =
-                    self.names[..singles].iter().map(|n| self.config.fusion.weight(n)).collect();
+                let teaches = |n: &String| {
+                    self.config.map_learns_from.is_empty() || self.config.map_learns_from.contains(n)
+                };
+                let weights: Vec<f32> = self.names[..singles]
+                    .iter()
+                    .map(|n| if teaches(n) { self.config.fusion.weight(n) } else { 0.0 })
+                    .collect();
                 let thr = self.config.fusion.threshold;
                 let cue_glass: Vec<bool> = (0..fused.detection.labels.len())
                     .map(|i| {
