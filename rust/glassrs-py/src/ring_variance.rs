@@ -32,11 +32,11 @@ fn ring_variance_defaults(py: Python<'_>) -> PyResult<Py<PyAny>> {
 }
 
 fn detection_to_dict(py: Python<'_>, mut d: Output) -> PyResult<Bound<'_, PyDict>> {
-    let (r, c) = (d.rings, d.columns);
+    let (r, c) = (d.detection.rings, d.detection.columns);
     let sigma = std::mem::take(&mut d.sigma);
     let spans_of = std::mem::take(&mut d.spans);
     let (edge, used_intensity) = (d.edge, d.used_intensity);
-    let out = crate::detect::detection_dict(py, d.into())?;
+    let out = crate::detect::detection_dict(py, d.detection)?;
     out.set_item("sigma_m", grid(py, sigma, r, c)?)?;
     let spans = PyDict::new(py);
     let col = |f: &dyn Fn(&ring_variance::Span) -> i64| -> Vec<i64> { spans_of.iter().map(f).collect() };

@@ -117,22 +117,9 @@ pub struct Span {
 /// the filter's own (σ, spans); per-point arrays are `rings × columns` (layer 0).
 #[derive(Debug, Clone)]
 pub struct Output {
-    pub rings: usize,
-    pub columns: usize,
-    /// [`Label`] ids.
-    pub labels: Vec<u8>,
-    /// Glass probability (see the module docs).
-    pub glass_prob: Vec<f32>,
-    /// Corrected range, m (raw where not corrected; NaN no return).
-    pub range: Vec<f32>,
-    /// Raw range, m.
-    pub raw_range: Vec<f32>,
-    /// Corrected coordinates (sensor frame), m.
-    pub x: Vec<f32>,
-    pub y: Vec<f32>,
-    pub z: Vec<f32>,
-    /// Whether the range was corrected onto the pane.
-    pub reconstructed: Vec<bool>,
+    /// Labels, glass probability (see the module docs), corrected and raw ranges, corrected
+    /// coordinates and the reconstructed flags: what every detector gives.
+    pub detection: crate::detect::Detection,
     /// Rolling σ of range, m (NaN where the window has too few returns): the float32 root of the
     /// float64 variance rounded to float32, as [`stats::rolling`] gives it; filters 1 and 2 read
     /// these values.
@@ -147,18 +134,7 @@ pub struct Output {
 
 impl From<Output> for crate::detect::Detection {
     fn from(o: Output) -> Self {
-        crate::detect::Detection {
-            rings: o.rings,
-            columns: o.columns,
-            labels: o.labels,
-            glass_prob: o.glass_prob,
-            range: o.range,
-            raw_range: o.raw_range,
-            x: o.x,
-            y: o.y,
-            z: o.z,
-            reconstructed: o.reconstructed,
-        }
+        o.detection
     }
 }
 
@@ -255,16 +231,18 @@ fn detect_one(frame: &Frame, cfg: &Config, parallel: bool) -> Result<Output> {
     };
     // (filled ring by ring in `detect_with`: allocated, not zeroed)
     let det = Output {
-        rings,
-        columns: cols,
-        labels: Vec::with_capacity(n),
-        glass_prob: Vec::with_capacity(n),
-        range: Vec::with_capacity(n),
-        raw_range: Vec::with_capacity(n),
-        x: Vec::with_capacity(n),
-        y: Vec::with_capacity(n),
-        z: Vec::with_capacity(n),
-        reconstructed: Vec::with_capacity(n),
+        detection: crate::detect::Detection {
+            rings,
+            columns: cols,
+            labels: Vec::with_capacity(n),
+            glass_prob: Vec::with_capacity(n),
+            range: Vec::with_capacity(n),
+            raw_range: Vec::with_capacity(n),
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            z: Vec::with_capacity(n),
+            reconstructed: Vec::with_capacity(n),
+        },
         sigma: Vec::with_capacity(n),
         spans: Vec::new(),
         edge,
@@ -345,8 +323,8 @@ fn detect_with(
     let below = {
         let d = &mut det;
         let gl = RING_GROUP * cols;
-        let mut labels = unwritten(&mut d.labels, n).chunks_mut(gl);
-        let mut prob = unwritten(&mut d.glass_prob, n).chunks_mut(gl);
+        let mut labels = unwritten(&mut d.detection.labels, n).chunks_mut(gl);
+        let mut prob = unwritten(&mut d.detection.glass_prob, n).chunks_mut(gl);
         let mut sigma = unwritten(&mut d.sigma, n).chunks_mut(gl);
         let (mut rho, mut horiz, mut scale) =
             (rho.chunks_mut(gl), horiz.chunks_mut(gl), scale.chunks_mut(gl));
@@ -372,8 +350,8 @@ fn detect_with(
     // SAFETY: each vector has capacity for `n` values (`unwritten`), and `ring_prologue` wrote all
     // values of every group's part of each, for all groups (it returned no error).
     unsafe {
-        det.labels.set_len(n);
-        det.glass_prob.set_len(n);
+        det.detection.labels.set_len(n);
+        det.detection.glass_prob.set_len(n);
         det.sigma.set_len(n);
     }
     // the floor height: the median height of the horizontal returns below the sensor
@@ -417,26 +395,42 @@ fn detect_with(
     // The spans confirmed across rings and the ratios by which their through-glass returns are
     // moved onto the panes; meanwhile, on another thread, the outputs' copies of the frame's range
     // (twice: corrected and raw) and coordinates, to which the moves are applied last.
-    let Output { labels, glass_prob, spans, range: out_range, raw_range, x, y, z, reconstructed, .. } =
-        &mut det;
+    let Output { detection, spans, .. } = &mut det;
+    let crate::detect::Detection {
+        labels,
+        glass_prob,
+        range: out_range,
+        raw_range,
+        x,
+        y,
+        z,
+        reconstructed,
+        ..
+    } = detection;
     let confirm = || confirm_spans(frame, cfg, rho, per_ring, labels, glass_prob, spans, scale);
     let mut copy = || copy_frame(frame, [out_range, raw_range, x, y, z], reconstructed);
     let (mut blocks, ()) = if parallel { rayon::join(confirm, copy) } else { (confirm(), copy()) };
     let runs = settle_columns(
         &Columns { frame, rho, horiz, margin: cfg.column_margin_m, min_rings: cfg.min_column_rings },
-        Marks { labels: &mut det.labels, prob: &mut det.glass_prob, scale, blocks: &mut blocks },
+        Marks {
+            labels: &mut det.detection.labels,
+            prob: &mut det.detection.glass_prob,
+            scale,
+            blocks: &mut blocks,
+        },
     );
     // the moves applied to the outputs' copies, per group of rings in parallel, over the runs of
     // columns only
     let scale: &[f32] = scale;
     let gl = RING_GROUP * cols;
     let d = &mut det;
-    d.range
+    d.detection
+        .range
         .par_chunks_mut(gl)
-        .zip(d.x.par_chunks_mut(gl))
-        .zip(d.y.par_chunks_mut(gl))
-        .zip(d.z.par_chunks_mut(gl))
-        .zip(d.reconstructed.par_chunks_mut(gl))
+        .zip(d.detection.x.par_chunks_mut(gl))
+        .zip(d.detection.y.par_chunks_mut(gl))
+        .zip(d.detection.z.par_chunks_mut(gl))
+        .zip(d.detection.reconstructed.par_chunks_mut(gl))
         .enumerate()
         .with_min_len(min_len)
         .for_each(|(g, ((((range, x), y), z), rec))| {

@@ -42,14 +42,18 @@ fn finds_the_pane_and_moves_points_onto_it() {
     assert_eq!(d.edge, Edge::Truncate);
     assert_eq!(d.spans.len(), 1);
     for c in 0..f.columns {
-        assert_eq!(d.labels[c] == Label::BehindGlass as u8, glass[c], "column {c}");
+        assert_eq!(d.detection.labels[c] == Label::BehindGlass as u8, glass[c], "column {c}");
         if glass[c] {
             let a = (f.azimuth_deg[c] as f64).to_radians();
             let truth = 3.0 / a.cos();
-            assert!((d.range[c] as f64 - truth).abs() < 0.01, "{} vs {truth}", d.range[c]);
-            assert!(d.glass_prob[c] > 0.5 && d.reconstructed[c]);
+            assert!(
+                (d.detection.range[c] as f64 - truth).abs() < 0.01,
+                "{} vs {truth}",
+                d.detection.range[c]
+            );
+            assert!(d.detection.glass_prob[c] > 0.5 && d.detection.reconstructed[c]);
         } else {
-            assert!(d.glass_prob[c] < 0.5 && d.range[c] == d.raw_range[c]);
+            assert!(d.detection.glass_prob[c] < 0.5 && d.detection.range[c] == d.detection.raw_range[c]);
         }
     }
 }
@@ -60,7 +64,7 @@ fn a_quiet_far_patch_is_not_glass() {
     // the transmission loss of a pane): neither σ nor intensity evidence, the span is rejected
     let (f, _) = wall_frame_dim(0.0, 50.0);
     let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
-    assert!(d.labels.iter().all(|&l| l == Label::Opaque as u8));
+    assert!(d.detection.labels.iter().all(|&l| l == Label::Opaque as u8));
 }
 
 #[test]
@@ -70,11 +74,11 @@ fn a_quiet_dim_patch_is_glass_by_its_transmission_loss() {
     let (f, glass) = wall_frame(0.0);
     let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
     for c in 0..f.columns {
-        assert_eq!(d.labels[c] == Label::BehindGlass as u8, glass[c], "column {c}");
+        assert_eq!(d.detection.labels[c] == Label::BehindGlass as u8, glass[c], "column {c}");
     }
     let off = Config { threshold_m: 0.05, transmission_ratio: 0.0, ..Config::default() };
     let d = detect(&f, &off).unwrap();
-    assert!(d.labels.iter().all(|&l| l == Label::Opaque as u8));
+    assert!(d.detection.labels.iter().all(|&l| l == Label::Opaque as u8));
     assert!(detect(&f, &Config { transmission_ratio: 1.0, ..Config::default() }).is_err());
 }
 
@@ -123,11 +127,11 @@ fn pane_room(elevations: &[f32], object: bool) -> (Frame, Vec<bool>, Vec<f64>) {
 
 fn check_pane(d: &Output, glass: &[bool], pane_range: &[f64], tol: f64) {
     for i in 0..glass.len() {
-        let (r, c) = (i / d.columns, i % d.columns);
-        assert_eq!(d.labels[i] == Label::BehindGlass as u8, glass[i], "ring {r} column {c}");
+        let (r, c) = (i / d.detection.columns, i % d.detection.columns);
+        assert_eq!(d.detection.labels[i] == Label::BehindGlass as u8, glass[i], "ring {r} column {c}");
         if glass[i] {
-            let err = d.range[i] as f64 - pane_range[i];
-            assert!(err.abs() < tol, "ring {r} column {c}: {} vs {}", d.range[i], pane_range[i]);
+            let err = d.detection.range[i] as f64 - pane_range[i];
+            assert!(err.abs() < tol, "ring {r} column {c}: {} vs {}", d.detection.range[i], pane_range[i]);
         }
     }
 }
@@ -152,7 +156,11 @@ fn a_jump_over_two_returns_starts_a_span() {
     f.compute_xyz();
     let d = detect(&f, &Config { threshold_m: 0.05, ..Config::default() }).unwrap();
     assert_eq!(d.spans.len(), 1);
-    assert!(glass.iter().zip(&d.labels).skip(first + 1).all(|(&g, &l)| g == (l == Label::BehindGlass as u8)));
+    assert!(glass
+        .iter()
+        .zip(&d.detection.labels)
+        .skip(first + 1)
+        .all(|(&g, &l)| g == (l == Label::BehindGlass as u8)));
 }
 
 #[test]
@@ -167,13 +175,20 @@ fn the_floor_just_behind_the_pane_is_through_glass() {
     // (returns within the margin of the pane stay as they are: a few at the foot)
     let near = |i: usize| (f.range[i] as f64 - pane_range[i]) < 0.06;
     for i in (0..glass.len()).filter(|&i| glass[i] && !near(i)) {
-        assert_eq!(d.labels[i], Label::BehindGlass as u8, "ring {} column {}", i / f.columns, i % f.columns);
-        assert!((d.range[i] as f64 - pane_range[i]).abs() < 0.01);
+        assert_eq!(
+            d.detection.labels[i],
+            Label::BehindGlass as u8,
+            "ring {} column {}",
+            i / f.columns,
+            i % f.columns
+        );
+        assert!((d.detection.range[i] as f64 - pane_range[i]).abs() < 0.01);
     }
-    assert!((0..glass.len()).all(|i| glass[i] || d.labels[i] != Label::BehindGlass as u8));
+    assert!((0..glass.len()).all(|i| glass[i] || d.detection.labels[i] != Label::BehindGlass as u8));
     // those floor returns are found by the column rule alone
     let off = detect(&f, &Config { threshold_m: 0.05, column_margin_m: 1e9, ..Config::default() }).unwrap();
-    let missed = (0..glass.len()).filter(|&i| glass[i] && off.labels[i] != Label::BehindGlass as u8).count();
+    let missed =
+        (0..glass.len()).filter(|&i| glass[i] && off.detection.labels[i] != Label::BehindGlass as u8).count();
     assert!(missed > 20, "{missed}");
 }
 
@@ -227,8 +242,8 @@ fn a_pane_set_back_in_its_opening_is_found_where_the_reveal_dims() {
     let mut worst = 0.0f64;
     for i in (0..glass.len()).filter(|&i| glass[i]) {
         let (r, c) = (i / f.columns, i % f.columns);
-        assert_eq!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
-        worst = worst.max((d.range[i] as f64 - pane_range[i]).abs());
+        assert_eq!(d.detection.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+        worst = worst.max((d.detection.range[i] as f64 - pane_range[i]).abs());
     }
     // the span's ends lie on the wall face (5 cm before the pane) and on the reveal behind
     // it: the line through them misses the pane by up to 5 cm; the reveal's dimming puts the
@@ -240,8 +255,8 @@ fn a_pane_set_back_in_its_opening_is_found_where_the_reveal_dims() {
         detect(&f, &Config { threshold_m: 0.05, intensity: IntensityMode::Ignore, ..Config::default() })
             .unwrap();
     let short = (0..glass.len())
-        .filter(|&i| glass[i] && off.labels[i] == Label::BehindGlass as u8)
-        .map(|i| pane_range[i] - off.range[i] as f64)
+        .filter(|&i| glass[i] && off.detection.labels[i] == Label::BehindGlass as u8)
+        .map(|i| pane_range[i] - off.detection.range[i] as f64)
         .fold(0.0f64, f64::max);
     assert!(short > 0.03, "{short}");
 }
@@ -259,18 +274,22 @@ fn the_reveal_behind_a_set_back_pane_is_seen_through_it() {
         let (x, y) = (f.x[i] as f64, f.y[i] as f64);
         if (y - 2.0).abs() > 1e-3 || x > 3.1 + 1e-3 {
             // the wall face: not through the pane
-            assert_ne!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+            assert_ne!(d.detection.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
             continue;
         }
         if x > 3.05 {
             behind += 1;
-            assert_eq!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+            assert_eq!(d.detection.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
             let (az, el) = ((f.azimuth_deg[c] as f64).to_radians(), (el[r] as f64).to_radians());
             let pane = 3.05 / (az.cos() * el.cos());
-            assert!((d.range[i] as f64 - pane).abs() < 0.01, "ring {r} column {c}: {}", d.range[i]);
+            assert!(
+                (d.detection.range[i] as f64 - pane).abs() < 0.01,
+                "ring {r} column {c}: {}",
+                d.detection.range[i]
+            );
         } else {
             front += 1;
-            assert_ne!(d.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
+            assert_ne!(d.detection.labels[i], Label::BehindGlass as u8, "ring {r} column {c}");
         }
     }
     // a few columns of each ring on either side of the pane's depth
@@ -301,16 +320,16 @@ fn frames_in_parallel_give_each_frame_its_own_result() {
         for (k, (f, m)) in refs.iter().zip(&many).enumerate() {
             let one = detect(f, &cfg).unwrap();
             assert_eq!(
-                (&one.labels, &one.reconstructed, &one.spans),
-                (&m.labels, &m.reconstructed, &m.spans)
+                (&one.detection.labels, &one.detection.reconstructed, &one.spans),
+                (&m.detection.labels, &m.detection.reconstructed, &m.spans)
             );
             for (a, b) in [
-                (&one.glass_prob, &m.glass_prob),
-                (&one.range, &m.range),
-                (&one.raw_range, &m.raw_range),
-                (&one.x, &m.x),
-                (&one.y, &m.y),
-                (&one.z, &m.z),
+                (&one.detection.glass_prob, &m.detection.glass_prob),
+                (&one.detection.range, &m.detection.range),
+                (&one.detection.raw_range, &m.detection.raw_range),
+                (&one.detection.x, &m.detection.x),
+                (&one.detection.y, &m.detection.y),
+                (&one.detection.z, &m.detection.z),
                 (&one.sigma, &m.sigma),
             ] {
                 assert_eq!(bits(a), bits(b), "{n} frames, frame {k}");
