@@ -243,6 +243,21 @@ impl Builder {
     }
 }
 
+/// Capture times beyond ±1e11 s (years before −1200 or after 5100) are taken as unknown (NaN),
+/// like ±Inf: placed on such a time, the float32 time offsets of a frame would overflow or lose
+/// every digit.
+pub const MAX_CAPTURE_TIME: f64 = 1e11;
+
+/// `t`, or NaN (unknown) when it is not a finite time within ±[`MAX_CAPTURE_TIME`].
+#[inline]
+fn known_time(t: f64) -> f64 {
+    if t.abs() <= MAX_CAPTURE_TIME {
+        t
+    } else {
+        f64::NAN
+    }
+}
+
 /// Turns the capture time of a packet and the sensor's own clock into absolute seconds.
 ///
 /// The sensor clock is used whenever it is known: VLP-16 time past the hour is placed in the
@@ -367,11 +382,13 @@ impl PacketDecoder {
         &self.stats
     }
 
-    /// Decode one UDP payload captured at `capture_time` (seconds, NaN when unknown). Frames the
+    /// Decode one UDP payload captured at `capture_time` (seconds, NaN when unknown; beyond
+    /// ±[`MAX_CAPTURE_TIME`] taken as unknown). Frames the
     /// packet completed are appended to `out`. A payload that is not a valid data packet of the
     /// sensor is counted and returned as [`Error::Format`]; the decoder's state is unchanged and it
     /// can go on with the next packet. RS-16 DIFOP packets are read for the return mode.
     pub fn push_into(&mut self, payload: &[u8], capture_time: f64, out: &mut Vec<Frame>) -> Result<()> {
+        let capture_time = known_time(capture_time);
         match self.sensor {
             Sensor::Vlp16 => {
                 let (head, t) = self.vlp16_head(payload, capture_time)?;
@@ -418,6 +435,7 @@ impl PacketDecoder {
     /// Check a VLP-16 payload (counting a bad one) and place its time: the header and the
     /// absolute time of its first firing.
     fn vlp16_head(&mut self, payload: &[u8], capture_time: f64) -> Result<(velodyne::Header, f64)> {
+        let capture_time = known_time(capture_time);
         self.check_size(payload, "VLP-16 data packet", velodyne::PACKET_LEN)?;
         let head = match velodyne::check(payload) {
             Ok(h) => h,

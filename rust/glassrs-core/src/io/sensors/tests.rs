@@ -535,6 +535,46 @@ fn broken_headers_are_format_errors() {
     assert!(matches!(CaptureFrames::open("/nonexistent/x.pcap", None, None, None), Err(Error::Io { .. })));
 }
 
+#[test]
+fn absurd_capture_times_are_unknown_times() {
+    // issue 21 (fuzz target rs16): an RS-16 packet without a valid header date took its capture
+    // time as is, and 6e101 s became an infinite float32 time offset in the frame; VLP-16 packets
+    // placed 6e101 s lost every digit of the hour (offsets 0 or inf)
+    let cal = Sensor::Rs16.default_calibration();
+    let mut f = Frame::new(16, 48, 1).unwrap();
+    f.elevation_deg = cal.ring_elevations();
+    for c in 0..48 {
+        f.azimuth_deg[c] = (360.0 - 7.5 * c as f32).rem_euclid(360.0);
+    }
+    f.range.iter_mut().for_each(|r| *r = 3.0);
+    f.return_type.iter_mut().for_each(|t| *t = crate::frame::return_type::STRONGEST);
+    let mut rs: Vec<Vec<u8>> =
+        encode::encode_packets(&f, Sensor::Rs16, None).unwrap().into_iter().map(|p| p.payload).collect();
+    for p in &mut rs {
+        p[21] = 13; // month 13: no header date
+    }
+    let vlp: Vec<Vec<u8>> = encode::encode_packets(&synthetic_vlp16(48, false, 3), Sensor::Vlp16, None)
+        .unwrap()
+        .into_iter()
+        .map(|p| p.payload)
+        .collect();
+    for (sensor, packets) in [(Sensor::Rs16, &rs), (Sensor::Vlp16, &vlp)] {
+        for times in [[0.0, 6e101], [1e300, -1e300], [f64::INFINITY, 1.0], [1.7e9, 1e200]] {
+            let mut d = PacketDecoder::new(sensor, None).unwrap();
+            let mut frames = Vec::new();
+            for (k, p) in packets.iter().cycle().take(2 * packets.len()).enumerate() {
+                frames.extend(d.push(p, times[k % 2]).unwrap());
+            }
+            frames.extend(d.finish());
+            assert!(!frames.is_empty());
+            for f in &frames {
+                assert!(f.timestamp.is_finite(), "{sensor:?} {times:?}: timestamp {}", f.timestamp);
+                assert!(f.time_offset.iter().all(|t| t.is_finite()), "{sensor:?} {times:?}: time offsets");
+            }
+        }
+    }
+}
+
 mod fuzz {
     use super::super::*;
     use crate::io::pcap::{CaptureFrames, CaptureReader};
