@@ -84,12 +84,14 @@ def check_frames(frames: list[Any]) -> None:
 rosbags = pytest.importorskip("rosbags")
 
 
+VLP16_RANGES = (2.0 + (np.arange(16 * 48) % 50) * 0.1).astype(np.float32).reshape(16, 48)
+
+
 def _vlp16_packets() -> list[bytes]:
+    """Two rotations of a 48-column frame with ranges VLP16_RANGES, as VLP-16 data packets."""
     el = np.sort(np.asarray(_core.elevation_table("VLP-16"), np.float32))
-    cols = 48
-    az = (360.0 - 360.0 * np.arange(cols) / cols).astype(np.float32) % 360
-    r = (2.0 + (np.arange(16 * cols) % 50) * 0.1).astype(np.float32).reshape(16, cols)
-    f = _core.Frame(r, az, el, intensity=np.full((16, cols), 20, np.float32))
+    az = (360.0 - 7.5 * np.arange(48)).astype(np.float32) % 360
+    f = _core.Frame(VLP16_RANGES, az, el, intensity=np.full((16, 48), 20, np.float32))
     return _core.encode_packets(f) * 2
 
 
@@ -152,12 +154,15 @@ def _storage_file(p: Path) -> Path:
 
 
 def test_the_bags_read_back(bags: dict[str, Path]) -> None:
+    # (the starting point of the mutations: what the unmutated bags hold)
     for p in bags.values():
         frames = list(glassrs.open(p, topic="/velodyne_packets"))
-        assert sum(f.columns for f in frames) == 2 * 48 + 48 - 48 % 24 or frames  # (wrap cuts)
-        check_frames(frames)
+        assert [f.columns for f in frames] == [48, 48]
+        for f in frames:
+            np.testing.assert_allclose(f.range, VLP16_RANGES, atol=0.002)  # the 2 mm distance unit
         scans = list(glassrs.open(p, topic="/scan"))
-        assert len(scans) == 3 and scans[0].range.shape == (1, 21)
+        assert len(scans) == 3
+        np.testing.assert_allclose(scans[0].range[0], np.linspace(0.5, 5, 21), rtol=1e-6)
 
 
 @pytest.mark.parametrize("kind", ["ros1", "sqlite3", "mcap"])
