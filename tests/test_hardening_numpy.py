@@ -340,10 +340,20 @@ def test_rolling_stats_any_input(a: np.ndarray, before: int, after: int) -> None
 METHODS = [m["name"] for m in _core.detect_methods()]
 
 
+def detector(method: str, tmp: Any) -> Any:
+    """The registry's detector `method` (the confidence-map method with a small classifier file)."""
+    if method == "confmap":
+        p = tmp / "model.safetensors"
+        if not p.exists():
+            p.write_bytes(MODEL_BYTES)
+        return _core.Detector(method, {"model": str(p)})
+    return _core.Detector(method)
+
+
 @SETTINGS
 @given(frame=valid_frames(), method=st.sampled_from(METHODS), twice=st.booleans())
-def test_detectors_on_arbitrary_frames(frame: Any, method: str, twice: bool) -> None:
-    det = _core.Detector(method)
+def test_detectors_on_arbitrary_frames(tmp_path_factory: Any, frame: Any, method: str, twice: bool) -> None:
+    det = detector(method, tmp_path_factory.getbasetemp())
     for _ in range(2 if twice else 1):
         d = call(det.detect, frame, names=("frame", "pose", "rings", "columns", "returns", "range"))
         if d is not None:
@@ -352,9 +362,9 @@ def test_detectors_on_arbitrary_frames(frame: Any, method: str, twice: bool) -> 
 
 @SETTINGS
 @given(frame=valid_frames(), pose=arrays(st.sampled_from([(4, 4), (3, 4), (4,), ()])))
-def test_detect_pose_argument(frame: Any, pose: np.ndarray) -> None:
+def test_detect_pose_argument(tmp_path_factory: Any, frame: Any, pose: np.ndarray) -> None:
     for method in METHODS:
-        d = call(_core.Detector(method).detect, frame, pose, names=("pose",))
+        d = call(detector(method, tmp_path_factory.getbasetemp()).detect, frame, pose, names=("pose",))
         if d is not None:
             check_detection(d, frame)
     d = call(_core.ring_variance_detect, frame, names=("frame", "rings", "columns"))
@@ -822,7 +832,8 @@ def test_coverage_evaluate(
 # confidence map
 
 
-def _model() -> Any:
+def _model() -> bytes:
+    """A small classifier (hidden sizes 4 and 3) as a safetensors file."""
     import io as _io
     import json
     import struct
@@ -843,10 +854,11 @@ def _model() -> Any:
         data.write(struct.pack(f"<{len(vals)}f", *vals))
         header[k] = {"dtype": "F32", "shape": shape, "data_offsets": [a, data.tell()]}
     h = json.dumps(header).encode()
-    return _core.ConfmapModel.from_bytes(struct.pack("<Q", len(h)) + h + data.getvalue())
+    return struct.pack("<Q", len(h)) + h + data.getvalue()
 
 
-MODEL = _model()
+MODEL_BYTES = _model()
+MODEL = _core.ConfmapModel.from_bytes(MODEL_BYTES)
 
 
 @SETTINGS
@@ -1100,3 +1112,20 @@ def test_pointcloud2_parts(
     )
     if f is not None:
         assert f.valid_points <= height * width
+
+
+@SETTINGS
+@given(times=st.lists(odd_float(), min_size=1, max_size=6), sensor=st.sampled_from(["VLP-16", "RS-16"]))
+def test_absurd_packet_times_give_finite_frame_times(times: list[float], sensor: str) -> None:
+    # the fuzz target rs16 found 6e101 s turning into infinite time offsets (issue 21)
+    el = np.sort(np.asarray(_core.elevation_table(sensor), np.float32))
+    az = (360.0 - 7.5 * np.arange(48)).astype(np.float32) % 360
+    pk = _core.encode_packets(_core.Frame(np.full((16, 48), 3.0, np.float32), az, el), sensor)
+    d = _core.PacketDecoder(sensor)
+    frames = []
+    for k, p in enumerate(pk * 2):
+        frames += d.push(p, times[k % len(times)])
+    frames += d.finish()
+    assert frames
+    for f in frames:
+        assert math.isfinite(f.timestamp) and np.isfinite(f.time_offset).all()
