@@ -40,6 +40,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--tolerance", type=float, default=0.05, help="noise removal, m (default 0.05)")
     a.set_defaults(func=run_samples)
 
+    ls = s.add_parser(
+        "lidar-samples",
+        help="labelled (I, θ, d) samples of 16-line frames of the simulator's scene families",
+        description="Samples for the per-point classifier of 16-line frames (glassrs detect --method "
+        "confmap): the frames of each (family, seed) walk, through the packet path, labelled by the "
+        "simulator's truth (1: the pane's own returns). Tune on seeds 0-99 only.",
+    )
+    ls.add_argument("--families", default="all", help="comma list of families, or 'all' (default)")
+    ls.add_argument("--seeds", default="0-19", help="seed range A-B or list (default 0-19: tuning seeds)")
+    ls.add_argument("--frames", type=int, default=20, help="frames per walk (default 20)")
+    ls.add_argument("--sensor", choices=("VLP-16", "RS-16"), default="VLP-16")
+    ls.add_argument("--out", type=Path, required=True, help="samples .npz")
+    ls.set_defaults(func=run_lidar_samples)
+
     t = s.add_parser("train", help="train the classifier (needs torch)")
     t.add_argument("samples", type=Path, nargs="+", help="samples .npz (one or more)")
     t.add_argument("--out", type=Path, required=True, help="weights .safetensors")
@@ -88,6 +102,22 @@ def run_samples(args: argparse.Namespace) -> int:
     s = extract_samples(scans, times, poses, m, load_map(args.glass_map), tolerance_m=args.tolerance)
     np.savez_compressed(args.out, **s)
     print(json.dumps({"samples": int(len(s["label"])), "glass": int(s["label"].sum()), "out": str(args.out)}))
+    return 0
+
+
+def run_lidar_samples(args: argparse.Namespace) -> int:
+    from ..confmap import family_samples
+    from ..eval import _check_families, parse_seeds
+    from ._common import output_file
+
+    if args.frames < 1:
+        raise InputError(f"--frames: expected ≥ 1, got {args.frames}")
+    fams = _check_families(args.families)
+    seeds = parse_seeds(args.seeds, "--seeds")
+    out = output_file(args.out, ".npz")
+    s = family_samples(fams, seeds, frames=args.frames, sensor=args.sensor)
+    np.savez_compressed(out, **s)
+    print(json.dumps({"samples": int(len(s["label"])), "glass": int(s["label"].sum()), "out": str(out)}))
     return 0
 
 

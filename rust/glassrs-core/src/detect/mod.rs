@@ -94,8 +94,13 @@ pub struct Method {
 }
 
 /// Every method, one line each.
-pub const METHODS: &[Method] =
-    &[ring_variance::METHOD, intensity_structure::METHOD, dual_return::METHOD, crate::stream::METHOD];
+pub const METHODS: &[Method] = &[
+    ring_variance::METHOD,
+    intensity_structure::METHOD,
+    confidence::detector::METHOD,
+    dual_return::METHOD,
+    crate::stream::METHOD,
+];
 
 /// The registry entry of `name`.
 pub fn method(name: &str) -> Result<&'static Method> {

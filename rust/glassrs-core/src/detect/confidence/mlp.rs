@@ -177,7 +177,9 @@ impl Mlp {
         (1.0 / (1.0 + (z[0] - z[1]).exp())) as f32
     }
 
-    /// Glass probabilities of many samples (three slices of one length).
+    /// Glass probabilities of many samples (three slices of one length); the same numbers as
+    /// [`Mlp::prob`] of each (the same operations in the same order), computed for blocks of
+    /// samples at once so that the loops run across the samples in vector lanes.
     pub fn probs(&self, intensity: &[f32], incidence_deg: &[f32], range_m: &[f32]) -> Result<Vec<f32>> {
         if intensity.len() != incidence_deg.len() || intensity.len() != range_m.len() {
             return Err(Error::input(
@@ -186,12 +188,92 @@ impl Mlp {
                 format!("{}, {}, {}", intensity.len(), incidence_deg.len(), range_m.len()),
             ));
         }
-        let mut h1 = vec![0f32; self.hidden1];
-        let mut h2 = vec![0f32; self.hidden2];
-        Ok((0..intensity.len())
-            .map(|k| self.prob_with(intensity[k], incidence_deg[k], range_m[k], &mut h1, &mut h2))
-            .collect())
+        let n = intensity.len();
+        let mut out = vec![f32::NAN; n];
+        // the samples with every input known, in blocks of BLOCK
+        let known: Vec<usize> = (0..n)
+            .filter(|&k| !(intensity[k].is_nan() || incidence_deg[k].is_nan() || range_m[k].is_nan()))
+            .collect();
+        let (n1, n2) = (self.hidden1, self.hidden2);
+        let mut h1 = vec![0f64; n1 * BLOCK];
+        let mut h2 = vec![0f64; n2 * BLOCK];
+        for idx in known.chunks(BLOCK) {
+            let m = idx.len();
+            let mut x = [[0f64; BLOCK]; 3];
+            for (b, &k) in idx.iter().enumerate() {
+                let v = [intensity[k], incidence_deg[k], range_m[k]];
+                for c in 0..3 {
+                    x[c][b] = ((v[c] - self.input_mean[c]) / self.input_scale[c]) as f64;
+                }
+            }
+            for k in 0..n1 {
+                let w = &self.w1[3 * k..3 * k + 3];
+                let row = &mut h1[k * BLOCK..(k + 1) * BLOCK];
+                for b in 0..BLOCK {
+                    let s = self.b1[k] as f64
+                        + w[0] as f64 * x[0][b]
+                        + w[1] as f64 * x[1][b]
+                        + w[2] as f64 * x[2][b];
+                    // (rounded to float32 as the one-sample path does)
+                    row[b] = ((s as f32).max(0.0)) as f64;
+                }
+            }
+            for k in 0..n2 {
+                let w = &self.w2[n1 * k..n1 * (k + 1)];
+                let mut s = [self.b2[k] as f64; BLOCK];
+                for (j, &wv) in w.iter().enumerate() {
+                    let hj = &h1[j * BLOCK..(j + 1) * BLOCK];
+                    let wv = wv as f64;
+                    for b in 0..BLOCK {
+                        s[b] += wv * hj[b];
+                    }
+                }
+                let row = &mut h2[k * BLOCK..(k + 1) * BLOCK];
+                for b in 0..BLOCK {
+                    row[b] = ((s[b] as f32).max(0.0)) as f64;
+                }
+            }
+            let mut z = [[self.b3[0] as f64; BLOCK], [self.b3[1] as f64; BLOCK]];
+            for (c, zc) in z.iter_mut().enumerate() {
+                for (j, &wv) in self.w3[n2 * c..n2 * (c + 1)].iter().enumerate() {
+                    let hj = &h2[j * BLOCK..(j + 1) * BLOCK];
+                    let wv = wv as f64;
+                    for b in 0..BLOCK {
+                        zc[b] += wv * hj[b];
+                    }
+                }
+            }
+            for (b, &k) in idx.iter().enumerate().take(m) {
+                out[k] = (1.0 / (1.0 + (z[0][b] - z[1][b]).exp())) as f32;
+            }
+        }
+        Ok(out)
     }
+}
+
+/// Samples classified together by [`Mlp::probs`] (vector lanes × independent sums).
+const BLOCK: usize = 16;
+
+/// A safetensors file of float32 tensors (name, shape, values), for tests.
+#[cfg(test)]
+pub(crate) fn safetensors_bytes(tensors: &[(&str, Vec<usize>, Vec<f32>)]) -> Vec<u8> {
+    let mut header = serde_json::Map::new();
+    let mut data = Vec::new();
+    for (k, shape, v) in tensors {
+        let a = data.len();
+        for x in v {
+            data.extend(x.to_le_bytes());
+        }
+        header.insert(
+            k.to_string(),
+            serde_json::json!({"dtype": "F32", "shape": shape, "data_offsets": [a, data.len()]}),
+        );
+    }
+    let h = serde_json::to_vec(&serde_json::Value::Object(header)).unwrap();
+    let mut out = (h.len() as u64).to_le_bytes().to_vec();
+    out.extend(h);
+    out.extend(data);
+    out
 }
 
 #[cfg(test)]
@@ -199,23 +281,46 @@ mod tests {
     use super::*;
 
     fn file(tensors: &[(&str, Vec<usize>, Vec<f32>)]) -> Vec<u8> {
-        let mut header = serde_json::Map::new();
-        let mut data = Vec::new();
-        for (k, shape, v) in tensors {
-            let a = data.len();
-            for x in v {
-                data.extend(x.to_le_bytes());
-            }
-            header.insert(
-                k.to_string(),
-                serde_json::json!({"dtype": "F32", "shape": shape, "data_offsets": [a, data.len()]}),
-            );
+        safetensors_bytes(tensors)
+    }
+
+    #[test]
+    fn many_samples_at_once_give_the_one_sample_numbers_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+                })
+                .collect()
+        };
+        let (h1, h2) = (7, 5);
+        let b = file(&[
+            ("fc1.weight", vec![h1, 3], rnd(3 * h1)),
+            ("fc1.bias", vec![h1], rnd(h1)),
+            ("fc2.weight", vec![h2, h1], rnd(h1 * h2)),
+            ("fc2.bias", vec![h2], rnd(h2)),
+            ("fc3.weight", vec![2, h2], rnd(2 * h2)),
+            ("fc3.bias", vec![2], rnd(2)),
+            ("input_mean", vec![3], vec![50.0, 30.0, 5.0]),
+            ("input_scale", vec![3], vec![20.0, 15.0, 3.0]),
+        ]);
+        let m = Mlp::from_safetensors(&b, "t").unwrap();
+        let n = 101; // not a multiple of the block
+        let mut i: Vec<f32> = rnd(n).iter().map(|v| 100.0 * (v + 1.0)).collect();
+        let a: Vec<f32> = rnd(n).iter().map(|v| 45.0 * (v + 1.0)).collect();
+        let r: Vec<f32> = rnd(n).iter().map(|v| 10.0 * (v + 1.0)).collect();
+        i[3] = f32::NAN;
+        let p = m.probs(&i, &a, &r).unwrap();
+        for k in 0..n {
+            let one = m.prob(i[k], a[k], r[k]);
+            assert!(one.to_bits() == p[k].to_bits(), "sample {k}: {one} vs {}", p[k]);
         }
-        let h = serde_json::to_vec(&serde_json::Value::Object(header)).unwrap();
-        let mut out = (h.len() as u64).to_le_bytes().to_vec();
-        out.extend(h);
-        out.extend(data);
-        out
+        assert!(p[3].is_nan());
+        assert!(m.probs(&i, &a, &r[1..]).is_err());
     }
 
     #[test]
