@@ -11,12 +11,18 @@ def test_python_labels_are_the_core_labels():
     assert [(int(label), label.name) for label in glassrs.Label] == _core.label_names()
 
 
-def test_registry_builds_every_method_through_the_interface():
+def test_registry_builds_every_method_through_the_interface(tmp_path):
     reg = methods()
     assert "ring" in reg
     f = glassrs.Frame(np.full((16, 360), 4.0), np.arange(360.0), np.arange(-15, 16, 2))
     for name, entry in reg.items():
-        det = get(name)
+        if name == "confmap":  # needs a trained model: one whose answer is known (bright = glass)
+            pytest.importorskip("safetensors")
+            from test_confmap_lidar import bright_is_glass
+
+            det = get(name, model=bright_is_glass(tmp_path / "m.safetensors"))
+        else:
+            det = get(name)
         assert isinstance(det, Detector) and det.name == name
         assert entry["summary"] and isinstance(entry["defaults"], dict)
         d = det.detect(f)
