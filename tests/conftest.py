@@ -8,6 +8,14 @@ from pathlib import Path
 
 import pytest
 
+try:  # hypothesis draws the same examples on every run (set GLASSRS_HYPOTHESIS_RANDOM=1 to explore)
+    from hypothesis import settings
+
+    settings.register_profile("glassrs", derandomize=not os.environ.get("GLASSRS_HYPOTHESIS_RANDOM"))
+    settings.load_profile("glassrs")
+except ImportError:
+    pass
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("GLASSRS_DATA", ROOT.parent / "shared" / "data"))
 

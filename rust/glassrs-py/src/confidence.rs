@@ -169,6 +169,13 @@ impl PyConfidenceMap {
         let o = array_of::<bool>(occupied, "occupied", "bool")?;
         let f = array_of::<bool>(free, "free", "bool")?;
         expect_ndim(&o, "occupied", &[2])?;
+        if o.len() == 0 {
+            return Err(input_error(
+                "occupied",
+                "a grid of at least one cell",
+                format!("shape {:?}", o.shape()),
+            ));
+        }
         if o.shape() != f.shape() {
             return Err(input_error(
                 "free",

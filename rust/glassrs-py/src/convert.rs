@@ -75,6 +75,8 @@ fn lossless(
     } else if (dtype.starts_with("int") || dtype.starts_with("uint")) && matches!(kind, "f" | "i" | "u") {
         let info = np.call_method1("iinfo", (dtype,))?;
         let (lo, hi): (f64, f64) = (info.getattr("min")?.extract()?, info.getattr("max")?.extract()?);
+        // (compared in float64: a float16 array would overflow casting the bounds to its dtype)
+        let src = &if kind == "f" { src.call_method1("astype", ("float64",))? } else { src.clone() };
         let outside = np.call_method1(
             "logical_or",
             (np.call_method1("less", (src, lo))?, np.call_method1("greater", (src, hi))?),

@@ -22,7 +22,10 @@
 //!   below about 2⁻⁹ of the distance from the anchor) are recomputed exactly with two passes. The
 //!   result matches a two-pass float64 reference to about 1e-12 relative on ordinary data (at
 //!   worst about 1e-9), also on data offset by +1000 (where float32 running sums lose the third
-//!   digit). float32 output is the float32 root of the float64 variance rounded to float32.
+//!   digit). float32 output is the float32 root of the float64 variance rounded to float32. The
+//!   means carry the running sums' rounding: an absolute error of a few ulps of the largest
+//!   deviation from the anchor since the last restart (a value of 9e18 among values near 0 leaves
+//!   an error of about 1 on the next windows' means, within 32 outputs).
 //! - **Cost.** O(n) per row for windows up to 32 samples, O(n · (1 + w / 32)) beyond. Inputs under
 //!   16,384 values run on the calling thread; larger ones (a VLP-16 frame's 28,800 values among
 //!   them) split groups of segments into one run per thread of the rayon pool, the calling thread
