@@ -23,6 +23,9 @@ fn cells_of<'py>(o: &Bound<'py, PyAny>, name: &str) -> PyResult<(Vec<i8>, usize,
         })?
         .readonly();
     let s = a.shape().to_vec();
+    if s[0] == 0 || s[1] == 0 {
+        return Err(input_error(name, "a grid of at least one cell", format!("shape {s:?}")));
+    }
     Ok((to_vec(&a.as_array().into_dyn()), s[0], s[1]))
 }
 
