@@ -230,12 +230,16 @@ def output_file(path: str | Path, suffix: str, what: str = "--out") -> Path:
         p = p.with_name(p.name + suffix)
     if p.is_dir():
         raise InputError(f"{what} {path}: a folder; expected a file name ending in {suffix}")
+    _writable_parent(p, path, what)
+    return p
+
+
+def _writable_parent(p: Path, path: str | Path, what: str) -> None:
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"{what} {path}: the folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise InputError(f"{what} {path}: the folder {parent} is not writable")
-    return p
 
 
 def output_dir(path: str | Path, what: str = "--out") -> Path:
@@ -257,9 +261,5 @@ def new_output_dir(path: str | Path, what: str = "--out") -> Path:
     p = Path(path)
     if p.exists():
         raise InputError(f"{what} {path}: exists already (written to a new folder, nothing is overwritten)")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"{what} {path}: the folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise InputError(f"{what} {path}: the folder {parent} is not writable")
+    _writable_parent(p, path, what)
     return p
