@@ -118,6 +118,19 @@ struct Scans {
     poses: Vec<[f64; 3]>,
 }
 
+impl Scans {
+    /// Scan `k` (beam `j` at `angle_min + j·angle_increment`).
+    fn scan(&self, k: usize, angle_min: f64, angle_increment: f64) -> Scan<'_> {
+        let beams = k * self.b..(k + 1) * self.b;
+        Scan {
+            ranges: &self.ranges[beams.clone()],
+            intensities: &self.intensities[beams],
+            angle_min,
+            angle_increment,
+        }
+    }
+}
+
 fn scans_arg(
     ranges: &Bound<'_, PyAny>,
     intensities: &Bound<'_, PyAny>,
@@ -215,13 +228,7 @@ impl PyConfidenceMap {
         py.detach(|| {
             let mut total = 0;
             for k in 0..s.n {
-                let scan = Scan {
-                    ranges: &s.ranges[k * s.b..(k + 1) * s.b],
-                    intensities: &s.intensities[k * s.b..(k + 1) * s.b],
-                    angle_min,
-                    angle_increment,
-                };
-                total += m.integrate(mlp, &scan, s.poses[k])?;
+                total += m.integrate(mlp, &s.scan(k, angle_min, angle_increment), s.poses[k])?;
             }
             Ok(total)
         })
@@ -245,12 +252,7 @@ impl PyConfidenceMap {
             .detach(|| {
                 let mut all = Vec::new();
                 for k in 0..s.n {
-                    let scan = Scan {
-                        ranges: &s.ranges[k * s.b..(k + 1) * s.b],
-                        intensities: &s.intensities[k * s.b..(k + 1) * s.b],
-                        angle_min,
-                        angle_increment,
-                    };
+                    let scan = s.scan(k, angle_min, angle_increment);
                     all.extend(m.beam_hits(&scan, s.poses[k])?.into_iter().map(|h| (k, h)));
                 }
                 Ok::<_, glassrs_core::Error>(all)

@@ -198,7 +198,6 @@ impl Mlp {
         let mut h1 = vec![0f64; n1 * BLOCK];
         let mut h2 = vec![0f64; n2 * BLOCK];
         for idx in known.chunks(BLOCK) {
-            let m = idx.len();
             let mut x = [[0f64; BLOCK]; 3];
             for (b, &k) in idx.iter().enumerate() {
                 let v = [intensity[k], incidence_deg[k], range_m[k]];
@@ -243,7 +242,7 @@ impl Mlp {
                     }
                 }
             }
-            for (b, &k) in idx.iter().enumerate().take(m) {
+            for (b, &k) in idx.iter().enumerate() {
                 out[k] = (1.0 / (1.0 + (z[0][b] - z[1][b]).exp())) as f32;
             }
         }
