@@ -183,11 +183,11 @@ def run(args: argparse.Namespace) -> int:
         extra["poses"] = np.stack([d.pose for d in dets])
     extra.update(getattr(detector, "npz_extra", lambda _d: {})(dets))  # a method's own arrays
     written = [str(p) for p in (out, bag) if p is not None]
-    labels = np.concatenate([np.asarray(d.labels).reshape(-1) for d in dets])
     if out is not None:
         write_npz(out, dets, **extra)
     if not args.quiet:
-        share = float((labels == 3).sum()) / max(1, int((labels != 0).sum()))
+        through = sum(int((np.asarray(d.labels) == 3).sum()) for d in dets)
+        share = through / max(1, sum(int((np.asarray(d.labels) != 0).sum()) for d in dets))
         print(
             f"glassrs detect: {'interrupted: ' if interrupted else ''}wrote {' and '.join(written)} "
             f"({len(dets)} frames{' detected so far' if interrupted else ''}, {100 * share:.2f} % of "

@@ -103,7 +103,8 @@ def _rotation(f: Any) -> tuple[float, float]:
 def run(args: argparse.Namespace) -> int:
     it = _common.open_source(args)
     on = _common.progress_enabled(args)
-    total = _expected_frames(args) if on is not False else None
+    # (the bag's message count, read only when a bar is shown)
+    total = _expected_frames(args) if on or (on is None and sys.stderr.isatty()) else None
     stamps: list[float] = []
     points: list[int] = []
     ranges: list[np.ndarray] = []
