@@ -18,7 +18,26 @@
 //!    side it has, as if mirrored (span 2·d); a pixel with no side at all stays a hole.
 //!
 //! Holes are 0 in uint16 images and 0 / non-finite in float images; holes the repair cannot fill
-//! are 0 in the output. The work is spread over blocks of rows with rayon.
+//! are 0 in the output.
+//!
+//! # How it runs
+//!
+//! The work follows the sets as runs of pixels along rows, so that it costs one pass over the image
+//! plus work in proportion to the pixels to fill:
+//! - one pass over blocks of rows (in parallel) copies the input to the output and collects the
+//!   runs of holes and of void pixels of each row (after the mask dilation, when asked: a row sweep,
+//!   then counts over a sliding window of rows). Depths are then read from the input where needed
+//!   (0 in the void set), with the depths the median step gave kept aside at full precision;
+//! - the hole runs are labelled into 8-connected components with a union–find over the runs of
+//!   consecutive rows; the pixels of the small ones get their medians pass by pass (an 8-input
+//!   sorting network), and no other pixel is visited;
+//! - the up and down boundaries come from one sweep each over the void rows (the two in parallel),
+//!   keeping per column the boundary of its current vertical stretch of void pixels: only where the
+//!   pixel before is not void is there a search, through holes, until a valid depth, the column's
+//!   previous void pixel (whose boundary then holds) or the border;
+//! - per block of rows (in parallel), each run finds its left and right boundaries the same way
+//!   along its row, and its pixels are combined by Eq. 4 in a branch-free loop that vectorises
+//!   (built for AVX2 where the CPU has it: the same operations, the same values).
 
 use rayon::prelude::*;
 
@@ -31,6 +50,17 @@ pub trait DepthPixel: Copy + Send + Sync + 'static {
     fn to_depth(self) -> f32;
     /// Back from f32 (0 = no depth).
     fn from_depth(v: f32) -> Self;
+    /// The pixel with every "no depth" written as 0: `from_depth(to_depth())`, cheaper where the
+    /// type has a single "no depth".
+    #[inline]
+    fn sanitized(self) -> Self {
+        Self::from_depth(self.to_depth())
+    }
+    /// Whether the pixel has no depth (`to_depth() == 0`).
+    #[inline]
+    fn is_hole(self) -> bool {
+        self.to_depth() == 0.0
+    }
 }
 
 impl DepthPixel for u16 {
@@ -44,6 +74,14 @@ impl DepthPixel for u16 {
         // rounds to 0 (no depth)
         let c = (v + 0.5).clamp(0.0, 65535.0) as i32;
         c.max((v > 0.0) as i32) as u16
+    }
+    #[inline]
+    fn sanitized(self) -> Self {
+        self
+    }
+    #[inline]
+    fn is_hole(self) -> bool {
+        self == 0
     }
 }
 
@@ -128,66 +166,166 @@ pub fn repair<T: DepthPixel>(
     if out.len() != n {
         return Err(Error::input("out", format!("{n} pixels"), out.len()));
     }
-    let mut stats = RepairStats::default();
-
-    // working depths (0 = no depth) and the void set, in one pass over blocks of rows
-    let chunk = (16_384 / width).max(1) * width;
-    let mut w: Vec<f32> = vec![0.0; n];
-    let void: Vec<u8> = if mask.is_empty() {
-        w.par_chunks_mut(chunk).zip(depth.par_chunks(chunk)).for_each(|(wr, dr)| {
-            for (a, &b) in wr.iter_mut().zip(dr) {
-                *a = b.to_depth();
-            }
-        });
-        Vec::new()
+    // blocks of about 16 k pixels for the row-parallel passes
+    let rows_per = (16_384 / width).max(1);
+    let dilated;
+    let mask = if !mask.is_empty() && params.mask_margin_px > 0 {
+        dilated = dilate(mask, width, height, params.mask_margin_px, rows_per);
+        &dilated[..]
     } else {
-        let mut v = if params.mask_margin_px > 0 {
-            dilate(mask, width, height, params.mask_margin_px)
-        } else {
-            mask.to_vec()
-        };
-        let replace = params.replace_glass_depth;
-        w.par_chunks_mut(chunk).zip(v.par_chunks_mut(chunk)).zip(depth.par_chunks(chunk)).for_each(
-            |((wr, vr), dr)| {
-                for ((a, g), &b) in wr.iter_mut().zip(vr.iter_mut()).zip(dr) {
-                    let d = b.to_depth();
-                    let is_void = *g != 0 && (replace || d == 0.0);
-                    *g = is_void as u8;
-                    *a = if is_void { 0.0 } else { d };
-                }
-            },
-        );
-        v
+        mask
     };
-
+    let replace = params.replace_glass_depth;
+    let (holes, voids) = prepare(depth, mask, width, replace, params.median_max_hole_px > 0, rows_per, out);
+    let mut at = Depths {
+        depth,
+        void_mask: if replace && !mask.is_empty() { mask } else { &[] },
+        filled_px: Vec::new(),
+        filled: Vec::new(),
+    };
+    let mut stats = RepairStats::default();
     if params.median_max_hole_px > 0 {
-        stats.median_filled = median_fill(&mut w, &void, width, height, params.median_max_hole_px);
+        stats.median_filled = median_fill(&mut at, out, &holes, width, height, params.median_max_hole_px);
     }
-
-    if void.is_empty() {
-        out.par_chunks_mut(chunk).zip(w.par_chunks(chunk)).for_each(|(o, wr)| {
-            for (a, &b) in o.iter_mut().zip(wr) {
-                *a = T::from_depth(b);
-            }
-        });
-    } else {
-        let (vs, vf) =
-            void_fill_into(&w, &void, width, height, params.max_search_px, params.idw_power, chunk, out);
+    if !voids.spans.is_empty() {
+        let lim = if params.max_search_px == 0 { f32::MAX } else { params.max_search_px as f32 };
+        let (vs, vf) = void_fill(&at, &voids, width, height, lim, params.idw_power, rows_per, out);
         stats.void_pixels = vs;
         stats.void_filled = vf;
     }
     Ok(stats)
 }
 
-/// Mask (non-zero) dilated by a (2m+1)² square, as 0/1.
-fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
-    let mut v: Vec<u8> = mask.iter().map(|&a| (a != 0) as u8).collect();
+/// The runs of a block of rows: its spans, and the number of spans in each of its rows.
+type BlockRuns = (Vec<(u32, u32)>, Vec<u32>);
+
+/// Runs [start, end) of a pixel set along the rows: row `i` has `spans[first[i]..first[i + 1]]`,
+/// in column order.
+struct Runs {
+    first: Vec<usize>,
+    spans: Vec<(u32, u32)>,
+}
+
+impl Runs {
+    fn row(&self, i: usize) -> &[(u32, u32)] {
+        &self.spans[self.first[i]..self.first[i + 1]]
+    }
+
+    /// The runs of consecutive blocks of rows.
+    fn concat(blocks: Vec<BlockRuns>, height: usize) -> Runs {
+        let mut first = Vec::with_capacity(height + 1);
+        let mut total = 0usize;
+        for &c in blocks.iter().flat_map(|b| &b.1) {
+            first.push(total);
+            total += c as usize;
+        }
+        first.push(total);
+        let mut spans = Vec::with_capacity(total);
+        for (s, _) in blocks {
+            spans.extend_from_slice(&s);
+        }
+        Runs { first, spans }
+    }
+}
+
+/// The depths the repair works from: the input, 0 in the void set, with the depths the median
+/// step gave its holes.
+struct Depths<'a, T> {
+    depth: &'a [T],
+    /// The (dilated) mask where its pixels are void whatever their depth (`replace_glass_depth`),
+    /// else empty: where the void set is holes only, they read 0 anyway.
+    void_mask: &'a [u8],
+    /// The pixels the median step may fill (ascending) and their depths (0 = not yet).
+    filled_px: Vec<u32>,
+    filled: Vec<f32>,
+}
+
+impl<T: DepthPixel> Depths<'_, T> {
+    /// The depth at pixel `k` (0 = none).
+    #[inline]
+    fn at(&self, k: usize) -> f32 {
+        if !self.void_mask.is_empty() && self.void_mask[k] != 0 {
+            return 0.0;
+        }
+        let d = self.depth[k].to_depth();
+        if d > 0.0 {
+            d
+        } else {
+            self.filled_px.binary_search(&(k as u32)).map_or(0.0, |t| self.filled[t])
+        }
+    }
+}
+
+/// The sanitized input in `out`, and the runs of holes outside the void set (when `want_holes`)
+/// and of the void set, row by row: one pass over blocks of rows in parallel. The void set is `mask` (non-zero, already dilated) where
+/// `replace` or where there is no depth.
+#[allow(clippy::too_many_arguments)]
+fn prepare<T: DepthPixel>(
+    depth: &[T],
+    mask: &[u8],
+    width: usize,
+    replace: bool,
+    want_holes: bool,
+    rows_per: usize,
+    out: &mut [T],
+) -> (Runs, Runs) {
+    let height = depth.len() / width;
+    let chunk = rows_per * width;
+    let blocks: Vec<(BlockRuns, BlockRuns)> = out
+        .par_chunks_mut(chunk)
+        .enumerate()
+        .map(|(b, ob)| {
+            let (mut holes, mut hole_counts) = (Vec::new(), Vec::new());
+            let (mut voids, mut void_counts) = (Vec::new(), Vec::new());
+            // 0/1 bytes of a row's holes and void pixels (loops that vectorise), then their runs
+            let mut hole = vec![0u8; width];
+            let mut void = vec![0u8; width];
+            for (r, or) in ob.chunks_mut(width).enumerate() {
+                let at = (b * rows_per + r) * width;
+                let dr = &depth[at..at + width];
+                for (o, &d) in or.iter_mut().zip(dr) {
+                    *o = d.sanitized();
+                }
+                if mask.is_empty() {
+                    for (h, &d) in hole.iter_mut().zip(&*or) {
+                        *h = d.is_hole() as u8;
+                    }
+                } else {
+                    let mr = &mask[at..at + width];
+                    for ((h, v), (&d, &g)) in hole.iter_mut().zip(void.iter_mut()).zip(or.iter().zip(mr)) {
+                        let (x, g) = (d.is_hole(), g != 0);
+                        let is_void = g & (replace | x);
+                        *h = (x & !g) as u8;
+                        *v = is_void as u8;
+                    }
+                    void_counts.push(push_runs_of_ones(&void, &mut voids));
+                }
+                if want_holes {
+                    hole_counts.push(push_runs_of_ones(&hole, &mut holes));
+                }
+            }
+            ((holes, hole_counts), (voids, void_counts))
+        })
+        .collect();
+    let (hole_blocks, void_blocks): (Vec<_>, Vec<_>) = blocks.into_iter().unzip();
+    let mut holes = Runs::concat(hole_blocks, height);
+    let mut voids = Runs::concat(void_blocks, height);
+    // a set not collected: no runs in any row
+    for r in [&mut holes, &mut voids] {
+        r.first.resize(height + 1, 0);
+    }
+    (holes, voids)
+}
+
+/// Mask (non-zero) dilated by a (2m+1)² square, as 0/1: a row sweep, then per column the count of
+/// row-dilated pixels over a window of 2m+1 rows, slid down each block of rows.
+fn dilate(mask: &[u8], width: usize, height: usize, m: usize, rows_per: usize) -> Vec<u8> {
     // rows: a pixel is set if a set pixel lies within m columns
-    let mut h = vec![0u8; v.len()];
-    h.par_chunks_mut(width).zip(v.par_chunks(width)).for_each(|(hr, vr)| {
+    let mut h = vec![0u8; mask.len()];
+    h.par_chunks_mut(width).zip(mask.par_chunks(width)).for_each(|(hr, mr)| {
         let mut last: Option<usize> = None;
         for j in 0..width {
-            if vr[j] != 0 {
+            if mr[j] != 0 {
                 last = Some(j);
             }
             if last.is_some_and(|l| j - l <= m) {
@@ -196,7 +334,7 @@ fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
         }
         let mut next: Option<usize> = None;
         for j in (0..width).rev() {
-            if vr[j] != 0 {
+            if mr[j] != 0 {
                 next = Some(j);
             }
             if next.is_some_and(|l| l - j <= m) {
@@ -205,45 +343,70 @@ fn dilate(mask: &[u8], width: usize, height: usize, m: usize) -> Vec<u8> {
         }
     });
     // columns: a pixel is set if a row-dilated pixel lies within m rows
-    v.par_chunks_mut(width).enumerate().for_each(|(i, vr)| {
-        let lo = i.saturating_sub(m);
-        let hi = (i + m).min(height - 1);
-        for (j, a) in vr.iter_mut().enumerate() {
-            *a = (lo..=hi).any(|k| h[k * width + j] != 0) as u8;
+    let rows_per = rows_per.max(2 * m + 1);
+    let mut v = vec![0u8; mask.len()];
+    v.par_chunks_mut(rows_per * width).enumerate().for_each(|(b, vb)| {
+        let i0 = b * rows_per;
+        let row = |k: usize| &h[k * width..(k + 1) * width];
+        let mut count = vec![0u32; width];
+        // the window of row i0 − 1
+        for k in i0.saturating_sub(m + 1)..(i0 + m).min(height) {
+            for (c, &x) in count.iter_mut().zip(row(k)) {
+                *c += x as u32;
+            }
+        }
+        for (r, vr) in vb.chunks_mut(width).enumerate() {
+            let i = i0 + r;
+            // the window [i − m, i + m]: row i + m enters, row i − m − 1 has left
+            if i + m < height {
+                for (c, &x) in count.iter_mut().zip(row(i + m)) {
+                    *c += x as u32;
+                }
+            }
+            if i > m {
+                for (c, &x) in count.iter_mut().zip(row(i - m - 1)) {
+                    *c -= x as u32;
+                }
+            }
+            for (a, &c) in vr.iter_mut().zip(&count) {
+                *a = (c > 0) as u8;
+            }
         }
     });
     v
 }
 
-/// Runs [start, end) of the ones of a 0/1 byte row; eight bytes at a time over long stretches.
-fn runs_of_ones(m: &[u8]) -> Vec<(u32, u32)> {
+/// Appends the runs [start, end) of the ones of a 0/1 byte row to `r` (eight bytes at a time:
+/// the first byte that differs is found from the word's trailing zeros); returns how many.
+fn push_runs_of_ones(m: &[u8], r: &mut Vec<(u32, u32)>) -> u32 {
     const ONES: u64 = 0x0101_0101_0101_0101;
-    let word = |j: usize| {
-        u64::from_ne_bytes([m[j], m[j + 1], m[j + 2], m[j + 3], m[j + 4], m[j + 5], m[j + 6], m[j + 7]])
-    };
     let n = m.len();
-    let mut r = Vec::new();
-    let mut j = 0;
-    while j < n {
-        while j + 8 <= n && word(j) == 0 {
+    // the first j' ≥ j with m[j'] ≠ skip (n if none)
+    let next = |mut j: usize, skip: u8| -> usize {
+        let flip = if skip == 0 { 0 } else { ONES };
+        while j + 8 <= n {
+            let x = u64::from_le_bytes(m[j..j + 8].try_into().unwrap()) ^ flip;
+            if x != 0 {
+                return j + x.trailing_zeros() as usize / 8;
+            }
             j += 8;
         }
-        while j < n && m[j] == 0 {
+        while j < n && m[j] == skip {
             j += 1;
         }
-        if j >= n {
+        j
+    };
+    let before = r.len();
+    let mut j = 0;
+    loop {
+        let s = next(j, 0);
+        if s >= n {
             break;
         }
-        let s = j;
-        while j + 8 <= n && word(j) == ONES {
-            j += 8;
-        }
-        while j < n && m[j] != 0 {
-            j += 1;
-        }
+        j = next(s, 1);
         r.push((s as u32, j as u32));
     }
-    r
+    (r.len() - before) as u32
 }
 
 fn find(parent: &mut [u32], mut a: u32) -> u32 {
@@ -255,50 +418,28 @@ fn find(parent: &mut [u32], mut a: u32) -> u32 {
     a
 }
 
-#[allow(clippy::needless_range_loop)] // index kernels over several arrays
-/// Median-fill the hole components (outside the void set) of at most `max_px` pixels. Returns the
-/// number of pixels filled.
-fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: usize) -> usize {
-    let is_hole = |k: usize, w: &[f32]| w[k] == 0.0 && (void.is_empty() || void[k] == 0);
-    // runs of holes per row: (row, start, end exclusive)
-    let runs_per_row: Vec<Vec<(u32, u32)>> = (0..height)
-        .into_par_iter()
-        .map_init(
-            || vec![0u8; width],
-            |hole, i| {
-                // holes outside the void set as 0/1 bytes (a loop that vectorises), then their runs
-                let row = &w[i * width..(i + 1) * width];
-                if void.is_empty() {
-                    for (h, &d) in hole.iter_mut().zip(row) {
-                        *h = (d == 0.0) as u8;
-                    }
-                } else {
-                    let vrow = &void[i * width..(i + 1) * width];
-                    for ((h, &d), &v) in hole.iter_mut().zip(row).zip(vrow) {
-                        *h = ((d == 0.0) & (v == 0)) as u8;
-                    }
-                }
-                runs_of_ones(hole)
-            },
-        )
-        .collect();
-    let mut first = Vec::with_capacity(height + 1);
-    let mut total = 0usize;
-    for r in &runs_per_row {
-        first.push(total);
-        total += r.len();
-    }
-    first.push(total);
+#[allow(clippy::needless_range_loop)] // runs and their rows' offsets indexed together
+/// Median-fill the hole components (`holes`, outside the void set) of at most `max_px` pixels into
+/// `at` and `out`. Returns the number of pixels filled.
+fn median_fill<T: DepthPixel>(
+    at: &mut Depths<T>,
+    out: &mut [T],
+    holes: &Runs,
+    width: usize,
+    height: usize,
+    max_px: usize,
+) -> usize {
+    let runs = &holes.spans;
+    let first = &holes.first;
+    let total = runs.len();
     if total == 0 {
         return 0;
     }
-    let runs: Vec<(u32, u32)> = runs_per_row.into_iter().flatten().collect();
     let mut parent: Vec<u32> = (0..total as u32).collect();
     // 8-connectivity: runs of consecutive rows touch if [s−1, e] overlaps
     for i in 1..height {
-        let (a0, a1) = (first[i - 1], first[i]);
-        let (b0, b1) = (first[i], first[i + 1]);
-        let (mut a, mut b) = (a0, b0);
+        let (a1, b1) = (first[i], first[i + 1]);
+        let (mut a, mut b) = (first[i - 1], first[i]);
         while a < a1 && b < b1 {
             let (sa, ea) = runs[a];
             let (sb, eb) = runs[b];
@@ -315,258 +456,205 @@ fn median_fill(w: &mut [f32], void: &[u8], width: usize, height: usize, max_px: 
             }
         }
     }
-    let mut size = vec![0usize; total];
-    for k in 0..total {
+    let mut size = vec![0u32; total];
+    for (k, &(s, e)) in runs.iter().enumerate() {
         let r = find(&mut parent, k as u32) as usize;
-        size[r] += (runs[k].1 - runs[k].0) as usize;
+        size[r] += e - s;
     }
     let mut todo: Vec<u32> = Vec::new();
     for i in 0..height {
         for k in first[i]..first[i + 1] {
             let r = find(&mut parent, k as u32) as usize;
-            if size[r] <= max_px {
+            if size[r] as usize <= max_px {
                 let (s, e) = runs[k];
                 todo.extend((s..e).map(|j| (i * width + j as usize) as u32));
             }
         }
     }
+    at.filled = vec![0.0; todo.len()];
+    at.filled_px = todo;
+    // the pixels still to fill, as indices into `filled_px`
+    let mut todo: Vec<u32> = (0..at.filled_px.len() as u32).collect();
     let mut filled = 0usize;
-    // the median of the valid 8-neighbours of pixel k (0: none)
-    let median_at = |w: &[f32], k: usize| -> f32 {
-        let (i, j) = (k / width, k % width);
-        let mut vals = [0f32; 8];
-        let mut c = 0;
-        let mut take = |v: f32| {
-            if v > 0.0 {
-                vals[c] = v;
-                c += 1;
-            }
-        };
-        if i > 0 && j > 0 && i + 1 < height && j + 1 < width {
-            // interior: no bounds to test
-            for o in [
-                k - width - 1,
-                k - width,
-                k - width + 1,
-                k - 1,
-                k + 1,
-                k + width - 1,
-                k + width,
-                k + width + 1,
-            ] {
-                take(w[o]);
-            }
-        } else {
-            for di in -1i64..=1 {
-                for dj in -1i64..=1 {
-                    let (ii, jj) = (i as i64 + di, j as i64 + dj);
-                    if (di, dj) != (0, 0) && ii >= 0 && jj >= 0 && ii < height as i64 && jj < width as i64 {
-                        take(w[ii as usize * width + jj as usize]);
-                    }
-                }
-            }
-        }
-        if c == 0 {
-            return 0.0;
-        }
-        let s = &mut vals[..c];
-        // insertion sort: at most 8 values
-        for x in 1..c {
-            let mut y = x;
-            while y > 0 && s[y - 1] > s[y] {
-                s.swap(y - 1, y);
-                y -= 1;
-            }
-        }
-        if c % 2 == 1 {
-            s[c / 2]
-        } else {
-            0.5 * (s[c / 2 - 1] + s[c / 2])
-        }
-    };
+    let mut meds: Vec<f32> = Vec::with_capacity(todo.len());
     while !todo.is_empty() {
         // one pass: every pixel from the depths before the pass (in parallel), then written
-        let wr: &[f32] = w;
-        let meds: Vec<f32> = if todo.len() > 4096 {
-            todo.par_iter().map(|&k| median_at(wr, k as usize)).collect()
+        let a: &Depths<T> = at;
+        let med = |&t: &u32| median_of_valid(neighbours(a, a.filled_px[t as usize] as usize, width, height));
+        meds.clear();
+        if todo.len() > 4096 {
+            todo.par_iter().map(med).collect_into_vec(&mut meds);
         } else {
-            todo.iter().map(|&k| median_at(wr, k as usize)).collect()
-        };
-        let mut rest: Vec<u32> = Vec::new();
-        let mut n = 0;
-        for (&k, &m) in todo.iter().zip(&meds) {
+            meds.extend(todo.iter().map(med));
+        }
+        let before = todo.len();
+        let mut rest = 0;
+        for x in 0..before {
+            let (t, m) = (todo[x], meds[x]);
             if m > 0.0 {
-                w[k as usize] = m;
-                n += 1;
+                at.filled[t as usize] = m;
+                out[at.filled_px[t as usize] as usize] = T::from_depth(m);
             } else {
-                rest.push(k);
+                todo[rest] = t;
+                rest += 1;
             }
         }
-        if n == 0 {
+        if rest == before {
             break; // a component with no valid neighbour at all
         }
-        filled += n;
-        debug_assert!(rest.iter().all(|&k| is_hole(k as usize, w)));
-        todo = rest;
+        filled += before - rest;
+        todo.truncate(rest);
     }
     filled
 }
 
-/// The fill of one void pixel from its (depth, distance) up, down, left, right (distance 0 = none):
-/// Eq. 4 for `power` 0, else inverse-distance weights d^−power.
+/// The 8 neighbours of pixel `k` (0 outside the image).
 #[inline]
-fn combine(sides: [(f32, f32); 4], power: f32) -> f32 {
-    if power > 0.0 {
-        let (mut num, mut den) = (0f32, 0f32);
-        for (v, d) in sides {
-            if d > 0.0 {
-                let w = d.powf(-power);
-                num += w * v;
-                den += w;
+fn neighbours<T: DepthPixel>(w: &Depths<T>, k: usize, width: usize, height: usize) -> [f32; 8] {
+    let (i, j) = (k / width, k % width);
+    if i > 0 && j > 0 && i + 1 < height && j + 1 < width {
+        // interior: no bounds to test
+        let (a, b) = (k - width, k + width);
+        return [a - 1, a, a + 1, k - 1, k + 1, b - 1, b, b + 1].map(|k| w.at(k));
+    }
+    let mut v = [0f32; 8];
+    let mut c = 0;
+    for di in -1i64..=1 {
+        for dj in -1i64..=1 {
+            if (di, dj) == (0, 0) {
+                continue;
             }
+            let (ii, jj) = (i as i64 + di, j as i64 + dj);
+            if ii >= 0 && jj >= 0 && ii < height as i64 && jj < width as i64 {
+                v[c] = w.at(ii as usize * width + jj as usize);
+            }
+            c += 1;
         }
-        return if den > 0.0 { num / den } else { 0.0 };
     }
-    let [(pw, dw), (ps, ds), (pa, da), (pd, dd)] = sides;
-    let (v, sv) = pair(pw, dw, ps, ds);
-    let (h, sh) = pair(pa, da, pd, dd);
-    // Eq. 4: each axis weighted by the other's span
-    if sh > 0.0 && sv > 0.0 {
-        (sh * v + sv * h) / (sh + sv)
-    } else if sh > 0.0 {
-        h
-    } else if sv > 0.0 {
-        v
-    } else {
-        0.0
-    }
+    v
 }
 
-/// Side of a pair: (depth, distance), distance 0 = none.
+/// The median of the valid (> 0) values among `v` (the mean of the two middle ones for an even
+/// count), 0 if none: the invalid ones become +∞ and all eight are sorted by a network (19
+/// compare–exchanges, Batcher's odd–even merge sort), no branches.
 #[inline]
-fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
-    // value and span of the interpolation between a (at da) and b (at db)
-    match (da > 0.0, db > 0.0) {
-        (true, true) => ((db * a + da * b) / (da + db), da + db),
-        (true, false) => (a, 2.0 * da),
-        (false, true) => (b, 2.0 * db),
-        (false, false) => (0.0, 0.0),
+fn median_of_valid(mut v: [f32; 8]) -> f32 {
+    let mut c = 0;
+    for x in v.iter_mut() {
+        let ok = *x > 0.0;
+        c += ok as usize;
+        *x = if ok { *x } else { f32::INFINITY };
+    }
+    sort8(&mut v);
+    let even = 0.5 * (v[c.saturating_sub(1) / 2] + v[c / 2]);
+    match c {
+        0 => 0.0,
+        _ if c % 2 == 1 => v[c / 2],
+        _ => even,
     }
 }
 
-/// Fill every void pixel from the nearest valid depths up / down / left / right (Eq. 4) and
-/// write the whole image to `out`. Returns (void pixels, filled).
-///
-/// The void set is taken as runs per row. Two vertical passes over all rows keep, per column, the
-/// last valid depth and its row (branch-free selects the compiler vectorises) and record it for the
-/// void pixels of each row, indexed by their order; then, per block of rows in parallel, each run
-/// finds its nearest valid depth left and right (skipping holes) and its pixels are combined.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
-fn void_fill_into<T: DepthPixel>(
-    w: &[f32],
-    void: &[u8],
+/// Sorts 8 values (no NaN) ascending with Batcher's odd–even merge network.
+#[inline]
+fn sort8(v: &mut [f32; 8]) {
+    // compare–exchange, written out (a loop over a table of pairs would not be unrolled)
+    macro_rules! cx {
+        ($($a:literal $b:literal),*) => {$(
+            let (x, y) = (v[$a], v[$b]);
+            v[$a] = if y < x { y } else { x };
+            v[$b] = if y < x { x } else { y };
+        )*};
+    }
+    cx!(0 1, 2 3, 4 5, 6 7);
+    cx!(0 2, 1 3, 4 6, 5 7);
+    cx!(1 2, 5 6);
+    cx!(0 4, 1 5, 2 6, 3 7);
+    cx!(2 4, 3 5);
+    cx!(1 2, 3 4, 5 6);
+}
+
+/// Fill every void pixel (`voids`) of `out` from the nearest valid depths of `w` up / down / left
+/// / right, no farther than `lim` (Eq. 4, or inverse-distance weights for `power` > 0). Returns
+/// (void pixels, filled).
+#[allow(clippy::too_many_arguments)]
+fn void_fill<T: DepthPixel>(
+    w: &Depths<T>,
+    voids: &Runs,
     width: usize,
     height: usize,
-    max_search: usize,
+    lim: f32,
     power: f32,
-    chunk: usize,
+    rows_per: usize,
     out: &mut [T],
 ) -> (usize, usize) {
-    let lim = if max_search == 0 { f32::INFINITY } else { max_search as f32 };
-    // runs of the void set per row, and the index of each row's first void pixel
-    let runs_per_row: Vec<Vec<(u32, u32)>> = void.par_chunks(width).map(runs_of_ones).collect();
-    let mut first = Vec::with_capacity(height + 1);
+    // the index of each row's first void pixel (void pixels are numbered in row-major order)
+    let mut px_first = Vec::with_capacity(height + 1);
     let mut nv = 0usize;
-    for r in &runs_per_row {
-        first.push(nv);
-        nv += r.iter().map(|&(s, e)| (e - s) as usize).sum::<usize>();
+    for i in 0..height {
+        px_first.push(nv);
+        nv += voids.row(i).iter().map(|&(s, e)| (e - s) as usize).sum::<usize>();
     }
-    first.push(nv);
-    // up and down: (value, distance) per void pixel, distance 0 = none
-    let vertical = |down: bool| -> (Vec<f32>, Vec<f32>) {
-        let mut val = vec![0f32; nv];
-        let mut dist = vec![0f32; nv];
-        let mut last_v = vec![0f32; width];
-        let mut last_i = vec![f32::NEG_INFINITY; width];
-        for step in 0..height {
-            let i = if down { height - 1 - step } else { step };
-            let row = &w[i * width..(i + 1) * width];
-            let fi = i as f32;
-            let mut o = first[i];
-            for &(s, e) in &runs_per_row[i] {
-                let (s, e) = (s as usize, e as usize);
-                for (lv, li) in last_v[s..e].iter().zip(&last_i[s..e]) {
-                    let d = (fi - li).abs();
-                    if d.is_finite() && d <= lim {
-                        val[o] = *lv;
-                        dist[o] = d;
-                    }
-                    o += 1;
-                }
-            }
-            // branch-free selects (bit masks), so that the loop vectorises without blend instructions
-            let fib = fi.to_bits();
-            for ((lv, li), &x) in last_v.iter_mut().zip(last_i.iter_mut()).zip(row) {
-                let m = ((x > 0.0) as u32).wrapping_neg();
-                *lv = f32::from_bits((x.to_bits() & m) | (lv.to_bits() & !m));
-                *li = f32::from_bits((fib & m) | (li.to_bits() & !m));
-            }
-        }
-        (val, dist)
-    };
-    let ((uv, ud), (dv, dd)) = rayon::join(|| vertical(false), || vertical(true));
-    let rows_per = (chunk / width).max(1);
+    px_first.push(nv);
+    let ((up_v, up_d), (down_v, down_d)) = rayon::join(
+        || vertical(w, voids, &px_first, width, height, false, lim),
+        || vertical(w, voids, &px_first, width, height, true, lim),
+    );
     let counts: Vec<usize> = out
         .par_chunks_mut(rows_per * width)
         .enumerate()
         .map(|(b, ob)| {
             let mut filled = 0usize;
+            // the right boundary (depth, column; +∞ = none) of each run of a row, last run first
+            let mut rights: Vec<(f32, f32)> = Vec::new();
+            let mut vals = vec![0f32; width];
             for (r, orow) in ob.chunks_mut(width).enumerate() {
                 let i = b * rows_per + r;
-                let row = &w[i * width..(i + 1) * width];
-                for (a, &x) in orow.iter_mut().zip(row) {
-                    *a = T::from_depth(x);
+                let runs = voids.row(i);
+                if runs.is_empty() {
+                    continue;
                 }
-                let mut o = first[i];
-                for &(s, e) in &runs_per_row[i] {
-                    let (s, e) = (s as usize, e as usize);
-                    // nearest valid depth left of the run and right of it (holes skipped)
-                    let mut l = s;
-                    let left = loop {
-                        if l == 0 || ((s - l + 1) as f32) > lim {
-                            break None;
-                        }
-                        l -= 1;
-                        if row[l] > 0.0 {
-                            break Some((row[l], l));
-                        }
-                    };
-                    let mut rr = e;
-                    let right = loop {
-                        if rr >= width || ((rr + 1 - e) as f32) > lim {
-                            break None;
-                        }
-                        if row[rr] > 0.0 {
-                            break Some((row[rr], rr));
-                        }
-                        rr += 1;
-                    };
-                    for c in s..e {
-                        let lsd = match left {
-                            Some((v, li)) if ((c - li) as f32) <= lim => (v, (c - li) as f32),
-                            _ => (0.0, 0.0),
-                        };
-                        let rsd = match right {
-                            Some((v, ri)) if ((ri - c) as f32) <= lim => (v, (ri - c) as f32),
-                            _ => (0.0, 0.0),
-                        };
-                        let v = combine([(uv[o], ud[o]), (dv[o], dd[o]), lsd, rsd], power);
-                        if v > 0.0 {
-                            filled += 1;
-                        }
-                        orow[c] = T::from_depth(v);
-                        o += 1;
+                let row = |j: usize| w.at(i * width + j);
+                // right of a run: the first valid depth before the next run, else that run's boundary
+                rights.clear();
+                let (mut rv, mut rc) = (0f32, f32::INFINITY);
+                let mut next_start = width;
+                for &(s, e) in runs.iter().rev() {
+                    if let Some((j, x)) = (e as usize..next_start).map(|j| (j, row(j))).find(|p| p.1 > 0.0) {
+                        (rv, rc) = (x, j as f32);
                     }
+                    rights.push((rv, rc));
+                    next_start = s as usize;
+                }
+                // left of a run: the last valid depth after the previous run, else that run's boundary
+                let (mut lv, mut lc) = (0f32, f32::NEG_INFINITY);
+                let mut prev_end = 0;
+                let mut o = px_first[i];
+                for (&(s, e), &(rv, rc)) in runs.iter().zip(rights.iter().rev()) {
+                    if let Some((j, x)) =
+                        (prev_end..s as usize).rev().map(|j| (j, row(j))).find(|p| p.1 > 0.0)
+                    {
+                        (lv, lc) = (x, j as f32);
+                    }
+                    prev_end = e as usize;
+                    let k = o..o + (e - s) as usize;
+                    let sides = Sides {
+                        up: (&up_v[k.clone()], &up_d[k.clone()]),
+                        down: (&down_v[k.clone()], &down_d[k.clone()]),
+                        left: (lv, lc),
+                        right: (rv, rc),
+                    };
+                    let orun = &mut orow[s as usize..e as usize];
+                    filled += if power > 0.0 {
+                        fill_run_idw(orun, s, &sides, lim, power)
+                    } else {
+                        let p = &mut vals[..orun.len()];
+                        let f = eq4_run(p, s, &sides, lim);
+                        for (o, &v) in orun.iter_mut().zip(&*p) {
+                            *o = T::from_depth(v);
+                        }
+                        f
+                    };
+                    o = k.end;
                 }
             }
             filled
@@ -575,6 +663,177 @@ fn void_fill_into<T: DepthPixel>(
     (nv, counts.iter().sum())
 }
 
+/// The boundaries of a run of void pixels: per pixel up and down (depth, distance; 0 = none), for
+/// the run left and right (depth, column; ∓∞ = none).
+struct Sides<'a> {
+    up: (&'a [f32], &'a [f32]),
+    down: (&'a [f32], &'a [f32]),
+    left: (f32, f32),
+    right: (f32, f32),
+}
+
+built_for_the_cpu! {
+    /// [`eq4_run_body`], built for the CPU.
+    fn eq4_run(p: &mut [f32], s: u32, sd: &Sides<'_>, lim: f32) -> usize => eq4_run_body
+}
+
+/// Eq. 4 over a run starting at column `s` into `p` (0 = not filled); returns the pixels filled.
+/// Branch-free (selects), so that it vectorises.
+#[inline(always)]
+fn eq4_run_body(p: &mut [f32], s: u32, sd: &Sides<'_>, lim: f32) -> usize {
+    let ((lv, lc), (rv, rc)) = (sd.left, sd.right);
+    let n = p.len();
+    let (uv, ud, dv, dd) = (&sd.up.0[..n], &sd.up.1[..n], &sd.down.0[..n], &sd.down.1[..n]);
+    // (a 32-bit count: as many lanes a vector as the f32 values)
+    let mut filled = 0u32;
+    for x in 0..n {
+        let c = (s as i32 + x as i32) as f32;
+        let (dl, dr) = (c - lc, rc - c);
+        let (pl, dl) = if dl <= lim { (lv, dl) } else { (0.0, 0.0) };
+        let (pr, dr) = if dr <= lim { (rv, dr) } else { (0.0, 0.0) };
+        let (v, sv) = pair(uv[x], ud[x], dv[x], dd[x]);
+        let (h, sh) = pair(pl, dl, pr, dr);
+        // Eq. 4: each axis weighted by the other's span; an axis with no side has value 0
+        let mix = (sh * v + sv * h) / (sh + sv);
+        let q = if (sh > 0.0) & (sv > 0.0) {
+            mix
+        } else if sh > 0.0 {
+            h
+        } else {
+            v
+        };
+        filled += (q > 0.0) as u32;
+        p[x] = q;
+    }
+    filled as usize
+}
+
+/// A pair of opposite sides (depth, distance; distance 0 = none, then depth 0) as (value, span):
+/// the linear interpolation between them, or the side there is as if mirrored (span 2·d), or
+/// (0, 0). Branch-free.
+#[inline]
+fn pair(a: f32, da: f32, b: f32, db: f32) -> (f32, f32) {
+    let both = (da > 0.0) & (db > 0.0);
+    let mix = (db * a + da * b) / (da + db);
+    let one = if da > 0.0 { a } else { b };
+    if both {
+        (mix, da + db)
+    } else {
+        (one, 2.0 * (da + db))
+    }
+}
+
+/// Inverse-distance weights d^−power over a run starting at column `s`; returns the pixels filled.
+fn fill_run_idw<T: DepthPixel>(out: &mut [T], s: u32, sd: &Sides, lim: f32, power: f32) -> usize {
+    let ((lv, lc), (rv, rc)) = (sd.left, sd.right);
+    let mut filled = 0;
+    let vert = sd.up.0.iter().zip(sd.up.1).zip(sd.down.0.iter().zip(sd.down.1));
+    for ((o, c), ((&uv, &ud), (&dv, &dd))) in out.iter_mut().zip(s..).zip(vert) {
+        let c = c as f32;
+        let (dl, dr) = (c - lc, rc - c);
+        let (mut num, mut den) = (0f32, 0f32);
+        for (v, d) in [
+            (uv, ud),
+            (dv, dd),
+            (lv, if dl <= lim { dl } else { 0.0 }),
+            (rv, if dr <= lim { dr } else { 0.0 }),
+        ] {
+            if d > 0.0 {
+                let w = d.powf(-power);
+                num += w * v;
+                den += w;
+            }
+        }
+        let p = if den > 0.0 { num / den } else { 0.0 };
+        filled += (p > 0.0) as usize;
+        *o = T::from_depth(p);
+    }
+    filled
+}
+
+/// The up (`down` false) or down boundary of every void pixel, as (depths, distances), distance 0
+/// = none (the border, or farther than `lim`): one sweep over the rows in that direction, keeping
+/// per column the boundary of its current stretch of void pixels.
+fn vertical<T: DepthPixel>(
+    w: &Depths<T>,
+    voids: &Runs,
+    px_first: &[usize],
+    width: usize,
+    height: usize,
+    down: bool,
+    lim: f32,
+) -> (Vec<f32>, Vec<f32>) {
+    let nv = px_first[height];
+    let mut val = vec![0f32; nv];
+    let mut dist = vec![0f32; nv];
+    // per column: the boundary depth and its row (+∞ = none) of the last void pixel seen, and
+    // that pixel's row (usize::MAX = none yet)
+    let mut col_v = vec![0f32; width];
+    let mut col_r = vec![f32::INFINITY; width];
+    let mut last_void = vec![usize::MAX; width];
+    // the row before `i` in the sweep's order (None at the border)
+    let before = |i: usize| if down { (i + 1 < height).then_some(i + 1) } else { i.checked_sub(1) };
+    for step in 0..height {
+        let i = if down { height - 1 - step } else { step };
+        let runs = voids.row(i);
+        if runs.is_empty() {
+            continue;
+        }
+        let prev = before(i);
+        let prev_runs = prev.map_or(&[][..], |p| voids.row(p));
+        // where the pixel before is not void: search through the holes for a valid depth, the
+        // column's last void pixel (its boundary holds) or the border (none)
+        for_each_uncovered(runs, prev_runs, |j| {
+            let mut k = prev;
+            while let Some(kk) = k {
+                let x = w.at(kk * width + j);
+                if x > 0.0 {
+                    (col_v[j], col_r[j]) = (x, kk as f32);
+                    return;
+                }
+                if kk == last_void[j] {
+                    return;
+                }
+                k = before(kk);
+            }
+            col_r[j] = f32::INFINITY;
+        });
+        let fi = i as f32;
+        let mut o = px_first[i];
+        for &(s, e) in runs {
+            let (s, e) = (s as usize, e as usize);
+            let k = o..o + (e - s);
+            let dst = val[k.clone()].iter_mut().zip(&mut dist[k.clone()]);
+            let src = col_v[s..e].iter().zip(&col_r[s..e]);
+            for ((v, d), (&cv, &cr)) in dst.zip(src) {
+                let dd = (fi - cr).abs();
+                (*v, *d) = if dd <= lim { (cv, dd) } else { (0.0, 0.0) };
+            }
+            last_void[s..e].fill(i);
+            o = k.end;
+        }
+    }
+    (val, dist)
+}
+
+/// Calls `f(j)` for every column `j` of `runs` that no run of `other` covers (both sorted).
+fn for_each_uncovered(runs: &[(u32, u32)], other: &[(u32, u32)], mut f: impl FnMut(usize)) {
+    let mut p = 0;
+    for &(s, e) in runs {
+        let mut j = s;
+        while j < e {
+            while p < other.len() && other[p].1 <= j {
+                p += 1;
+            }
+            // uncovered up to the next covering run (or the end), then covered to its end
+            let (cs, ce) = other.get(p).map_or((e, e), |&(a, b)| (a.max(j).min(e), b.min(e)));
+            for c in j..cs {
+                f(c as usize);
+            }
+            j = ce.max(cs);
+        }
+    }
+}
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {
@@ -674,7 +933,9 @@ mod tests {
                     j += 1;
                 }
             }
-            assert_eq!(runs_of_ones(&m), want, "{m:?}");
+            let mut got = Vec::new();
+            let c = push_runs_of_ones(&m, &mut got);
+            assert_eq!((got, c as usize), (want.clone(), want.len()), "{m:?}");
         }
     }
 
@@ -693,5 +954,185 @@ mod tests {
         let m = vec![1u8; w * h];
         let out = run_f32(&d, &m, w, h, &RepairParams::default());
         assert!(out.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn sort8_sorts_every_0_1_input() {
+        // the 0–1 principle: a comparator network that sorts all 2^8 binary inputs sorts all inputs
+        for bits in 0u32..256 {
+            let mut v: [f32; 8] = std::array::from_fn(|i| ((bits >> i) & 1) as f32);
+            sort8(&mut v);
+            let ones = bits.count_ones() as usize;
+            let want: [f32; 8] = std::array::from_fn(|i| (i >= 8 - ones) as u8 as f32);
+            assert_eq!(v, want, "{bits:08b}");
+        }
+    }
+
+    /// A plain reference of the documented algorithm: flood-filled components, neighbour medians
+    /// by sorting, and the four boundaries found by walking from each void pixel.
+    fn reference(d: &[f32], m: &[u8], w: usize, h: usize, p: &RepairParams) -> Vec<f32> {
+        let n = w * h;
+        let (wi, hi) = (w as i64, h as i64);
+        let inside = |i: i64, j: i64| i >= 0 && j >= 0 && i < hi && j < wi;
+        let mg = p.mask_margin_px as i64;
+        let valid = |x: f32| x.is_finite() && x > 0.0;
+        let void: Vec<bool> = (0..n)
+            .map(|k| {
+                let (i, j) = ((k / w) as i64, (k % w) as i64);
+                let glass = !m.is_empty()
+                    && (-mg..=mg).any(|a| {
+                        (-mg..=mg).any(|b| inside(i + a, j + b) && m[((i + a) * wi + j + b) as usize] != 0)
+                    });
+                glass && (p.replace_glass_depth || !valid(d[k]))
+            })
+            .collect();
+        let mut v: Vec<f32> = (0..n).map(|k| if void[k] || !valid(d[k]) { 0.0 } else { d[k] }).collect();
+        let nb = |k: usize| {
+            let (i, j) = ((k / w) as i64, (k % w) as i64);
+            let mut r = Vec::new();
+            for a in -1..=1 {
+                for b in -1..=1 {
+                    if (a, b) != (0, 0) && inside(i + a, j + b) {
+                        r.push(((i + a) * wi + j + b) as usize);
+                    }
+                }
+            }
+            r
+        };
+        if p.median_max_hole_px > 0 {
+            let hole = |k: usize, v: &[f32]| v[k] == 0.0 && !void[k];
+            let mut seen = vec![false; n];
+            for k0 in 0..n {
+                if seen[k0] || !hole(k0, &v) {
+                    continue;
+                }
+                let (mut comp, mut stack) = (vec![], vec![k0]);
+                seen[k0] = true;
+                while let Some(k) = stack.pop() {
+                    comp.push(k);
+                    for q in nb(k) {
+                        if !seen[q] && hole(q, &v) {
+                            seen[q] = true;
+                            stack.push(q);
+                        }
+                    }
+                }
+                if comp.len() > p.median_max_hole_px {
+                    continue;
+                }
+                loop {
+                    let before = v.clone();
+                    let mut any = false;
+                    for &k in &comp {
+                        if before[k] > 0.0 {
+                            continue;
+                        }
+                        let mut s: Vec<f32> =
+                            nb(k).into_iter().map(|q| before[q]).filter(|&x| x > 0.0).collect();
+                        s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                        let c = s.len();
+                        if c > 0 {
+                            v[k] = if c % 2 == 1 { s[c / 2] } else { 0.5 * (s[c / 2 - 1] + s[c / 2]) };
+                            any = true;
+                        }
+                    }
+                    if !any {
+                        break;
+                    }
+                }
+            }
+        }
+        let lim = if p.max_search_px == 0 { i64::MAX } else { p.max_search_px as i64 };
+        let mut out = v.clone();
+        for k in (0..n).filter(|&k| void[k]) {
+            let (i, j) = ((k / w) as i64, (k % w) as i64);
+            // (depth, distance) of the nearest valid depth along (a, b), distance 0 = none
+            let side = |a: i64, b: i64| {
+                let mut t = 1;
+                while inside(i + a * t, j + b * t) && t <= lim {
+                    let x = v[((i + a * t) * wi + j + b * t) as usize];
+                    if x > 0.0 {
+                        return (x, t as f32);
+                    }
+                    t += 1;
+                }
+                (0.0, 0.0)
+            };
+            let s = [side(-1, 0), side(1, 0), side(0, -1), side(0, 1)];
+            out[k] = if p.idw_power > 0.0 {
+                let ws: Vec<(f32, f32)> =
+                    s.iter().filter(|x| x.1 > 0.0).map(|&(x, t)| (x, t.powf(-p.idw_power))).collect();
+                let den: f32 = ws.iter().map(|x| x.1).sum();
+                if den > 0.0 {
+                    ws.iter().map(|x| x.0 * x.1).sum::<f32>() / den
+                } else {
+                    0.0
+                }
+            } else {
+                // each axis: the interpolation, or the one side (span 2·d)
+                let axis = |(a, da): (f32, f32), (b, db): (f32, f32)| match (da > 0.0, db > 0.0) {
+                    (true, true) => Some(((db * a + da * b) / (da + db), da + db)),
+                    (true, false) => Some((a, 2.0 * da)),
+                    (false, true) => Some((b, 2.0 * db)),
+                    _ => None,
+                };
+                match (axis(s[0], s[1]), axis(s[2], s[3])) {
+                    (Some((pv, sv)), Some((ph, sh))) => (sh * pv + sv * ph) / (sh + sv),
+                    (Some((pv, _)), None) => pv,
+                    (None, Some((ph, _))) => ph,
+                    (None, None) => 0.0,
+                }
+            };
+        }
+        out
+    }
+
+    #[test]
+    fn matches_a_plain_reference_on_random_images() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let params = [
+            RepairParams::default(),
+            RepairParams { mask_margin_px: 2, ..Default::default() },
+            RepairParams { replace_glass_depth: false, max_search_px: 4, ..Default::default() },
+            RepairParams { idw_power: 2.0, median_max_hole_px: 3, ..Default::default() },
+            RepairParams { median_max_hole_px: 0, ..Default::default() },
+        ];
+        for case in 0..60 {
+            let (w, h) = (5 + (rnd() % 40) as usize, 3 + (rnd() % 30) as usize);
+            let holes = rnd() % 60;
+            let d: Vec<f32> = (0..w * h)
+                .map(|_| if rnd() % 100 < holes { 0.0 } else { 0.5 + (rnd() % 1000) as f32 / 100.0 })
+                .collect();
+            // a few rectangles of glass (none in some cases)
+            let mut m = vec![0u8; if case % 7 == 3 { 0 } else { w * h }];
+            if !m.is_empty() {
+                for _ in 0..(rnd() % 4) {
+                    let (i0, j0) = ((rnd() % h as u64) as usize, (rnd() % w as u64) as usize);
+                    let (i1, j1) =
+                        ((i0 + 1 + (rnd() % 9) as usize).min(h), (j0 + 1 + (rnd() % 15) as usize).min(w));
+                    for i in i0..i1 {
+                        m[i * w + j0..i * w + j1].fill(255);
+                    }
+                }
+            }
+            for p in &params {
+                let got = run_f32(&d, &m, w, h, p);
+                let want = reference(&d, &m, w, h, p);
+                for k in 0..w * h {
+                    assert!(
+                        (got[k] - want[k]).abs() <= 1e-5 * want[k].abs(),
+                        "case {case} {p:?} pixel {k}: {} vs {}",
+                        got[k],
+                        want[k]
+                    );
+                }
+            }
+        }
     }
 }
