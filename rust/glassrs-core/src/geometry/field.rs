@@ -42,10 +42,10 @@ impl Grid {
     /// The cell of local coordinates (x′, y′), if inside.
     #[inline]
     pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
-        let c = self.centre() as f64;
-        let i = (x / self.cell + c + 0.5).floor();
-        let j = (y / self.cell + c + 0.5).floor();
+        let c = self.centre() as f64 + 0.5;
+        let (i, j) = (x / self.cell + c, y / self.cell + c);
         let n = self.n as f64;
+        // on [0, n) the cast's truncation is the floor (and a NaN fails the test)
         (i >= 0.0 && j >= 0.0 && i < n && j < n).then_some((i as usize, j as usize))
     }
 

@@ -103,8 +103,28 @@ pub fn select(frame: &Frame, cfg: &Config, out: &mut Vec<Candidate>) -> usize {
 #[derive(Debug, Default)]
 pub struct Scratch {
     grid: Option<Grid>,
+    /// sin, cos of the azimuth of each column of the frame of [`Scratch::for_frame`]
+    trig: Vec<(f64, f64)>,
     fit: Vec<Vector3<f64>>,
     count: Vec<u32>,
+}
+
+impl Scratch {
+    /// Buffers for the candidates of `frame`, with a table of its columns' azimuths (use it with
+    /// this frame only; [`Scratch::default`] computes them as needed).
+    pub fn for_frame(frame: &Frame) -> Scratch {
+        let trig = frame.azimuth_deg.iter().map(|&a| (a as f64).to_radians().sin_cos()).collect();
+        Scratch { trig, ..Default::default() }
+    }
+
+    /// sin, cos of the azimuth of column `col` of `frame`.
+    #[inline]
+    fn azimuth_sin_cos(&self, frame: &Frame, col: usize) -> (f64, f64) {
+        match self.trig.get(col) {
+            Some(&t) if self.trig.len() == frame.columns => t,
+            _ => (frame.azimuth_deg[col] as f64).to_radians().sin_cos(),
+        }
+    }
 }
 
 /// Lines 15–25 for one candidate: plane, sub-cloud, intensity matrix, divergence. Returns the
@@ -168,47 +188,54 @@ fn evaluate_at(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &m
     // columns: the window is in azimuth; at elevation el a horizontal offset r spans r / (near cos el)
     let col_half = (r / (near * el.to_radians().cos().max(0.1))).atan().to_degrees() + 0.5;
     let windows = cols.window(c.column, col_half);
-    let mut subcloud = Vec::new();
-    let mut local = Vec::new();
-    let n = f.normal();
+    // local coordinates are the sensor frame rotated onto (X′, Y′, Z′) and shifted: l = R·p − R·o
+    let rotate = |v: &Vector3<f64>| Vector3::new(f.x.dot(v), f.y.dot(v), f.z.dot(v));
+    let shift = rotate(&f.origin);
+    // room for half the window's beams
+    let room = rings.len() * windows.iter().map(|w| w.len()).sum::<usize>() / 2;
+    let mut subcloud = Vec::with_capacity(room);
+    let mut local = Vec::with_capacity(room);
     let (rim2, r2) = ((cfg.rim_inner * r).powi(2), r * r);
     let (mut rim_beams, mut rim_hits) = (0usize, 0usize);
     for ring in rings {
         let base = ring * frame.columns;
         let (se, ce) = (frame.elevation_deg[ring] as f64).to_radians().sin_cos();
-        for w in windows.iter() {
-            for col in w.clone() {
-                let i = base + col;
-                // the rim: where does this beam cross G?
-                let pt = point(frame, i);
-                let dir = match pt {
-                    Some(p) => p / frame.range[i] as f64,
-                    None => {
-                        let (sa, ca) = (frame.azimuth_deg[col] as f64).to_radians().sin_cos();
-                        Vector3::new(ce * ca, ce * sa, se)
-                    }
-                };
-                let den = n.dot(&dir);
-                if den > 1e-6 {
-                    let g = f.to_local(&(dir * (c.range / den)));
-                    let q = g.x * g.x + g.y * g.y;
-                    if q >= rim2 && q <= r2 {
-                        rim_beams += 1;
-                        if let Some(p) = pt {
-                            if f.to_local(&p).z.abs() <= cfg.plane_tolerance_m
-                                && frame.intensity[i] as f64 >= cfg.boundary_min_intensity
-                            {
-                                rim_hits += 1;
-                            }
+        for col in windows.iter().flat_map(|w| w.clone()) {
+            let i = base + col;
+            let pt = point(frame, i);
+            // the point and the beam's direction in plane coordinates (before the shift)
+            let (lp, ld) = match pt {
+                Some(p) => {
+                    let lp = rotate(&p);
+                    (Some(lp), lp / frame.range[i] as f64)
+                }
+                None => {
+                    let (sa, ca) = s.azimuth_sin_cos(frame, col);
+                    (None, rotate(&Vector3::new(ce * ca, ce * sa, se)))
+                }
+            };
+            // the rim: where does this beam cross G? (n·dir = −Z′·dir)
+            let den = -ld.z;
+            if den > 1e-6 {
+                let t = c.range / den;
+                let (gx, gy) = (t * ld.x - shift.x, t * ld.y - shift.y);
+                let q = gx * gx + gy * gy;
+                if q >= rim2 && q <= r2 {
+                    rim_beams += 1;
+                    if let Some(lp) = lp {
+                        if (lp.z - shift.z).abs() <= cfg.plane_tolerance_m
+                            && frame.intensity[i] as f64 >= cfg.boundary_min_intensity
+                        {
+                            rim_hits += 1;
                         }
                     }
                 }
-                let Some(p) = pt else { continue };
-                let l = f.to_local(&p);
-                if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
-                    subcloud.push(i as u32);
-                    local.push([l.x, l.y, l.z]);
-                }
+            }
+            let Some(lp) = lp else { continue };
+            let l = lp - shift;
+            if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
+                subcloud.push(i as u32);
+                local.push([l.x, l.y, l.z]);
             }
         }
     }

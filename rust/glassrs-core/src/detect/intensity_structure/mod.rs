@@ -129,7 +129,7 @@ impl IntensityStructure {
         let cols = Columns::new(&frame.azimuth_deg);
         let mut cands = std::mem::take(&mut self.scratch_cands);
         let found = candidates::select(frame, cfg, &mut cands);
-        let mut scratch = Scratch::default();
+        let mut scratch = Scratch::for_frame(frame);
         let mut hist = Vec::new();
         let mut peaks = Vec::with_capacity(cands.len());
         let mut planes = Vec::new();

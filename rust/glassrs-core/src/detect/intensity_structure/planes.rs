@@ -215,17 +215,17 @@ impl PlaneStore {
                     .fold((0.0, 0.0), |(a, b), v| (a + v.to_radians().cos(), b + v.to_radians().sin()));
                 sy.atan2(sx).to_degrees()
             };
-            let half =
-                az.iter().map(|a| ((a - centre + 540.0).rem_euclid(360.0) - 180.0).abs()).fold(0.0, f64::max)
-                    + 0.5;
+            let half = az.iter().map(|a| wrap_deg(a - centre).abs()).fold(0.0, f64::max) + 0.5;
             if half > 90.0 {
                 continue; // the sensor stands on the curve's chord: no single-sided bearing interval
             }
             for col in 0..cols {
-                let d = ((frame.azimuth_deg[col] as f64 - centre + 540.0).rem_euclid(360.0) - 180.0).abs();
-                if d > half {
+                if wrap_deg(frame.azimuth_deg[col] as f64 - centre).abs() > half {
                     continue;
                 }
+                // the rings of a column share their horizontal direction unless the pose tilts:
+                // the crossing's horizontal distance along it is found once and reused
+                let mut crossing: Option<([f64; 2], Option<f64>)> = None;
                 for ring in 0..frame.rings {
                     let i = ring * cols + col;
                     if out.labels[i] == Label::Glass as u8 || out.labels[i] == Label::BehindGlass as u8 {
@@ -234,7 +234,26 @@ impl PlaneStore {
                     let Some(p) = point(frame, i) else { continue };
                     let r = frame.range[i] as f64;
                     let dw = pose.rotation * (p / r);
-                    let Some((u, _)) = c.bezier.intersect_ray([o.x, o.y], [dw.x, dw.y]) else { continue };
+                    let hl = (dw.x * dw.x + dw.y * dw.y).sqrt();
+                    if hl == 0.0 {
+                        continue;
+                    }
+                    let d = [dw.x / hl, dw.y / hl];
+                    let h = match crossing {
+                        Some((e, h))
+                            if (e[0] * d[1] - e[1] * d[0]).abs() <= 1e-12
+                                && e[0] * d[0] + e[1] * d[1] > 0.0 =>
+                        {
+                            h
+                        }
+                        _ => {
+                            let h = c.bezier.intersect_ray([o.x, o.y], d).map(|(h, _)| h);
+                            crossing = Some((d, h));
+                            h
+                        }
+                    };
+                    // the crossing's distance along the beam
+                    let Some(u) = h.map(|h| h / hl) else { continue };
                     let z = o.z + u * dw.z;
                     if z < c.z_min || z > c.z_max || u > cfg.curve_range_m {
                         continue;
@@ -259,6 +278,27 @@ impl PlaneStore {
             }
         }
         moved
+    }
+}
+
+/// An angle difference in degrees wrapped to [−180, 180] (inputs within ±540°, as the difference
+/// of two azimuths; without the library call of a remainder).
+#[inline]
+fn wrap_deg(d: f64) -> f64 {
+    if d > 180.0 {
+        if d - 360.0 > 180.0 {
+            d - 720.0
+        } else {
+            d - 360.0
+        }
+    } else if d < -180.0 {
+        if d + 360.0 < -180.0 {
+            d + 720.0
+        } else {
+            d + 360.0
+        }
+    } else {
+        d
     }
 }
 
