@@ -15,6 +15,7 @@
 
 pub mod confidence;
 pub mod dual_return;
+pub mod faint_echo;
 pub mod fusion;
 pub mod intensity_structure;
 pub mod ring_variance;
@@ -99,6 +100,7 @@ pub const METHODS: &[Method] = &[
     intensity_structure::METHOD,
     confidence::detector::METHOD,
     dual_return::METHOD,
+    faint_echo::METHOD,
     crate::stream::METHOD,
 ];
 

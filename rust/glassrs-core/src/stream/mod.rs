@@ -78,7 +78,7 @@ impl Default for Config {
         Config {
             // every single-frame cue that runs with its defaults (the confidence map's classifier
             // needs a trained model: name it in the cue's params to add it)
-            cues: ["ring", "structure", "confmap", "dual"]
+            cues: ["ring", "structure", "confmap", "dual", "faint"]
                 .iter()
                 .filter(|m| detect::method(m).is_ok_and(|m| (m.build)(&empty_object()).is_ok()))
                 .map(|m| CueSpec { method: m.to_string(), params: empty_object() })

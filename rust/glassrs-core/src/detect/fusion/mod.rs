@@ -40,7 +40,7 @@ impl Default for Config {
         Config {
             threshold: 0.5,
             weights: BTreeMap::new(),
-            precedence: ["dual", "structure", "ring", "confmap", "map"].map(String::from).to_vec(),
+            precedence: ["dual", "structure", "faint", "ring", "confmap", "map"].map(String::from).to_vec(),
         }
     }
 }
