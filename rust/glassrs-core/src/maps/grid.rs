@@ -428,6 +428,145 @@ fn traverse_cells(
 mod tests {
     use super::*;
 
+    /// Amanatides & Woo written plainly: from the start cell, step to the next column or row
+    /// boundary the segment reaches first (the row on a tie), never past the end's column or row;
+    /// report the cells inside the grid.
+    fn amanatides_woo(g: &OccupancyGrid, x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<(usize, usize, bool)> {
+        let (gx0, gy0) = ((x0 - g.origin_x) / g.resolution, (y0 - g.origin_y) / g.resolution);
+        let (gx1, gy1) = ((x1 - g.origin_x) / g.resolution, (y1 - g.origin_y) / g.resolution);
+        let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
+        let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
+        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
+        let (sx, sy) = (if dx > 0.0 { 1 } else { -1 }, if dy > 0.0 { 1 } else { -1 });
+        let (tdx, tdy) = ((1.0 / dx).abs(), (1.0 / dy).abs());
+        let first = |p: f64, d: f64| if d > 0.0 { p.floor() + 1.0 - p } else { p - p.floor() };
+        let mut tmx = if dx != 0.0 { first(gx0, dx) * tdx } else { f64::INFINITY };
+        let mut tmy = if dy != 0.0 { first(gy0, dy) * tdy } else { f64::INFINITY };
+        let mut out = vec![];
+        let inside = |cx: i64, cy: i64| cx >= 0 && cy >= 0 && cx < g.width as i64 && cy < g.height as i64;
+        while (cx, cy) != (ex, ey) {
+            if inside(cx, cy) {
+                out.push((cy as usize, cx as usize, false));
+            }
+            if cy != ey && (cx == ex || tmy <= tmx) {
+                tmy += tdy;
+                cy += sy;
+            } else {
+                tmx += tdx;
+                cx += sx;
+            }
+        }
+        if inside(cx, cy) {
+            out.push((cy as usize, cx as usize, true));
+        }
+        out
+    }
+
+    /// Every cell whose open square the segment meets (over a positive length), and the start and
+    /// end cells: a slab test per cell of the grid.
+    fn brute_force(g: &OccupancyGrid, x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<(usize, usize)> {
+        let mut out = vec![];
+        for i in 0..g.height {
+            for j in 0..g.width {
+                let lo = [g.origin_x + j as f64 * g.resolution, g.origin_y + i as f64 * g.resolution];
+                let (mut t0, mut t1) = (0.0f64, 1.0f64);
+                for (p, d, lo) in [(x0, x1 - x0, lo[0]), (y0, y1 - y0, lo[1])] {
+                    let (a, b) = ((lo - p) / d, (lo + g.resolution - p) / d);
+                    t0 = t0.max(a.min(b));
+                    t1 = t1.min(a.max(b));
+                }
+                if t0 < t1 || g.cell(x0, y0) == Some((i, j)) || g.cell(x1, y1) == Some((i, j)) {
+                    out.push((i, j));
+                }
+            }
+        }
+        out
+    }
+
+    fn xorshift(mut s: u64) -> impl FnMut() -> f64 {
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn cells_of(g: &OccupancyGrid, x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<(usize, usize, bool)> {
+        let mut cells = vec![];
+        g.traverse(x0, y0, x1, y1, |i, j, e| cells.push((i, j, e)));
+        cells
+    }
+
+    #[test]
+    fn traversal_is_the_set_of_crossed_cells_in_the_order_of_amanatides_woo() {
+        let g = OccupancyGrid::new(0.05, -2.0, -1.0, 90, 70).unwrap();
+        let mut rnd = xorshift(7);
+        for n in 0..3000 {
+            // ends inside, around and outside the grid (4.5 m × 3.5 m)
+            let p: Vec<f64> =
+                (0..4).map(|k| if k % 2 == 0 { -3.0 + 6.5 * rnd() } else { -2.0 + 5.5 * rnd() }).collect();
+            let cells = cells_of(&g, p[0], p[1], p[2], p[3]);
+            assert_eq!(cells, amanatides_woo(&g, p[0], p[1], p[2], p[3]), "{p:?}");
+            if n % 10 == 0 {
+                let mut set: Vec<(usize, usize)> = cells.iter().map(|c| (c.0, c.1)).collect();
+                set.sort();
+                assert_eq!(set, brute_force(&g, p[0], p[1], p[2], p[3]), "{p:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn traversal_from_a_cell_corner_steps_in_y_first_on_a_tie() {
+        // a sensor on a cell corner (as at the origin of a grid centred on it), beams over the
+        // full turn, exactly diagonal ones and ones along the grid lines
+        let g = OccupancyGrid::new(0.05, -2.0, -2.0, 80, 80).unwrap();
+        let mut ends: Vec<(f64, f64)> = (0..1808)
+            .map(|k| (k as f64 * std::f64::consts::TAU / 1808.0).sin_cos())
+            .map(|(s, c)| (2.7 * c, 2.7 * s))
+            .collect();
+        for (dx, dy) in [
+            (1.0, 1.0),
+            (-1.0, 1.0),
+            (-1.0, -1.0),
+            (1.0, -1.0),
+            (1.0, 0.0),
+            (0.0, -1.0),
+            (1.0, 0.5),
+            (-0.5, -1.0),
+        ] {
+            ends.push((1.3 * dx, 1.3 * dy));
+        }
+        // equal, but where a beam passes another corner within rounding (1e-9 cells: the beams
+        // one ulp off the diagonals), which the two ways of computing may then break differently
+        let mut near_ties = 0;
+        for (x, y) in ends {
+            let (got, want) = (cells_of(&g, 0.0, 0.0, x, y), amanatides_woo(&g, 0.0, 0.0, x, y));
+            if got != want {
+                let (dx, dy) = (x / g.resolution, y / g.resolution);
+                let off = |i: usize, j: usize| {
+                    let (cx, cy) = (j as f64 - 40.0, i as f64 - 40.0);
+                    (dx * cy - dy * cx).abs() / dx.hypot(dy) + if (cx, cy) == (0.0, 0.0) { 1.0 } else { 0.0 }
+                };
+                let nearest = want
+                    .iter()
+                    .flat_map(|&(i, j, _)| [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)])
+                    .map(|(i, j)| off(i, j))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(nearest < 1e-9, "→ ({x}, {y}): {got:?} {want:?}");
+                near_ties += 1;
+            }
+        }
+        assert!(near_ties <= 4, "{near_ties}");
+        // the diagonal from a corner: the cell above the corner, then the next along
+        let cells = cells_of(&g, 0.0, 0.0, 0.125, 0.125);
+        let want = [(40, 40), (41, 40), (41, 41), (42, 41), (42, 42)];
+        assert_eq!(cells.iter().map(|c| (c.0, c.1)).collect::<Vec<_>>(), want);
+        // along the grid's top edge: outside every cell; along its bottom edge: row 0
+        assert!(cells_of(&g, -2.5, 2.0, 2.5, 2.0).is_empty());
+        assert_eq!(cells_of(&g, -2.5, -2.0, 2.5, -2.0), (0..80).map(|j| (0, j, false)).collect::<Vec<_>>());
+    }
+
     #[test]
     fn traversal_visits_a_connected_path_ending_at_the_end_cell() {
         let g = OccupancyGrid::new(0.1, -5.0, -5.0, 100, 100).unwrap();
