@@ -21,6 +21,15 @@
 //!   crosses it inside the pane's height span (± `z_margin_m`), is BEHIND_GLASS with the pane's
 //!   confidence, its range moved to the crossing; a return within `margin_m` of the crossing is on
 //!   the pane (GLASS).
+//! - **Following.** A pane's own returns are seen where the pane shows itself (near the normal's
+//!   foot, where its faint echo wins), rarely across its whole width. In each frame a known pane is
+//!   followed along its line, past its fitted ends, up to `extend_m`: through the columns whose
+//!   returns lie beyond the line (through glass) and at most as bright as those seen through the
+//!   pane in the same ring (`open_ratio`: what lies past a frameless edge reads brighter, as no
+//!   pane dims it), across short stretches of returns on the line (mullions, frames, up to
+//!   `max_frame_m`), and no farther than a longer stretch (a wall) or a column that reads open.
+//!   The followed part labels this frame only (its returns on the line stay OPAQUE: frames); the
+//!   map's cells still learn from the single-frame cues alone.
 
 use std::collections::HashMap;
 
@@ -56,6 +65,18 @@ pub struct Config {
     pub margin_m: f64,
     /// Height tolerance around a pane's span, m.
     pub z_margin_m: f64,
+    /// How far a known pane is followed along its line in each frame, m (0: not at all): a pane
+    /// goes on, past where its own returns were seen, while the beams that cross its line return
+    /// from beyond it.
+    pub extend_m: f64,
+    /// The longest stretch of returns on the pane's line (a mullion, a frame) the following
+    /// crosses, m; a longer one (a wall) ends the pane.
+    pub max_frame_m: f64,
+    /// Returns beyond the line this many times brighter than those seen through the pane (ring by
+    /// ring, this frame) are not behind glass: the pane has ended in open space (0: no test). A
+    /// pane passes a share of the pulse each way (≈ 0.3–0.55 round trip), so what lies behind it
+    /// reads darker than the same surface seen past its edge.
+    pub open_ratio: f32,
     /// Pane points farther from the sensor than this teach the map nothing, m: the single-frame
     /// cues see glass up close (the pane's own returns come from within a few metres, and a
     /// through-glass span is corrected between ends that far ranges blur).
@@ -76,6 +97,9 @@ impl Default for Config {
             pane_tolerance_m: 0.1,
             margin_m: 0.15,
             z_margin_m: 0.25,
+            extend_m: 1.5,
+            max_frame_m: 0.3,
+            open_ratio: 1.5,
             max_hit_range_m: 8.0,
         }
     }
@@ -96,6 +120,19 @@ impl Config {
         pos(self.pane_tolerance_m, "glass map pane_tolerance_m")?;
         pos(self.margin_m, "glass map margin_m")?;
         pos(self.max_hit_range_m, "glass map max_hit_range_m")?;
+        for (v, what) in [(self.extend_m, "glass map extend_m"), (self.max_frame_m, "glass map max_frame_m")]
+        {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::input(what, "a finite value ≥ 0 m", v));
+            }
+        }
+        if !(self.open_ratio.is_finite() && (self.open_ratio == 0.0 || self.open_ratio > 1.0)) {
+            return Err(Error::input(
+                "glass map open_ratio",
+                "0 (no test) or a finite value > 1",
+                self.open_ratio,
+            ));
+        }
         if !(self.z_margin_m.is_finite() && self.z_margin_m >= 0.0) {
             return Err(Error::input("glass map z_margin_m", "a finite value ≥ 0", self.z_margin_m));
         }
@@ -235,28 +272,26 @@ impl GlassMap {
             return MapCue { detection: d, crossed };
         }
         let o = pose.translation.vector;
-        let rot = pose.rotation;
         let (margin, zm) = (self.config.margin_m, self.config.z_margin_m);
-        for c in 0..cols {
-            // the column's horizontal direction in the world (from its azimuth; every ring of a
-            // column shares it)
-            let az = (frame.azimuth_deg[c] as f64).to_radians();
-            let w = rot * nalgebra::Vector3::new(az.cos(), az.sin(), 0.0);
-            let h = (w.x * w.x + w.y * w.y).sqrt();
-            if h < 1e-9 {
-                continue;
-            }
-            let (dx, dy) = (w.x / h, w.y / h);
+        let dirs = column_dirs(frame, pose);
+        let panes = self.followed(frame, pose, &dirs);
+        for (c, dir) in dirs.iter().enumerate() {
+            let Some((dx, dy)) = *dir else { continue };
             // nearest pane crossing along the ray
-            let mut best: Option<(f64, &Pane)> = None;
-            for p in &self.panes {
+            let mut best: Option<(f64, usize)> = None;
+            for (k, p) in panes.iter().enumerate() {
                 if let Some(t) = ray_segment(o.x, o.y, dx, dy, p.a, p.b) {
                     if best.is_none_or(|(bt, _)| t < bt) {
-                        best = Some((t, p));
+                        best = Some((t, k));
                     }
                 }
             }
-            let Some((t, pane)) = best else { continue };
+            let Some((t, k)) = best else { continue };
+            let pane = &panes[k];
+            // a return on the line is the pane's own where its returns were seen, a frame where the
+            // pane was only followed
+            let seen = &self.panes[k];
+            let own = ray_segment(o.x, o.y, dx, dy, seen.a, seen.b).is_some();
             let cell = self.pane_cell_near(o.x + t * dx, o.y + t * dy).map_or(u32::MAX, |k| k as u32);
             for r in 0..rings {
                 let i = r * cols + c;
@@ -264,21 +299,13 @@ impl GlassMap {
                 if !range.is_finite() {
                     continue;
                 }
-                let wp =
-                    pose * nalgebra::Point3::new(frame.x[i] as f64, frame.y[i] as f64, frame.z[i] as f64);
-                let (hx, hy) = (wp.x - o.x, wp.y - o.y);
-                let hd = (hx * hx + hy * hy).sqrt();
-                if hd < t - margin || hd <= 0.0 {
-                    continue; // the return lies before the pane
-                }
-                let s = t / hd; // share of the beam before the crossing
-                let zc = o.z + s * (wp.z - o.z);
-                if zc < pane.z_min - zm || zc > pane.z_max + zm {
-                    continue; // passes above or below the pane
+                let Some((at, s)) = place(frame, pose, i, t, pane, margin, zm) else { continue };
+                if at == Place::On && !own {
+                    continue;
                 }
                 d.glass_prob[i] = pane.confidence;
                 crossed[i] = cell;
-                if hd <= t + margin {
+                if at == Place::On {
                     d.labels[i] = Label::Glass as u8;
                 } else {
                     d.labels[i] = Label::BehindGlass as u8;
@@ -435,6 +462,176 @@ impl GlassMap {
 }
 
 /// Distance along the ray (ox, oy) + t·(dx, dy), t > 0, to the segment a–b, if it crosses it.
+impl GlassMap {
+    /// The known panes followed along their lines in this frame (see [`Config::extend_m`]): from
+    /// each end outwards, the columns whose ray crosses the line there are taken in order; a column
+    /// whose returns (inside the pane's height span) mostly lie beyond the line carries the pane
+    /// on to it, returns on the line (a mullion, a frame) are crossed for up to
+    /// [`Config::max_frame_m`], and a longer stretch of them (a wall), or `extend_m`, ends it.
+    fn followed(&self, frame: &Frame, pose: &Pose, dirs: &[Option<(f64, f64)>]) -> Vec<Pane> {
+        let cfg = &self.config;
+        let o = pose.translation.vector;
+        if cfg.extend_m <= 0.0 {
+            return self.panes.clone();
+        }
+        let mut out = Vec::with_capacity(self.panes.len());
+        let mut ends: [Vec<(f64, Place)>; 2] = [Vec::new(), Vec::new()];
+        for p in &self.panes {
+            let (ex, ey) = (p.b[0] - p.a[0], p.b[1] - p.a[1]);
+            let len = (ex * ex + ey * ey).sqrt();
+            if len < 1e-9 {
+                out.push(p.clone());
+                continue;
+            }
+            let (ux, uy) = (ex / len, ey / len);
+            for e in ends.iter_mut() {
+                e.clear();
+            }
+            // per ring, the mean intensity of the returns seen through the pane in this frame
+            let mut through = vec![(0.0f64, 0usize); frame.rings];
+            if cfg.open_ratio > 0.0 {
+                for (c, dir) in dirs.iter().enumerate() {
+                    let Some((dx, dy)) = *dir else { continue };
+                    let Some(t) = ray_segment(o.x, o.y, dx, dy, p.a, p.b) else { continue };
+                    for (r, acc) in through.iter_mut().enumerate() {
+                        let i = r * frame.columns + c;
+                        if frame.range[i].is_finite()
+                            && matches!(
+                                place(frame, pose, i, t, p, cfg.margin_m, cfg.z_margin_m),
+                                Some((Place::Beyond, _))
+                            )
+                        {
+                            acc.0 += frame.intensity[i] as f64;
+                            acc.1 += 1;
+                        }
+                    }
+                }
+            }
+            for (c, dir) in dirs.iter().enumerate() {
+                let Some((dx, dy)) = *dir else { continue };
+                // crossing of the column's ray with the pane's line: o + t·d = a + s·u
+                let den = dx * uy - dy * ux;
+                if den.abs() < 1e-9 {
+                    continue;
+                }
+                let (ax, ay) = (p.a[0] - o.x, p.a[1] - o.y);
+                let t = (ax * uy - ay * ux) / den;
+                let s = (ax * dy - ay * dx) / den;
+                if t <= 1e-6 || (s >= 0.0 && s <= len) || s < -cfg.extend_m || s > len + cfg.extend_m {
+                    continue;
+                }
+                let (side, out_m) = if s < 0.0 { (0, -s) } else { (1, s - len) };
+                let (mut beyond, mut on, mut open) = (0usize, 0usize, 0usize);
+                for (r, &(sum, n)) in through.iter().enumerate() {
+                    let i = r * frame.columns + c;
+                    if !frame.range[i].is_finite() {
+                        continue;
+                    }
+                    match place(frame, pose, i, t, p, cfg.margin_m, cfg.z_margin_m) {
+                        // with the test on, a ring with nothing seen through the pane says nothing
+                        Some((Place::Beyond, _)) if cfg.open_ratio > 0.0 && n == 0 => {}
+                        Some((Place::Beyond, _)) => {
+                            let bright = cfg.open_ratio > 0.0
+                                && frame.intensity[i] as f64
+                                    > cfg.open_ratio as f64 * (sum / n as f64).max(1.0);
+                            if bright {
+                                open += 1;
+                            } else {
+                                beyond += 1;
+                            }
+                        }
+                        Some((Place::On, _)) => on += 1,
+                        None => {}
+                    }
+                }
+                // a column that is neither through glass nor on the line ends the pane like a wall
+                if beyond > on + open {
+                    ends[side].push((out_m, Place::Beyond));
+                } else if on + open > 0 {
+                    ends[side].push((out_m, Place::On));
+                }
+            }
+            let mut reach = [0.0f64; 2];
+            for (e, reach) in ends.iter_mut().zip(reach.iter_mut()) {
+                e.sort_by(|x, y| x.0.total_cmp(&y.0));
+                let mut frame_from: Option<f64> = None;
+                for &(m, what) in e.iter() {
+                    match what {
+                        Place::Beyond => {
+                            *reach = m;
+                            frame_from = None;
+                        }
+                        Place::On => {
+                            let from = *frame_from.get_or_insert(m);
+                            if m - from > cfg.max_frame_m {
+                                break;
+                            }
+                        }
+                    }
+                }
+            }
+            out.push(Pane {
+                a: [p.a[0] - ux * reach[0], p.a[1] - uy * reach[0]],
+                b: [p.b[0] + ux * reach[1], p.b[1] + uy * reach[1]],
+                ..p.clone()
+            });
+        }
+        out
+    }
+}
+
+/// Where a return lies against a pane its beam crosses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Place {
+    /// On the pane (within the margin of the crossing).
+    On,
+    /// Beyond it: the beam went through.
+    Beyond,
+}
+
+/// The place of return `i` (layer 0) of `frame` seen from `pose` against `pane`, whose line its
+/// column's horizontal ray crosses at horizontal distance `t`, and the share of the beam before the
+/// crossing; `None` for a return before the pane or a beam passing above or below its height span
+/// (± `zm`).
+fn place(
+    frame: &Frame,
+    pose: &Pose,
+    i: usize,
+    t: f64,
+    pane: &Pane,
+    margin: f64,
+    zm: f64,
+) -> Option<(Place, f64)> {
+    let o = pose.translation.vector;
+    let wp = pose * nalgebra::Point3::new(frame.x[i] as f64, frame.y[i] as f64, frame.z[i] as f64);
+    let (hx, hy) = (wp.x - o.x, wp.y - o.y);
+    let hd = (hx * hx + hy * hy).sqrt();
+    if hd < t - margin || hd <= 0.0 {
+        return None; // the return lies before the pane
+    }
+    let s = t / hd; // share of the beam before the crossing
+    let zc = o.z + s * (wp.z - o.z);
+    if zc < pane.z_min - zm || zc > pane.z_max + zm {
+        return None; // passes above or below the pane
+    }
+    Some((if hd <= t + margin { Place::On } else { Place::Beyond }, s))
+}
+
+/// Each column's horizontal direction in the world (unit; from its azimuth, every ring of a column
+/// shares it), `None` for a column looking straight up or down.
+fn column_dirs(frame: &Frame, pose: &Pose) -> Vec<Option<(f64, f64)>> {
+    frame
+        .azimuth_deg
+        .iter()
+        .map(|&a| {
+            let az = (a as f64).to_radians();
+            let w = pose.rotation * nalgebra::Vector3::new(az.cos(), az.sin(), 0.0);
+            let h = (w.x * w.x + w.y * w.y).sqrt();
+            (h >= 1e-9).then(|| (w.x / h, w.y / h))
+        })
+        .collect()
+}
+
 fn ray_segment(ox: f64, oy: f64, dx: f64, dy: f64, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
     let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
     let den = dx * ey - dy * ex;
@@ -495,6 +692,62 @@ mod tests {
         // a return in front of the pane is left alone
         let near = map.label(&fan(&[0.0], 1.0), &Pose::identity());
         assert_eq!(near.detection.labels, [Label::Opaque as u8]);
+    }
+
+    /// A one-ring frame from the origin whose column k meets the line x = 2 at y = `ys[k]`, with
+    /// its return at `(x, intensity)` of `ret(y)`.
+    fn across(ys: &[f64], ret: impl Fn(f64) -> (f64, f32)) -> Frame {
+        let az: Vec<f32> = ys.iter().map(|y| y.atan2(2.0).to_degrees() as f32).collect();
+        let mut f = fan(&az, 1.0);
+        for (k, &y) in ys.iter().enumerate() {
+            let (x, it) = ret(y);
+            f.range[k] = (x * (1.0 + (y / 2.0).powi(2)).sqrt()) as f32;
+            f.intensity[k] = it;
+        }
+        f.compute_xyz();
+        f
+    }
+
+    #[test]
+    fn a_pane_is_followed_along_its_line_to_its_frame_or_open_space() {
+        let mut map = GlassMap::new(Config::default(), 0.0, 0.0).unwrap();
+        pane_points(&mut map, 2.0, 41); // seen for |y| ≤ 1
+        let ys: Vec<f64> = (-300..=300).map(|k| k as f64 * 0.01).collect();
+        let labels = |map: &GlassMap, f: &Frame| map.label(f, &Pose::identity()).detection.labels;
+        // the glass goes on to |y| = 1.8, then a wall on the line: followed to the wall, and the
+        // wall's returns stay opaque
+        let f = across(&ys, |y| if y.abs() < 1.8 { (5.0, 20.0) } else { (2.0, 20.0) });
+        let l = labels(&map, &f);
+        for (k, &y) in ys.iter().enumerate() {
+            let want = if y.abs() < 1.79 { Label::BehindGlass } else { Label::Opaque };
+            if (y.abs() - 1.8).abs() > 0.02 {
+                assert_eq!(l[k], want as u8, "y = {y}");
+            }
+        }
+        // nothing on the line but open space past |y| = 1.3: what lies beyond reads 3× brighter
+        // than through the pane, so the pane ends there
+        let f = across(&ys, |y| (5.0, if y.abs() < 1.3 { 20.0 } else { 60.0 }));
+        let l = labels(&map, &f);
+        for (k, &y) in ys.iter().enumerate() {
+            let want = if y.abs() < 1.29 { Label::BehindGlass } else { Label::Opaque };
+            if (y.abs() - 1.3).abs() > 0.02 {
+                assert_eq!(l[k], want as u8, "y = {y}");
+            }
+        }
+        // followed at most extend_m (1.5 m) past the part seen, and not at all with extend_m = 0
+        let p = map.panes()[0].clone();
+        let (lo, hi) = (p.a[1].min(p.b[1]), p.a[1].max(p.b[1]));
+        let f = across(&ys, |_| (5.0, 20.0));
+        for reach in [1.5, 0.0] {
+            map.config.extend_m = reach;
+            let l = labels(&map, &f);
+            for (k, &y) in ys.iter().enumerate() {
+                let (a, b) = (lo - reach, hi + reach);
+                if (y - a).abs() > 0.02 && (y - b).abs() > 0.02 {
+                    assert_eq!(l[k] == Label::BehindGlass as u8, y > a && y < b, "y = {y}, reach {reach}");
+                }
+            }
+        }
     }
 
     #[test]
