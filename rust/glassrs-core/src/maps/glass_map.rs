@@ -274,19 +274,29 @@ impl GlassMap {
         let o = pose.translation.vector;
         let (margin, zm) = (self.config.margin_m, self.config.z_margin_m);
         let dirs = column_dirs(frame, pose);
-        let panes = self.followed(frame, pose, &dirs);
-        for (c, dir) in dirs.iter().enumerate() {
-            let Some((dx, dy)) = *dir else { continue };
-            // nearest pane crossing along the ray
-            let mut best: Option<(f64, usize)> = None;
-            for (k, p) in panes.iter().enumerate() {
+        let bearings = Bearings::new(&dirs);
+        let reach = reaches(frame, pose);
+        let panes = self.followed(frame, pose, &dirs, &bearings, &reach);
+        // each column's nearest pane crossing along its ray
+        let mut best = vec![(f64::INFINITY, usize::MAX); cols];
+        let mut toward = Vec::new();
+        for (k, p) in panes.iter().enumerate() {
+            bearings.toward([o.x, o.y], p.a, p.b, &mut toward);
+            for &c in &toward {
+                let Some((dx, dy)) = dirs[c as usize] else { continue };
                 if let Some(t) = ray_segment(o.x, o.y, dx, dy, p.a, p.b) {
-                    if best.is_none_or(|(bt, _)| t < bt) {
-                        best = Some((t, k));
+                    if t < best[c as usize].0 {
+                        best[c as usize] = (t, k);
                     }
                 }
             }
-            let Some((t, k)) = best else { continue };
+        }
+        for (c, dir) in dirs.iter().enumerate() {
+            let Some((dx, dy)) = *dir else { continue };
+            let (t, k) = best[c];
+            if k == usize::MAX {
+                continue;
+            }
             let pane = &panes[k];
             // a return on the line is the pane's own where its returns were seen, a frame where the
             // pane was only followed
@@ -299,7 +309,7 @@ impl GlassMap {
                 if !range.is_finite() {
                     continue;
                 }
-                let Some((at, s)) = place(frame, pose, i, t, pane, margin, zm) else { continue };
+                let Some((at, s)) = place(&reach, i, t, o.z, pane, margin, zm) else { continue };
                 if at == Place::On && !own {
                     continue;
                 }
@@ -468,7 +478,14 @@ impl GlassMap {
     /// whose returns (inside the pane's height span) mostly lie beyond the line carries the pane
     /// on to it, returns on the line (a mullion, a frame) are crossed for up to
     /// [`Config::max_frame_m`], and a longer stretch of them (a wall), or `extend_m`, ends it.
-    fn followed(&self, frame: &Frame, pose: &Pose, dirs: &[Option<(f64, f64)>]) -> Vec<Pane> {
+    fn followed(
+        &self,
+        frame: &Frame,
+        pose: &Pose,
+        dirs: &[Option<(f64, f64)>],
+        bearings: &Bearings,
+        reach: &[Reach],
+    ) -> Vec<Pane> {
         let cfg = &self.config;
         let o = pose.translation.vector;
         if cfg.extend_m <= 0.0 {
@@ -476,6 +493,7 @@ impl GlassMap {
         }
         let mut out = Vec::with_capacity(self.panes.len());
         let mut ends: [Vec<(f64, Place)>; 2] = [Vec::new(), Vec::new()];
+        let mut toward = Vec::new();
         for p in &self.panes {
             let (ex, ey) = (p.b[0] - p.a[0], p.b[1] - p.a[1]);
             let len = (ex * ex + ey * ey).sqrt();
@@ -490,14 +508,16 @@ impl GlassMap {
             // per ring, the mean intensity of the returns seen through the pane in this frame
             let mut through = vec![(0.0f64, 0usize); frame.rings];
             if cfg.open_ratio > 0.0 {
-                for (c, dir) in dirs.iter().enumerate() {
-                    let Some((dx, dy)) = *dir else { continue };
+                bearings.toward([o.x, o.y], p.a, p.b, &mut toward);
+                for &c in &toward {
+                    let c = c as usize;
+                    let Some((dx, dy)) = dirs[c] else { continue };
                     let Some(t) = ray_segment(o.x, o.y, dx, dy, p.a, p.b) else { continue };
                     for (r, acc) in through.iter_mut().enumerate() {
                         let i = r * frame.columns + c;
                         if frame.range[i].is_finite()
                             && matches!(
-                                place(frame, pose, i, t, p, cfg.margin_m, cfg.z_margin_m),
+                                place(reach, i, t, o.z, p, cfg.margin_m, cfg.z_margin_m),
                                 Some((Place::Beyond, _))
                             )
                         {
@@ -507,8 +527,15 @@ impl GlassMap {
                     }
                 }
             }
-            for (c, dir) in dirs.iter().enumerate() {
-                let Some((dx, dy)) = *dir else { continue };
+            // the columns toward the two stretches of line past the ends
+            let (ea, eb) = (cfg.extend_m * ux, cfg.extend_m * uy);
+            bearings.toward([o.x, o.y], [p.a[0] - ea, p.a[1] - eb], p.a, &mut toward);
+            let mut past_b = Vec::new();
+            bearings.toward([o.x, o.y], p.b, [p.b[0] + ea, p.b[1] + eb], &mut past_b);
+            toward.extend(past_b);
+            for &c in &toward {
+                let c = c as usize;
+                let Some((dx, dy)) = dirs[c] else { continue };
                 // crossing of the column's ray with the pane's line: o + t·d = a + s·u
                 let den = dx * uy - dy * ux;
                 if den.abs() < 1e-9 {
@@ -527,7 +554,7 @@ impl GlassMap {
                     if !frame.range[i].is_finite() {
                         continue;
                     }
-                    match place(frame, pose, i, t, p, cfg.margin_m, cfg.z_margin_m) {
+                    match place(reach, i, t, o.z, p, cfg.margin_m, cfg.z_margin_m) {
                         // with the test on, a ring with nothing seen through the pane says nothing
                         Some((Place::Beyond, _)) if cfg.open_ratio > 0.0 && n == 0 => {}
                         Some((Place::Beyond, _)) => {
@@ -580,6 +607,54 @@ impl GlassMap {
     }
 }
 
+/// The frame's columns sorted by the world bearing of their rays: the columns whose rays can meet a
+/// segment are those whose bearing lies in the arc the segment spans, found by two binary searches
+/// instead of a test of every column.
+struct Bearings {
+    angle: Vec<f64>,
+    column: Vec<u32>,
+}
+
+impl Bearings {
+    fn new(dirs: &[Option<(f64, f64)>]) -> Bearings {
+        let mut v: Vec<(f64, u32)> =
+            dirs.iter().enumerate().filter_map(|(c, d)| d.map(|(x, y)| (y.atan2(x), c as u32))).collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Bearings { angle: v.iter().map(|x| x.0).collect(), column: v.iter().map(|x| x.1).collect() }
+    }
+
+    /// The columns whose bearing from `o` lies in the arc spanned by the segment `p`–`q` (the
+    /// shorter one: a segment not through `o` spans less than a half turn), into `out`.
+    fn toward(&self, o: [f64; 2], p: [f64; 2], q: [f64; 2], out: &mut Vec<u32>) {
+        use std::f64::consts::{PI, TAU};
+        out.clear();
+        let a = (p[1] - o[1]).atan2(p[0] - o[0]);
+        let mut d = (q[1] - o[1]).atan2(q[0] - o[0]) - a;
+        if d > PI {
+            d -= TAU;
+        } else if d < -PI {
+            d += TAU;
+        }
+        // a hair wider than the arc: the exact test of each ray follows
+        let pad = 1e-9;
+        let (lo, hi) = if d >= 0.0 { (a - pad, a + d + pad) } else { (a + d - pad, a + pad) };
+        let mut take = |lo: f64, hi: f64| {
+            let i = self.angle.partition_point(|&x| x < lo);
+            let j = self.angle.partition_point(|&x| x <= hi);
+            out.extend_from_slice(&self.column[i..j.max(i)]);
+        };
+        if lo < -PI {
+            take(lo + TAU, PI);
+            take(-PI, hi);
+        } else if hi > PI {
+            take(lo, PI);
+            take(-PI, hi - TAU);
+        } else {
+            take(lo, hi);
+        }
+    }
+}
+
 /// Where a return lies against a pane its beam crosses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Place {
@@ -589,32 +664,53 @@ enum Place {
     Beyond,
 }
 
-/// The place of return `i` (layer 0) of `frame` seen from `pose` against `pane`, whose line its
-/// column's horizontal ray crosses at horizontal distance `t`, and the share of the beam before the
-/// crossing; `None` for a return before the pane or a beam passing above or below its height span
-/// (± `zm`).
+/// The place of return `i` against `pane`, whose line its column's horizontal ray crosses at
+/// horizontal distance `t` from the sensor at height `oz`, from the return's [`Reach`]; and the
+/// share of the beam before the crossing. `None` for no return, a return before the pane, or a beam
+/// passing above or below its height span (± `zm`).
 fn place(
-    frame: &Frame,
-    pose: &Pose,
+    reach: &[Reach],
     i: usize,
     t: f64,
+    oz: f64,
     pane: &Pane,
     margin: f64,
     zm: f64,
 ) -> Option<(Place, f64)> {
-    let o = pose.translation.vector;
-    let wp = pose * nalgebra::Point3::new(frame.x[i] as f64, frame.y[i] as f64, frame.z[i] as f64);
-    let (hx, hy) = (wp.x - o.x, wp.y - o.y);
-    let hd = (hx * hx + hy * hy).sqrt();
-    if hd < t - margin || hd <= 0.0 {
-        return None; // the return lies before the pane
+    let Reach { hd, z } = reach[i];
+    let hd = hd as f64;
+    if !(hd >= t - margin && hd > 0.0) {
+        return None; // no return, or the return lies before the pane
     }
     let s = t / hd; // share of the beam before the crossing
-    let zc = o.z + s * (wp.z - o.z);
+    let zc = oz + s * (z as f64 - oz);
     if zc < pane.z_min - zm || zc > pane.z_max + zm {
         return None; // passes above or below the pane
     }
     Some((if hd <= t + margin { Place::On } else { Place::Beyond }, s))
+}
+
+/// Where a return lies in the world: its horizontal distance from the sensor (NaN for no return)
+/// and its height.
+#[derive(Debug, Clone, Copy)]
+struct Reach {
+    hd: f32,
+    z: f32,
+}
+
+/// The [`Reach`] of every return of layer 0 of `frame` seen from `pose`.
+fn reaches(frame: &Frame, pose: &Pose) -> Vec<Reach> {
+    let o = pose.translation.vector;
+    (0..frame.layer_len())
+        .map(|i| {
+            if !frame.range[i].is_finite() {
+                return Reach { hd: f32::NAN, z: f32::NAN };
+            }
+            let wp = pose * nalgebra::Point3::new(frame.x[i] as f64, frame.y[i] as f64, frame.z[i] as f64);
+            let (hx, hy) = (wp.x - o.x, wp.y - o.y);
+            Reach { hd: (hx * hx + hy * hy).sqrt() as f32, z: wp.z as f32 }
+        })
+        .collect()
 }
 
 /// Each column's horizontal direction in the world (unit; from its azimuth, every ring of a column
