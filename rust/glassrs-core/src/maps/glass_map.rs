@@ -29,7 +29,9 @@
 //!   pane dims it), across short stretches of returns on the line (mullions, frames, up to
 //!   `max_frame_m`), and no farther than a longer stretch (a wall) or a column that reads open.
 //!   The followed part labels this frame only (its returns on the line stay OPAQUE: frames); the
-//!   map's cells still learn from the single-frame cues alone.
+//!   map's cells still learn from the single-frame cues alone. Only panes that a precise cue saw
+//!   are followed (the pipeline's `map_follows`): a depth edge a cue took for glass is not carried
+//!   along a wall.
 
 use std::collections::HashMap;
 
@@ -164,6 +166,9 @@ pub struct Pane {
     pub cells: usize,
     /// Mean probability of its cells.
     pub confidence: f32,
+    /// Whether a cue that may carry panes past their seen part (see [`GlassMap::observe`]) saw
+    /// any of its points; only such panes are followed.
+    pub followable: bool,
 }
 
 /// Per-point result of labelling a frame against the map.
@@ -193,6 +198,8 @@ pub struct GlassMap {
     sum_dx: Vec<f32>,
     sum_dy: Vec<f32>,
     hits: Vec<u32>,
+    /// Hits from points a followable cue saw, per cell.
+    follow_hits: Vec<u32>,
     /// Cells that ever had a hit (the only ones that can be part of a pane).
     touched: Vec<u32>,
     panes: Vec<Pane>,
@@ -214,6 +221,7 @@ impl GlassMap {
             sum_dx: vec![0.0; side * side],
             sum_dy: vec![0.0; side * side],
             hits: vec![0; side * side],
+            follow_hits: vec![0; side * side],
             touched: Vec::new(),
             panes: Vec::new(),
             config,
@@ -334,8 +342,17 @@ impl GlassMap {
     /// Update the map from a frame's fused detection seen from `pose`: pane points that a
     /// single-frame cue saw as glass (`cue_glass[i]`) add `l_hit`, beams that crossed a known pane
     /// (`cue.crossed`) with no single-frame cue seeing glass add `l_miss`; then the panes are
-    /// refitted.
-    pub fn observe(&mut self, fused: &Detection, pose: &Pose, cue: Option<&MapCue>, cue_glass: &[bool]) {
+    /// refitted. A pane is followed along its line ([`Config::extend_m`]) once one of its points
+    /// was seen by a cue that may carry it there (`follow_glass[i]`: a cue precise enough that a
+    /// pane it reports is a pane, not a depth edge).
+    pub fn observe(
+        &mut self,
+        fused: &Detection,
+        pose: &Pose,
+        cue: Option<&MapCue>,
+        cue_glass: &[bool],
+        follow_glass: &[bool],
+    ) {
         let cfg = self.config.clone();
         for i in 0..fused.labels.len() {
             let l = fused.labels[i];
@@ -358,6 +375,7 @@ impl GlassMap {
             self.sum_dx[k] += (wp.x - c[0]) as f32;
             self.sum_dy[k] += (wp.y - c[1]) as f32;
             self.hits[k] += 1;
+            self.follow_hits[k] += follow_glass.get(i).copied().unwrap_or(false) as u32;
             self.z_lo[k] = self.z_lo[k].min(wp.z as f32);
             self.z_hi[k] = self.z_hi[k].max(wp.z as f32);
         }
@@ -467,6 +485,7 @@ impl GlassMap {
             z_max,
             cells: cells.len(),
             confidence: conf,
+            followable: cells.iter().any(|&k| self.follow_hits[k] > 0),
         });
     }
 }
@@ -498,6 +517,10 @@ impl GlassMap {
             let (ex, ey) = (p.b[0] - p.a[0], p.b[1] - p.a[1]);
             let len = (ex * ex + ey * ey).sqrt();
             if len < 1e-9 {
+                out.push(p.clone());
+                continue;
+            }
+            if !p.followable {
                 out.push(p.clone());
                 continue;
             }
@@ -764,7 +787,13 @@ mod tests {
             d.labels[c] = Label::Glass as u8;
         }
         for _ in 0..8 {
-            map.observe(&d, &Pose::identity(), None, &vec![true; d.labels.len()]);
+            map.observe(
+                &d,
+                &Pose::identity(),
+                None,
+                &vec![true; d.labels.len()],
+                &vec![true; d.labels.len()],
+            );
         }
     }
 
@@ -855,7 +884,13 @@ mod tests {
         for _ in 0..400 {
             let cue = map.label(&f, &Pose::identity());
             let fused = Detection { labels: vec![Label::Opaque as u8; az.len()], ..cue.detection.clone() };
-            map.observe(&fused, &Pose::identity(), Some(&cue), &vec![false; az.len()]);
+            map.observe(
+                &fused,
+                &Pose::identity(),
+                Some(&cue),
+                &vec![false; az.len()],
+                &vec![false; az.len()],
+            );
             if map.panes().is_empty() {
                 return;
             }
@@ -874,7 +909,13 @@ mod tests {
             d.labels[k] = Label::Glass as u8;
         }
         for _ in 0..8 {
-            map.observe(&d, &Pose::identity(), None, &vec![true; d.labels.len()]);
+            map.observe(
+                &d,
+                &Pose::identity(),
+                None,
+                &vec![true; d.labels.len()],
+                &vec![true; d.labels.len()],
+            );
         }
         assert!(map.panes().len() >= 4, "{} segments", map.panes().len());
         for p in map.panes() {

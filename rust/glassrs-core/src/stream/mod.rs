@@ -68,6 +68,10 @@ pub struct Config {
     /// The cues whose evidence teaches the glass map (empty: every single-frame cue); a cue left
     /// out still labels its own frames, but what it alone sees is not kept.
     pub map_learns_from: Vec<String>,
+    /// The cues whose panes the glass map follows along their lines past the part seen
+    /// ([`glass_map::Config::extend_m`]): the precise ones. Each a registry method; those not among
+    /// the cues add nothing.
+    pub map_follows: Vec<String>,
     pub fusion: fusion::Config,
     pub map: glass_map::Config,
     pub grid: GridConfig,
@@ -85,6 +89,7 @@ impl Default for Config {
                 .collect(),
             glass_map: true,
             map_learns_from: Vec::new(),
+            map_follows: ["structure", "faint", "dual", "confmap"].map(String::from).to_vec(),
             fusion: fusion::Config::default(),
             map: glass_map::Config::default(),
             grid: GridConfig::default(),
@@ -157,6 +162,10 @@ impl Pipeline {
         }
         if let Some(n) = config.map_learns_from.iter().find(|n| !names.contains(n)) {
             return Err(Error::input("map_learns_from", format!("cues among {names:?}"), format!("{n:?}")));
+        }
+        for n in &config.map_follows {
+            detect::method(n)
+                .map_err(|_| Error::input("map_follows", "registry methods", format!("{n:?}")))?;
         }
         if config.glass_map {
             names.push(MAP_CUE.to_string());
@@ -247,21 +256,27 @@ impl Pipeline {
                 let teaches = |n: &String| {
                     self.config.map_learns_from.is_empty() || self.config.map_learns_from.contains(n)
                 };
-                let weights: Vec<f32> = self.names[..singles]
-                    .iter()
-                    .map(|n| if teaches(n) { self.config.fusion.weight(n) } else { 0.0 })
-                    .collect();
+                let follows = |n: &String| teaches(n) && self.config.map_follows.contains(n);
                 let thr = self.config.fusion.threshold;
-                let cue_glass: Vec<bool> = (0..fused.detection.labels.len())
-                    .map(|i| {
-                        let keep = cues[..singles]
-                            .iter()
-                            .zip(&weights)
-                            .fold(1.0f32, |k, (d, &w)| k * (1.0 - fusion::evidence(w, d, i)));
-                        1.0 - keep > thr
-                    })
-                    .collect();
-                map.observe(&fused.detection, p, map_cue.as_ref(), &cue_glass);
+                // per point: whether the fused evidence of the cues `by` names passes the threshold
+                let seen_by = |by: &dyn Fn(&String) -> bool| -> Vec<bool> {
+                    let weights: Vec<f32> = self.names[..singles]
+                        .iter()
+                        .map(|n| if by(n) { self.config.fusion.weight(n) } else { 0.0 })
+                        .collect();
+                    (0..fused.detection.labels.len())
+                        .map(|i| {
+                            let keep = cues[..singles]
+                                .iter()
+                                .zip(&weights)
+                                .fold(1.0f32, |k, (d, &w)| k * (1.0 - fusion::evidence(w, d, i)));
+                            1.0 - keep > thr
+                        })
+                        .collect()
+                };
+                let cue_glass = seen_by(&teaches);
+                let follow_glass = seen_by(&follows);
+                map.observe(&fused.detection, p, map_cue.as_ref(), &cue_glass, &follow_glass);
             }
             timings.push(("glass_map".into(), map_time + t.elapsed().as_secs_f64()));
             let t = Instant::now();
