@@ -2,9 +2,8 @@
 
 - expected ranges of 1800 beams from one pose on the real TurtleBot3 office map (0.05 m) and on
   the Willow Garage map, exact, against a vectorised numpy Amanatides–Woo DDA (checked equal);
-- a grid update (each cell once per frame: l_occ for end cells, l_free for the other crossed cells)
-  from one simulated VLP-16 frame at 5 cm: glassrs's planar reduction (one ray per column) and its
-  per-point update, against a numpy DDA of every point.
+- a grid update (clearing + marking) from one simulated VLP-16 frame at 5 cm: glassrs's planar
+  reduction (one ray per column) and its per-point update, against a numpy DDA of every point.
 
 Run: ``RAYON_NUM_THREADS=1 python benches/maps.py`` (and ``=2``). Needs the shared data set for the
 real maps (skipped otherwise)."""
@@ -111,9 +110,8 @@ def bench_one_map(name, m, at):
 
 
 def numpy_dda_update(log_odds, res, origin, o, ends, l_free=-0.4, l_occ=0.85):
-    """All rays stepped together; each cell changed once (l_occ for end cells, else l_free)."""
+    """Clear every cell before each end point and mark the end cells, all rays stepped together."""
     h, w = log_odds.shape
-    free = np.zeros(log_odds.shape, bool)
     g0 = (np.asarray(o[:2]) - origin) / res
     g1 = (ends - origin) / res
     c = np.floor(g0).astype(int)
@@ -130,7 +128,7 @@ def numpy_dda_update(log_odds, res, origin, o, ends, l_free=-0.4, l_occ=0.85):
         live = k < steps
         ci = cur[live]
         ok = (ci[:, 0] >= 0) & (ci[:, 1] >= 0) & (ci[:, 0] < w) & (ci[:, 1] < h)
-        free[ci[ok, 1], ci[ok, 0]] = True
+        np.add.at(log_odds, (ci[ok, 1], ci[ok, 0]), l_free)
         stepx = (tm[:, 0] < tm[:, 1]) & live
         stepy = ~stepx & live
         cur[stepx, 0] += s[stepx, 0]
@@ -138,10 +136,7 @@ def numpy_dda_update(log_odds, res, origin, o, ends, l_free=-0.4, l_occ=0.85):
         cur[stepy, 1] += s[stepy, 1]
         tm[stepy, 1] += td[stepy, 1]
     ok = (e[:, 0] >= 0) & (e[:, 1] >= 0) & (e[:, 0] < w) & (e[:, 1] < h)
-    occ = np.zeros(log_odds.shape, bool)
-    occ[e[ok, 1], e[ok, 0]] = True
-    log_odds += np.where(occ, np.float32(l_occ), np.where(free, np.float32(l_free), np.float32(0)))
-    np.clip(log_odds, -5.0, 5.0, out=log_odds)
+    np.add.at(log_odds, (e[ok, 1], e[ok, 0]), l_occ)
 
 
 def bench_update():

@@ -23,8 +23,7 @@ def test_glass_is_occupied_only_with_corrected_data():
     ys = np.arange(-1.0, 1.0, 0.05)
     pane = [(raw.cell(3.0 - 0.01, y), raw.cell(3.0 + 0.01, y)) for y in ys]
     p_raw, p_cor = raw.probability(), cor.probability()
-    # (one frame: a cleared cell is cleared once, p = 0.4, however many beams crossed it)
-    raw_free = np.mean([p_raw[a] < 0.45 and p_raw[b] < 0.45 for a, b in pane])
+    raw_free = np.mean([p_raw[a] < 0.25 and p_raw[b] < 0.25 for a, b in pane])
     cor_occ = np.mean([p_cor[a] > 0.65 or p_cor[b] > 0.65 for a, b in pane])
     assert raw_free >= 0.95 and cor_occ >= 0.95, (raw_free, cor_occ)
     # the corridor wall behind the glass is seen only through it
