@@ -282,3 +282,27 @@ def test_the_glass_map_learns_only_from_the_cues_named():
     assert taught[()] > 10 and taught[("dual",)] == 0
     with pytest.raises(glassrs.InputError, match="map_learns_from"):
         Pipeline(config={"map_learns_from": ["confmap"]})
+
+
+def test_map_follows_names_registry_methods():
+    assert Pipeline().config["map_follows"] == ["structure", "faint", "confmap"]
+    Pipeline(config={"map_follows": []})  # nothing followed
+    with pytest.raises(glassrs.InputError, match="map_follows"):
+        Pipeline(config={"map_follows": ["nope"]})
+
+
+def test_known_panes_are_followed_along_their_lines():
+    # a glass meeting room (tuning seeds): the panes' own returns are seen near the normal's foot;
+    # following the fitted panes along their lines labels the through-glass returns beyond that
+    # part, and stays precise (measured 27.7 % vs 14.4 % found, 99.81 % vs 99.98 % rejected)
+    from glassrs.eval import evaluate
+
+    scores = {}
+    for reach in (1.5, 0.0):
+        cfg = {"fusion": {"weights": {"ring": 0.3}}, "map": {"extend_m": reach}}
+        rep = evaluate("fused", ["glass_room"], [0, 1, 2], frames=20, grid=False, workers=1, config=cfg)
+        scores[reach] = rates(rep.pooled())
+    followed, fixed = scores[1.5], scores[0.0]
+    assert followed["through_glass_detected"] > 1.7 * fixed["through_glass_detected"]
+    assert abs(followed["through_glass_detected"] - 0.277) < 0.03
+    assert followed["other_rejected"] > 0.997

@@ -69,8 +69,9 @@ pub struct Config {
     /// out still labels its own frames, but what it alone sees is not kept.
     pub map_learns_from: Vec<String>,
     /// The cues whose panes the glass map follows along their lines past the part seen
-    /// ([`glass_map::Config::extend_m`]): the precise ones. Each a registry method; those not among
-    /// the cues add nothing.
+    /// ([`glass_map::Config::extend_m`]): those that see the pane itself (not `dual`: a pulse also
+    /// splits on a depth edge, and `ring`: its false alarms sit at depth edges). Each a registry
+    /// method; those not among the cues add nothing.
     pub map_follows: Vec<String>,
     pub fusion: fusion::Config,
     pub map: glass_map::Config,
@@ -89,7 +90,7 @@ impl Default for Config {
                 .collect(),
             glass_map: true,
             map_learns_from: Vec::new(),
-            map_follows: ["structure", "faint", "dual", "confmap"].map(String::from).to_vec(),
+            map_follows: ["structure", "faint", "confmap"].map(String::from).to_vec(),
             fusion: fusion::Config::default(),
             map: glass_map::Config::default(),
             grid: GridConfig::default(),
