@@ -1,10 +1,10 @@
-//! The intensity + structure detector on 20 simulated VLP-16 frames of the built-in glass parapet
-//! (the speed bench's frames), the 20 frames run N times through one detector, for profilers and
-//! timings of the core call alone:
+//! The intensity + structure detector on 20 simulated VLP-16 frames of a built-in scene (default
+//! the glass parapet: the speed bench's frames), the 20 frames run N times through one detector,
+//! for profilers and timings of the core call alone:
 //!
 //! ```text
 //! cargo build --profile fast -p glassrs-core --example structure_loop
-//! RAYON_NUM_THREADS=1 target/fast/examples/structure_loop 15
+//! RAYON_NUM_THREADS=1 target/fast/examples/structure_loop 15 [glass_corridor]
 //! ```
 
 use std::time::Instant;
@@ -29,7 +29,8 @@ fn main() {
         }
     };
     let run = || -> glassrs_core::Result<()> {
-        let scene = builtin("glass_parapet")?;
+        let name = std::env::args().nth(2).unwrap_or_else(|| "glass_parapet".to_string());
+        let scene = builtin(&name)?;
         let traj = Trajectory::for_scene(&scene, 20, 10.0, 0.0)?;
         let (frames, _) = simulate(
             &scene,

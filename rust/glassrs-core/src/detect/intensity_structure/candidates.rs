@@ -4,6 +4,8 @@
 //! the intensity matrix on G (maximum per cell), its gradient and divergence, and the DivThreshold
 //! test.
 
+use std::ops::Range;
+
 use nalgebra::Vector3;
 
 use super::config::{CellStatistic, Config};
@@ -105,6 +107,8 @@ pub struct Scratch {
     grid: Option<Grid>,
     /// sin, cos of the azimuth of each column of the frame of [`Scratch::for_frame`]
     trig: Vec<(f64, f64)>,
+    /// the returns near a candidate's centre, for [`divergence`]
+    near: Vec<(u32, [f64; 2])>,
     fit: Vec<Vector3<f64>>,
     count: Vec<u32>,
 }
@@ -129,65 +133,190 @@ impl Scratch {
 
 /// Lines 15–25 for one candidate: plane, sub-cloud, intensity matrix, divergence. Returns the
 /// peak (whatever its divergence; the caller applies DivThreshold) or `None` when the beam is
-/// vertical (X′ undefined).
+/// vertical (X′ undefined). The candidate is first re-centred on its bright disc
+/// ([`recentred`]).
 pub fn evaluate(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &mut Scratch) -> Option<Peak> {
-    let pk = evaluate_at(frame, cols, c, cfg, s)?;
+    let c = recentred(frame, cols, c, cfg)?;
+    evaluate_at(frame, cols, &c, cfg, s)
+}
+
+/// The candidate whose peak [`evaluate`] computes: with the intensity feature, a saturated
+/// specular patch has many returns of the same (maximum) intensity, and the one the sort picked
+/// may sit at its rim; the disc of a flat pane is centred on the normal's foot, so the candidate
+/// moves to the bright return (≥ `bright_level` × IntensityThreshold, on G) nearest the centroid
+/// of the bright returns of its cylinder when that centroid lies more than half a cell away (and
+/// at least 3 are bright). Only bright returns are placed: a cheap pass. `None` when the beam is
+/// vertical.
+pub fn recentred(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config) -> Option<Candidate> {
+    let f = PlaneFrame::along_beam(c.p)?;
     if !cfg.use_intensity {
-        return Some(pk);
+        return Some(*c);
     }
-    // re-centre on the bright disc: a saturated specular patch has many returns of the same
-    // (maximum) intensity, and the one the sort picked may sit at its rim; the disc of a flat pane
-    // is centred on the normal's foot
     let level = (cfg.bright_level * cfg.intensity_threshold) as f32;
-    let (mut n, mut cx, mut cy) = (0usize, 0.0, 0.0);
-    for (k, l) in pk.local.iter().enumerate() {
-        if l[2].abs() <= cfg.plane_tolerance_m && frame.intensity[pk.subcloud[k] as usize] >= level {
-            n += 1;
-            cx += l[0];
-            cy += l[1];
-        }
-    }
-    if n < 3 {
-        return Some(pk);
-    }
-    let (cx, cy) = (cx / n as f64, cy / n as f64);
-    if cx.hypot(cy) <= 0.5 * cfg.cell_m {
-        return Some(pk);
-    }
-    let mut best: Option<(f64, usize)> = None;
-    for (k, l) in pk.local.iter().enumerate() {
-        let i = pk.subcloud[k] as usize;
-        if l[2].abs() <= cfg.plane_tolerance_m && frame.intensity[i] >= level {
-            let d = (l[0] - cx).hypot(l[1] - cy);
-            if best.is_none_or(|(bd, _)| d < bd) {
-                best = Some((d, i));
+    let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
+    let shift = Vector3::new(f.x.dot(&f.origin), f.y.dot(&f.origin), f.z.dot(&f.origin));
+    let (rings, windows) = window(frame, cols, c, cfg);
+    let mut bright: Vec<(usize, f64, f64)> = Vec::new();
+    for ring in rings {
+        let base = ring * frame.columns;
+        for w in windows.iter() {
+            for col in w.clone() {
+                let i = base + col;
+                if frame.intensity[i] < level {
+                    continue;
+                }
+                let Some(p) = point(frame, i) else { continue };
+                let l = Vector3::new(f.x.dot(&p), f.y.dot(&p), f.z.dot(&p)) - shift;
+                if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r && l.z.abs() <= cfg.plane_tolerance_m {
+                    bright.push((i, l.x, l.y));
+                }
             }
         }
     }
-    let Some((_, i)) = best else { return Some(pk) };
-    let Some(p) = point(frame, i) else { return Some(pk) };
-    let moved = Candidate {
+    if bright.len() < 3 {
+        return Some(*c);
+    }
+    let n = bright.len() as f64;
+    let (cx, cy) = (bright.iter().map(|b| b.1).sum::<f64>() / n, bright.iter().map(|b| b.2).sum::<f64>() / n);
+    if cx.hypot(cy) <= 0.5 * cfg.cell_m {
+        return Some(*c);
+    }
+    let mut best: Option<(f64, usize)> = None;
+    for &(i, x, y) in &bright {
+        let d = (x - cx).hypot(y - cy);
+        if best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, i));
+        }
+    }
+    let Some((_, i)) = best else { return Some(*c) };
+    let Some(p) = point(frame, i) else { return Some(*c) };
+    if PlaneFrame::along_beam(p).is_none() {
+        return Some(*c);
+    }
+    Some(Candidate {
         ring: i / frame.columns,
         column: i % frame.columns,
         index: i,
         p,
         intensity: frame.intensity[i] as f64,
         range: frame.range[i] as f64,
-    };
-    evaluate_at(frame, cols, &moved, cfg, s).or(Some(pk))
+    })
 }
 
-fn evaluate_at(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &mut Scratch) -> Option<Peak> {
-    let f = PlaneFrame::along_beam(c.p)?;
+/// The rings and column ranges holding a candidate's cylinder (its nearest face lies at
+/// range − H/2; at elevation el a horizontal offset R spans R / (near · cos el) of azimuth).
+fn window(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config) -> (Range<usize>, [Range<usize>; 2]) {
     let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
-    // angular window holding the cylinder: its nearest face lies at range − H/2
     let near = (c.range - h2).max(0.05);
     let half_deg = (r / near).atan().to_degrees() + 0.5;
     let el = (c.p.z / c.range).clamp(-1.0, 1.0).asin().to_degrees();
     let rings = ring_window(&frame.elevation_deg, el, half_deg);
-    // columns: the window is in azimuth; at elevation el a horizontal offset r spans r / (near cos el)
     let col_half = (r / (near * el.to_radians().cos().max(0.1))).atan().to_degrees() + 0.5;
-    let windows = cols.window(c.column, col_half);
+    (rings, cols.window(c.column, col_half))
+}
+
+/// The candidate's divergence alone: the value [`evaluate_at`] gives for it, from the returns of
+/// the cells it needs. The divergence at the centre cell takes the gradients of the cells one
+/// either side, which take the cells two either side; an empty cell among them is filled from the
+/// nearest filled cells of its row within the fill's gap. A candidate that fails DivThreshold is
+/// rejected for the price of these few cells. `None` when the beam is vertical.
+pub fn divergence(
+    frame: &Frame,
+    cols: &Columns,
+    c: &Candidate,
+    cfg: &Config,
+    s: &mut Scratch,
+) -> Option<f64> {
+    let f = PlaneFrame::along_beam(c.p)?;
+    let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
+    let shift = Vector3::new(f.x.dot(&f.origin), f.y.dot(&f.origin), f.z.dot(&f.origin));
+    let gap = fill_gap(frame, c, cfg);
+    // half a cell more than the cells needed: (2 + ½) along x′, (2 + gap + 1 + ½) along y′
+    let (reach_x, reach_y) = (3.0 * cfg.cell_m, (4.0 + gap as f64) * cfg.cell_m);
+    let (rings, windows) = window(frame, cols, c, cfg);
+    let mut near = std::mem::take(&mut s.near);
+    near.clear();
+    for ring in rings {
+        let base = ring * frame.columns;
+        for w in windows.iter() {
+            for col in w.clone() {
+                let i = base + col;
+                let Some(p) = point(frame, i) else { continue };
+                let lx = f.x.dot(&p) - shift.x;
+                if lx.abs() > reach_x {
+                    continue;
+                }
+                let l = Vector3::new(lx, f.y.dot(&p) - shift.y, f.z.dot(&p) - shift.z);
+                if l.y.abs() <= reach_y && l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
+                    near.push((i as u32, [l.x, l.y]));
+                }
+            }
+        }
+    }
+    let d = intensity_divergence(frame, near.iter().copied(), gap, cfg, s);
+    s.near = near;
+    Some(d)
+}
+
+/// Empty cells of a row are filled across at most the ring spacing at the candidate's range.
+fn fill_gap(frame: &Frame, c: &Candidate, cfg: &Config) -> usize {
+    let spacing = ring_spacing_deg(&frame.elevation_deg).to_radians().tan() * c.range;
+    ((spacing / cfg.cell_m).ceil() as usize).max(1)
+}
+
+/// The intensity matrix of sub-cloud returns (index, local x′, y′) — max or mean per cell; empty
+/// cells between rings interpolated along y′ over at most `gap` cells, the rest 0 (no echo) — and
+/// the negated divergence of its gradient at the centre cell (positive on a peak).
+fn intensity_divergence(
+    frame: &Frame,
+    points: impl Iterator<Item = (u32, [f64; 2])>,
+    gap: usize,
+    cfg: &Config,
+    s: &mut Scratch,
+) -> f64 {
+    let r = cfg.radius_m;
+    let grid = s.grid.get_or_insert_with(|| Grid::new(r, cfg.cell_m));
+    grid.reset(r, cfg.cell_m);
+    match cfg.cell_statistic {
+        CellStatistic::Max => {
+            for (i, l) in points {
+                grid.put_max(l[0], l[1], frame.intensity[i as usize] as f64);
+            }
+        }
+        CellStatistic::Mean => {
+            s.count.clear();
+            s.count.resize(grid.v.len(), 0);
+            for (i, l) in points {
+                if let Some((a, b)) = grid.cell_of(l[0], l[1]) {
+                    let k = a * grid.n + b;
+                    let it = frame.intensity[i as usize] as f64;
+                    grid.v[k] = if s.count[k] == 0 { it } else { grid.v[k] + it };
+                    s.count[k] += 1;
+                }
+            }
+            for (v, &k) in grid.v.iter_mut().zip(&s.count) {
+                if k > 0 {
+                    *v /= k as f64;
+                }
+            }
+        }
+    }
+    grid.fill(gap, 0.0);
+    let m = grid.centre();
+    -divergence_at(grid, m, m)
+}
+
+/// [`evaluate`] of a candidate already re-centred.
+pub fn evaluate_at(
+    frame: &Frame,
+    cols: &Columns,
+    c: &Candidate,
+    cfg: &Config,
+    s: &mut Scratch,
+) -> Option<Peak> {
+    let f = PlaneFrame::along_beam(c.p)?;
+    let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
+    let (rings, windows) = window(frame, cols, c, cfg);
     // local coordinates are the sensor frame rotated onto (X′, Y′, Z′) and shifted: l = R·p − R·o
     let rotate = |v: &Vector3<f64>| Vector3::new(f.x.dot(v), f.y.dot(v), f.z.dot(v));
     let shift = rotate(&f.origin);
@@ -200,78 +329,49 @@ fn evaluate_at(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config, s: &m
     for ring in rings {
         let base = ring * frame.columns;
         let (se, ce) = (frame.elevation_deg[ring] as f64).to_radians().sin_cos();
-        for col in windows.iter().flat_map(|w| w.clone()) {
-            let i = base + col;
-            let pt = point(frame, i);
-            // the point and the beam's direction in plane coordinates (before the shift)
-            let (lp, ld) = match pt {
-                Some(p) => {
-                    let lp = rotate(&p);
-                    (Some(lp), lp / frame.range[i] as f64)
-                }
-                None => {
-                    let (sa, ca) = s.azimuth_sin_cos(frame, col);
-                    (None, rotate(&Vector3::new(ce * ca, ce * sa, se)))
-                }
-            };
-            // the rim: where does this beam cross G? (n·dir = −Z′·dir)
-            let den = -ld.z;
-            if den > 1e-6 {
-                let t = c.range / den;
-                let (gx, gy) = (t * ld.x - shift.x, t * ld.y - shift.y);
-                let q = gx * gx + gy * gy;
-                if q >= rim2 && q <= r2 {
-                    rim_beams += 1;
-                    if let Some(lp) = lp {
-                        if (lp.z - shift.z).abs() <= cfg.plane_tolerance_m
-                            && frame.intensity[i] as f64 >= cfg.boundary_min_intensity
-                        {
-                            rim_hits += 1;
+        for w in windows.iter() {
+            for col in w.clone() {
+                let i = base + col;
+                let pt = point(frame, i);
+                // the point and the beam's direction in plane coordinates (before the shift)
+                let (lp, ld) = match pt {
+                    Some(p) => {
+                        let lp = rotate(&p);
+                        (Some(lp), lp / frame.range[i] as f64)
+                    }
+                    None => {
+                        let (sa, ca) = s.azimuth_sin_cos(frame, col);
+                        (None, rotate(&Vector3::new(ce * ca, ce * sa, se)))
+                    }
+                };
+                // the rim: where does this beam cross G? (n·dir = −Z′·dir)
+                let den = -ld.z;
+                if den > 1e-6 {
+                    let t = c.range / den;
+                    let (gx, gy) = (t * ld.x - shift.x, t * ld.y - shift.y);
+                    let q = gx * gx + gy * gy;
+                    if q >= rim2 && q <= r2 {
+                        rim_beams += 1;
+                        if let Some(lp) = lp {
+                            if (lp.z - shift.z).abs() <= cfg.plane_tolerance_m
+                                && frame.intensity[i] as f64 >= cfg.boundary_min_intensity
+                            {
+                                rim_hits += 1;
+                            }
                         }
                     }
                 }
-            }
-            let Some(lp) = lp else { continue };
-            let l = lp - shift;
-            if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
-                subcloud.push(i as u32);
-                local.push([l.x, l.y, l.z]);
-            }
-        }
-    }
-    // intensity matrix: max per cell; empty cells between rings interpolated along y′ over at
-    // most the ring spacing at this range, the rest 0 (no echo)
-    let grid = s.grid.get_or_insert_with(|| Grid::new(r, cfg.cell_m));
-    grid.reset(r, cfg.cell_m);
-    match cfg.cell_statistic {
-        CellStatistic::Max => {
-            for (k, l) in local.iter().enumerate() {
-                grid.put_max(l[0], l[1], frame.intensity[subcloud[k] as usize] as f64);
-            }
-        }
-        CellStatistic::Mean => {
-            s.count.clear();
-            s.count.resize(grid.v.len(), 0);
-            for (k, l) in local.iter().enumerate() {
-                if let Some((i, j)) = grid.cell_of(l[0], l[1]) {
-                    let c = i * grid.n + j;
-                    let it = frame.intensity[subcloud[k] as usize] as f64;
-                    grid.v[c] = if s.count[c] == 0 { it } else { grid.v[c] + it };
-                    s.count[c] += 1;
-                }
-            }
-            for (v, &c) in grid.v.iter_mut().zip(&s.count) {
-                if c > 0 {
-                    *v /= c as f64;
+                let Some(lp) = lp else { continue };
+                let l = lp - shift;
+                if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
+                    subcloud.push(i as u32);
+                    local.push([l.x, l.y, l.z]);
                 }
             }
         }
     }
-    let spacing = ring_spacing_deg(&frame.elevation_deg).to_radians().tan() * c.range;
-    let gap = ((spacing / cfg.cell_m).ceil() as usize).max(1);
-    grid.fill(gap, 0.0);
-    let m = grid.centre();
-    let divergence = -divergence_at(grid, m, m);
+    let points = subcloud.iter().zip(&local).map(|(&i, l)| (i, [l[0], l[1]]));
+    let divergence = intensity_divergence(frame, points, fill_gap(frame, c, cfg), cfg, s);
     // refined plane: fit to the bright returns near G (the specular disc about the normal's foot)
     let mut frame_out = f;
     if cfg.refine_plane {
@@ -401,6 +501,39 @@ mod tests {
             }
         }
         assert_eq!(inside, pk.subcloud.len());
+    }
+
+    #[test]
+    fn the_divergence_alone_equals_the_whole_evaluation() {
+        // every candidate of simulated frames of the glass parapet and the glass corridor: the
+        // shortcut over the cells the divergence needs gives the same value as the full matrix
+        use crate::sim::{
+            lidar::simulate, scenes::builtin, trajectory::Trajectory, GlassPhysics, LidarModel,
+        };
+        let mut checked = 0;
+        for name in ["glass_parapet", "glass_corridor"] {
+            let scene = builtin(name).unwrap();
+            let t = Trajectory::for_scene(&scene, 3, 10.0, 0.0).unwrap();
+            let (frames, _) =
+                simulate(&scene, &LidarModel::vlp16(), &GlassPhysics::default(), &t.poses, &t.timestamps, 3)
+                    .unwrap();
+            for cfg in [Config::default(), Config { cell_statistic: CellStatistic::Max, ..Config::default() }]
+            {
+                for f in &frames {
+                    let cols = Columns::new(&f.azimuth_deg);
+                    let mut cands = Vec::new();
+                    select(f, &cfg, &mut cands);
+                    let mut s = Scratch::for_frame(f);
+                    for c in &cands {
+                        let Some(c) = recentred(f, &cols, c, &cfg) else { continue };
+                        let full = evaluate_at(f, &cols, &c, &cfg, &mut s).unwrap().divergence;
+                        assert_eq!(divergence(f, &cols, &c, &cfg, &mut s).unwrap(), full, "{name} {c:?}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 50, "{checked} candidates");
     }
 
     #[test]

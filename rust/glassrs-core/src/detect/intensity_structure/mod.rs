@@ -143,7 +143,25 @@ impl IntensityStructure {
             reconstructed: &mut rec,
         };
         for c in &cands {
-            let Some(pk) = candidates::evaluate(frame, &cols, c, cfg, &mut scratch) else { continue };
+            let Some(c) = candidates::recentred(frame, &cols, c, cfg) else { continue };
+            // DivThreshold first, from the few cells the divergence needs: most candidates stop here
+            if cfg.use_intensity {
+                if let Some(div) = candidates::divergence(frame, &cols, &c, cfg, &mut scratch) {
+                    if div < cfg.div_threshold {
+                        peaks.push(PeakInfo {
+                            ring: c.ring,
+                            column: c.column,
+                            intensity: c.intensity,
+                            range_m: c.range,
+                            divergence: div,
+                            features: Features::unknown(),
+                            stage: Stage::Divergence,
+                        });
+                        continue;
+                    }
+                }
+            }
+            let Some(pk) = candidates::evaluate_at(frame, &cols, &c, cfg, &mut scratch) else { continue };
             // the structure is only looked at past DivThreshold (NaN features otherwise)
             let div_fails = cfg.use_intensity && pk.divergence < cfg.div_threshold;
             let feat = if div_fails {
