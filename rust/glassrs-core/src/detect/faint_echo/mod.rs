@@ -11,6 +11,9 @@
 //! among its neighbours: the `2·window + 1` columns around it in its own ring and the two rings
 //! beside it.
 //!
+//! A frame in which more than `max_faint_share` of the returns read faint carries no intensity
+//! (a driver or a file that fills 0) and gives no evidence.
+//!
 //! The cue marks where the pane is, not what lies behind it: its GLASS returns teach the glass map
 //! ([`crate::maps::glass_map`]), which then labels the beams that cross the pane.
 //!
@@ -39,6 +42,9 @@ pub struct Config {
     pub min_support: usize,
     /// Probability given to a faint echo.
     pub probability: f32,
+    /// Largest share of a frame's returns that may read faint; above it the frame has no
+    /// intensity channel and the cue says nothing.
+    pub max_faint_share: f32,
 }
 
 impl Default for Config {
@@ -50,6 +56,7 @@ impl Default for Config {
             window: 3,
             min_support: 2,
             probability: 0.9,
+            max_faint_share: 0.5,
         }
     }
 }
@@ -76,6 +83,9 @@ impl Config {
                 self.min_support,
             ));
         }
+        if !(self.max_faint_share > 0.0 && self.max_faint_share <= 1.0) {
+            return Err(Error::input("max_faint_share", "a share in (0, 1]", self.max_faint_share));
+        }
         if !(0.5..=1.0).contains(&self.probability) {
             return Err(Error::input("probability", "a value in [0.5, 1]", self.probability));
         }
@@ -94,6 +104,11 @@ pub fn detect(frame: &Frame, cfg: &Config) -> Result<Detection> {
             r >= cfg.min_range_m && r <= cfg.max_range_m && frame.intensity[i] <= cfg.max_intensity
         })
         .collect();
+    let returns = frame.range[..rings * cols].iter().filter(|r| r.is_finite()).count();
+    let faint_n = faint.iter().filter(|&&f| f).count();
+    if faint_n as f64 > cfg.max_faint_share as f64 * returns as f64 {
+        return Ok(d); // no intensity channel
+    }
     let w = cfg.window;
     for ring in 0..rings {
         for col in 0..cols {
@@ -212,6 +227,20 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_without_intensities_gives_no_evidence() {
+        // every return reads 0: no intensity channel (a frame built from ranges alone)
+        let mut f = frame(&[]);
+        f.intensity.iter_mut().for_each(|v| *v = 0.0);
+        let d = detect(&f, &Config::default()).unwrap();
+        assert!(d.labels.iter().all(|&l| l == Label::Opaque as u8));
+        // half of them faint is still a frame with intensities
+        for v in f.intensity.iter_mut().skip(60) {
+            *v = 30.0;
+        }
+        assert_eq!(glass(&detect(&f, &Config::default()).unwrap()).len(), 60);
+    }
+
+    #[test]
     fn bad_parameters_are_named() {
         let f = frame(&[]);
         for (cfg, name) in [
@@ -220,6 +249,7 @@ mod tests {
             (Config { window: 0, ..Config::default() }, "window"),
             (Config { min_support: 21, ..Config::default() }, "min_support"),
             (Config { probability: 0.2, ..Config::default() }, "probability"),
+            (Config { max_faint_share: 0.0, ..Config::default() }, "max_faint_share"),
         ] {
             let e = detect(&f, &cfg).unwrap_err();
             assert!(e.to_string().contains(name), "{e}");
