@@ -291,18 +291,20 @@ def test_map_follows_names_registry_methods():
         Pipeline(config={"map_follows": ["nope"]})
 
 
-def test_known_panes_are_followed_along_their_lines():
-    # a glass meeting room (tuning seeds): the panes' own returns are seen near the normal's foot;
-    # following the fitted panes along their lines labels the through-glass returns beyond that
-    # part, and stays precise (measured 27.7 % vs 14.4 % found, 99.81 % vs 99.98 % rejected)
+def test_known_panes_are_followed_along_their_lines_and_heights():
+    # a glass meeting room (tuning seeds): the panes' own returns are seen near the normal's foot
+    # and at a few heights; following the fitted panes along their lines, then up and down, labels
+    # the through-glass returns beyond that part and stays precise (measured found / rejected:
+    # fixed 14.4 % / 99.98 %, followed 27.7 % / 99.81 %, and grown 34.8 % / 99.50 %)
     from glassrs.eval import evaluate
 
     scores = {}
-    for reach in (1.5, 0.0):
-        cfg = {"fusion": {"weights": {"ring": 0.3}}, "map": {"extend_m": reach}}
+    for reach, grow in ((0.0, 0.0), (1.5, 0.0), (1.5, 1.0)):
+        cfg = {"fusion": {"weights": {"ring": 0.3}}, "map": {"extend_m": reach, "grow_z_m": grow}}
         rep = evaluate("fused", ["glass_room"], [0, 1, 2], frames=20, grid=False, workers=1, config=cfg)
-        scores[reach] = rates(rep.pooled())
-    followed, fixed = scores[1.5], scores[0.0]
+        scores[reach, grow] = rates(rep.pooled())
+    fixed, followed, grown = scores[0.0, 0.0], scores[1.5, 0.0], scores[1.5, 1.0]
     assert followed["through_glass_detected"] > 1.7 * fixed["through_glass_detected"]
     assert abs(followed["through_glass_detected"] - 0.277) < 0.03
-    assert followed["other_rejected"] > 0.997
+    assert abs(grown["through_glass_detected"] - 0.3475) < 0.03
+    assert followed["other_rejected"] > 0.997 and grown["other_rejected"] > 0.993

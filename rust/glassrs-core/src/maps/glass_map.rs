@@ -29,7 +29,10 @@
 //!   pane dims it), across short stretches of returns on the line (mullions, frames, up to
 //!   `max_frame_m`), and no farther than a longer stretch (a wall) or a column that reads open.
 //!   The followed part labels this frame only (its returns on the line stay OPAQUE: frames); the
-//!   map's cells still learn from the single-frame cues alone. Only panes that a precise cue saw
+//!   map's cells still learn from the single-frame cues alone. A pane also goes on above and
+//!   below the heights its returns were seen at, ring by ring in each column that sees through
+//!   it, while the next ring still returns from beyond its line, up to `grow_z_m`: a return on the
+//!   line (a transom, a frame, a sill) or before it ends it. Only panes that a precise cue saw
 //!   are followed (the pipeline's `map_follows`): a depth edge a cue took for glass is not carried
 //!   along a wall.
 
@@ -74,6 +77,9 @@ pub struct Config {
     /// The longest stretch of returns on the pane's line (a mullion, a frame) the following
     /// crosses, m; a longer one (a wall) ends the pane.
     pub max_frame_m: f64,
+    /// How far a known pane is followed up and down past the heights its returns were seen at,
+    /// m (0: not at all), ring by ring in each column that sees through it.
+    pub grow_z_m: f64,
     /// Returns beyond the line this many times brighter than those seen through the pane (ring by
     /// ring, this frame) are not behind glass: the pane has ended in open space (0: no test). A
     /// pane passes a share of the pulse each way (≈ 0.3–0.55 round trip), so what lies behind it
@@ -101,6 +107,7 @@ impl Default for Config {
             z_margin_m: 0.25,
             extend_m: 1.5,
             max_frame_m: 0.3,
+            grow_z_m: 1.0,
             open_ratio: 1.5,
             max_hit_range_m: 8.0,
         }
@@ -122,8 +129,11 @@ impl Config {
         pos(self.pane_tolerance_m, "glass map pane_tolerance_m")?;
         pos(self.margin_m, "glass map margin_m")?;
         pos(self.max_hit_range_m, "glass map max_hit_range_m")?;
-        for (v, what) in [(self.extend_m, "glass map extend_m"), (self.max_frame_m, "glass map max_frame_m")]
-        {
+        for (v, what) in [
+            (self.extend_m, "glass map extend_m"),
+            (self.max_frame_m, "glass map max_frame_m"),
+            (self.grow_z_m, "glass map grow_z_m"),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::input(what, "a finite value ≥ 0 m", v));
             }
@@ -311,28 +321,52 @@ impl GlassMap {
             let seen = &self.panes[k];
             let own = ray_segment(o.x, o.y, dx, dy, seen.a, seen.b).is_some();
             let cell = self.pane_cell_near(o.x + t * dx, o.y + t * dy).map_or(u32::MAX, |k| k as u32);
-            for r in 0..rings {
-                let i = r * cols + c;
-                let range = frame.range[i];
-                if !range.is_finite() {
-                    continue;
-                }
-                let Some((at, s)) = place(&reach, i, t, o.z, pane, margin, zm) else { continue };
-                if at == Place::On && !own {
-                    continue;
-                }
+            let behind = |d: &mut Detection, crossed: &mut [u32], i: usize, s: f64| {
                 d.glass_prob[i] = pane.confidence;
                 crossed[i] = cell;
+                d.labels[i] = Label::BehindGlass as u8;
+                d.reconstructed[i] = true;
+                let sf = s as f32;
+                d.range[i] *= sf;
+                d.x[i] *= sf;
+                d.y[i] *= sf;
+                d.z[i] *= sf;
+            };
+            // the rings through the pane's height span, lowest and highest
+            let (mut lo, mut hi) = (usize::MAX, 0usize);
+            for r in 0..rings {
+                let i = r * cols + c;
+                let Some((at, s)) = place(&reach, i, t, o.z, pane, margin, zm) else { continue };
                 if at == Place::On {
-                    d.labels[i] = Label::Glass as u8;
-                } else {
-                    d.labels[i] = Label::BehindGlass as u8;
-                    d.reconstructed[i] = true;
-                    let sf = s as f32;
-                    d.range[i] = range * sf;
-                    d.x[i] *= sf;
-                    d.y[i] *= sf;
-                    d.z[i] *= sf;
+                    if own {
+                        d.glass_prob[i] = pane.confidence;
+                        crossed[i] = cell;
+                        d.labels[i] = Label::Glass as u8;
+                    }
+                    continue;
+                }
+                behind(&mut d, &mut crossed, i, s);
+                (lo, hi) = (lo.min(r), hi.max(r));
+            }
+            // the pane goes on above and below the heights its returns were seen at while the
+            // column's next rings still return from beyond its line, up to `grow_z_m`; a return on
+            // the line (a transom, a frame, a sill) or before it ends it
+            if lo != usize::MAX && self.config.grow_z_m > 0.0 {
+                let g = self.config.grow_z_m;
+                let grown = Pane { z_min: pane.z_min - g, z_max: pane.z_max + g, ..pane.clone() };
+                let up = hi + 1..rings;
+                let down = (0..lo).rev();
+                for order in [&mut up.into_iter() as &mut dyn Iterator<Item = usize>, &mut down.into_iter()] {
+                    for r in order {
+                        let i = r * cols + c;
+                        if !reach[i].hd.is_finite() {
+                            continue; // no return: says nothing
+                        }
+                        match place(&reach, i, t, o.z, &grown, margin, zm) {
+                            Some((Place::Beyond, s)) => behind(&mut d, &mut crossed, i, s),
+                            _ => break,
+                        }
+                    }
                 }
             }
         }
@@ -871,6 +905,36 @@ mod tests {
                 if (y - a).abs() > 0.02 && (y - b).abs() > 0.02 {
                     assert_eq!(l[k] == Label::BehindGlass as u8, y > a && y < b, "y = {y}, reach {reach}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn a_pane_grows_up_and_down_to_its_frame() {
+        let mut map = GlassMap::new(Config::default(), 0.0, 0.0).unwrap();
+        pane_points(&mut map, 2.0, 41); // seen at the sensor's height only (z = 0)
+                                        // one column looking at the pane, 16 rings −15° … 15°: through the glass (a wall at
+                                        // x = 5) except for a transom on the pane's line from 0.4 m up
+        let el: Vec<f32> = (0..16).map(|k| -15.0 + 2.0 * k as f32).collect();
+        let cross = |e: f32| 2.0 * (e as f64).to_radians().tan(); // height where ring e meets x = 2
+        let range: Vec<f32> = el
+            .iter()
+            .map(|&e| {
+                let x = if cross(e) >= 0.4 { 2.0 } else { 5.0 };
+                (x / (e as f64).to_radians().cos()) as f32
+            })
+            .collect();
+        let mut f = Frame::from_ranges(range, vec![0.0], el.clone()).unwrap();
+        f.compute_xyz();
+        for grow in [1.0, 0.0] {
+            map.config.grow_z_m = grow;
+            let l = map.label(&f, &Pose::identity()).detection.labels;
+            for (r, &e) in el.iter().enumerate() {
+                let z = cross(e);
+                // the height span seen (0 ± z_margin 0.25), then grown to the transom above and
+                // down to the floor's side (1 m below: every ring here)
+                let behind = z < 0.4 && (grow > 0.0 || z.abs() <= 0.25);
+                assert_eq!(l[r] == Label::BehindGlass as u8, behind, "ring {e}°, z {z:.3}, grow {grow}");
             }
         }
     }
