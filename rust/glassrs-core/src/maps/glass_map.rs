@@ -333,10 +333,11 @@ impl GlassMap {
                 d.z[i] *= sf;
             };
             // the rings through the pane's height span, lowest and highest
+            let band = (pane.z_min - zm, pane.z_max + zm);
             let (mut lo, mut hi) = (usize::MAX, 0usize);
             for r in 0..rings {
                 let i = r * cols + c;
-                let Some((at, s)) = place(&reach, i, t, o.z, pane, margin, zm) else { continue };
+                let Some((at, s)) = place(&reach, i, t, o.z, band, margin) else { continue };
                 if at == Place::On {
                     if own {
                         d.glass_prob[i] = pane.confidence;
@@ -353,16 +354,14 @@ impl GlassMap {
             // the line (a transom, a frame, a sill) or before it ends it
             if lo != usize::MAX && self.config.grow_z_m > 0.0 {
                 let g = self.config.grow_z_m;
-                let grown = Pane { z_min: pane.z_min - g, z_max: pane.z_max + g, ..pane.clone() };
-                let up = hi + 1..rings;
-                let down = (0..lo).rev();
-                for order in [&mut up.into_iter() as &mut dyn Iterator<Item = usize>, &mut down.into_iter()] {
+                let grown = (pane.z_min - g - zm, pane.z_max + g + zm);
+                for order in [&mut (hi + 1..rings) as &mut dyn Iterator<Item = usize>, &mut (0..lo).rev()] {
                     for r in order {
                         let i = r * cols + c;
                         if !reach[i].hd.is_finite() {
                             continue; // no return: says nothing
                         }
-                        match place(&reach, i, t, o.z, &grown, margin, zm) {
+                        match place(&reach, i, t, o.z, grown, margin) {
                             Some((Place::Beyond, s)) => behind(&mut d, &mut crossed, i, s),
                             _ => break,
                         }
@@ -524,7 +523,6 @@ impl GlassMap {
     }
 }
 
-/// Distance along the ray (ox, oy) + t·(dx, dy), t > 0, to the segment a–b, if it crosses it.
 impl GlassMap {
     /// The known panes followed along their lines in this frame (see [`Config::extend_m`]): from
     /// each end outwards, the columns whose ray crosses the line there are taken in order; a column
@@ -546,18 +544,15 @@ impl GlassMap {
         }
         let mut out = Vec::with_capacity(self.panes.len());
         let mut ends: [Vec<(f64, Place)>; 2] = [Vec::new(), Vec::new()];
-        let mut toward = Vec::new();
+        let (mut toward, mut past_b) = (Vec::new(), Vec::new());
         for p in &self.panes {
             let (ex, ey) = (p.b[0] - p.a[0], p.b[1] - p.a[1]);
             let len = (ex * ex + ey * ey).sqrt();
-            if len < 1e-9 {
+            if len < 1e-9 || !p.followable {
                 out.push(p.clone());
                 continue;
             }
-            if !p.followable {
-                out.push(p.clone());
-                continue;
-            }
+            let band = (p.z_min - cfg.z_margin_m, p.z_max + cfg.z_margin_m);
             let (ux, uy) = (ex / len, ey / len);
             for e in ends.iter_mut() {
                 e.clear();
@@ -573,10 +568,7 @@ impl GlassMap {
                     for (r, acc) in through.iter_mut().enumerate() {
                         let i = r * frame.columns + c;
                         if frame.range[i].is_finite()
-                            && matches!(
-                                place(reach, i, t, o.z, p, cfg.margin_m, cfg.z_margin_m),
-                                Some((Place::Beyond, _))
-                            )
+                            && matches!(place(reach, i, t, o.z, band, cfg.margin_m), Some((Place::Beyond, _)))
                         {
                             acc.0 += frame.intensity[i] as f64;
                             acc.1 += 1;
@@ -587,9 +579,8 @@ impl GlassMap {
             // the columns toward the two stretches of line past the ends
             let (ea, eb) = (cfg.extend_m * ux, cfg.extend_m * uy);
             bearings.toward([o.x, o.y], [p.a[0] - ea, p.a[1] - eb], p.a, &mut toward);
-            let mut past_b = Vec::new();
             bearings.toward([o.x, o.y], p.b, [p.b[0] + ea, p.b[1] + eb], &mut past_b);
-            toward.extend(past_b);
+            toward.extend_from_slice(&past_b);
             for &c in &toward {
                 let c = c as usize;
                 let Some((dx, dy)) = dirs[c] else { continue };
@@ -611,7 +602,7 @@ impl GlassMap {
                     if !frame.range[i].is_finite() {
                         continue;
                     }
-                    match place(reach, i, t, o.z, p, cfg.margin_m, cfg.z_margin_m) {
+                    match place(reach, i, t, o.z, band, cfg.margin_m) {
                         // with the test on, a ring with nothing seen through the pane says nothing
                         Some((Place::Beyond, _)) if cfg.open_ratio > 0.0 && n == 0 => {}
                         Some((Place::Beyond, _)) => {
@@ -721,19 +712,11 @@ enum Place {
     Beyond,
 }
 
-/// The place of return `i` against `pane`, whose line its column's horizontal ray crosses at
+/// The place of return `i` against a pane whose line its column's horizontal ray crosses at
 /// horizontal distance `t` from the sensor at height `oz`, from the return's [`Reach`]; and the
 /// share of the beam before the crossing. `None` for no return, a return before the pane, or a beam
-/// passing above or below its height span (± `zm`).
-fn place(
-    reach: &[Reach],
-    i: usize,
-    t: f64,
-    oz: f64,
-    pane: &Pane,
-    margin: f64,
-    zm: f64,
-) -> Option<(Place, f64)> {
+/// crossing the line outside the heights `band` (min, max).
+fn place(reach: &[Reach], i: usize, t: f64, oz: f64, band: (f64, f64), margin: f64) -> Option<(Place, f64)> {
     let Reach { hd, z } = reach[i];
     let hd = hd as f64;
     if !(hd >= t - margin && hd > 0.0) {
@@ -741,7 +724,7 @@ fn place(
     }
     let s = t / hd; // share of the beam before the crossing
     let zc = oz + s * (z as f64 - oz);
-    if zc < pane.z_min - zm || zc > pane.z_max + zm {
+    if zc < band.0 || zc > band.1 {
         return None; // passes above or below the pane
     }
     Some((if hd <= t + margin { Place::On } else { Place::Beyond }, s))
@@ -785,6 +768,7 @@ fn column_dirs(frame: &Frame, pose: &Pose) -> Vec<Option<(f64, f64)>> {
         .collect()
 }
 
+/// Distance along the ray (ox, oy) + t·(dx, dy), t > 0, to the segment a–b, if it crosses it.
 fn ray_segment(ox: f64, oy: f64, dx: f64, dy: f64, a: [f64; 2], b: [f64; 2]) -> Option<f64> {
     let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
     let den = dx * ey - dy * ex;
