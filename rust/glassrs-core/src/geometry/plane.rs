@@ -122,6 +122,14 @@ impl PlaneFrame {
         Vector3::new(self.x.dot(&v), self.y.dot(&v), self.z.dot(&v))
     }
 
+    /// A parent-frame vector in the axes (X′, Y′, Z′), without the shift: R v. For many points,
+    /// `rotate(p) − rotate(origin)` costs one rotation a point and shares it with the point's
+    /// direction.
+    #[inline]
+    pub fn rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(self.x.dot(v), self.y.dot(v), self.z.dot(v))
+    }
+
     /// The parent-frame point of local coordinates: T (x′, y′, z′, 1).
     #[inline]
     pub fn to_parent(&self, l: &Vector3<f64>) -> Vector3<f64> {

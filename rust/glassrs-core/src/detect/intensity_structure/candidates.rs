@@ -154,7 +154,7 @@ pub fn recentred(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config) -> 
     }
     let level = (cfg.bright_level * cfg.intensity_threshold) as f32;
     let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
-    let shift = Vector3::new(f.x.dot(&f.origin), f.y.dot(&f.origin), f.z.dot(&f.origin));
+    let shift = f.rotate(&f.origin);
     let (rings, windows) = window(frame, cols, c, cfg);
     let mut bright: Vec<(usize, f64, f64)> = Vec::new();
     for ring in rings {
@@ -166,7 +166,7 @@ pub fn recentred(frame: &Frame, cols: &Columns, c: &Candidate, cfg: &Config) -> 
                     continue;
                 }
                 let Some(p) = point(frame, i) else { continue };
-                let l = Vector3::new(f.x.dot(&p), f.y.dot(&p), f.z.dot(&p)) - shift;
+                let l = f.rotate(&p) - shift;
                 if l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r && l.z.abs() <= cfg.plane_tolerance_m {
                     bright.push((i, l.x, l.y));
                 }
@@ -229,7 +229,7 @@ pub fn divergence(
 ) -> Option<f64> {
     let f = PlaneFrame::along_beam(c.p)?;
     let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
-    let shift = Vector3::new(f.x.dot(&f.origin), f.y.dot(&f.origin), f.z.dot(&f.origin));
+    let shift = f.rotate(&f.origin);
     let gap = fill_gap(frame, c, cfg);
     // half a cell more than the cells needed: (2 + ½) along x′, (2 + gap + 1 + ½) along y′
     let (reach_x, reach_y) = (3.0 * cfg.cell_m, (4.0 + gap as f64) * cfg.cell_m);
@@ -242,12 +242,12 @@ pub fn divergence(
             for col in w.clone() {
                 let i = base + col;
                 let Some(p) = point(frame, i) else { continue };
-                let lx = f.x.dot(&p) - shift.x;
-                if lx.abs() > reach_x {
-                    continue;
-                }
-                let l = Vector3::new(lx, f.y.dot(&p) - shift.y, f.z.dot(&p) - shift.z);
-                if l.y.abs() <= reach_y && l.z.abs() <= h2 && l.x * l.x + l.y * l.y <= r * r {
+                let l = f.rotate(&p) - shift;
+                if l.x.abs() <= reach_x
+                    && l.y.abs() <= reach_y
+                    && l.z.abs() <= h2
+                    && l.x * l.x + l.y * l.y <= r * r
+                {
                     near.push((i as u32, [l.x, l.y]));
                 }
             }
@@ -318,8 +318,7 @@ pub fn evaluate_at(
     let (r, h2) = (cfg.radius_m, 0.5 * cfg.height_m);
     let (rings, windows) = window(frame, cols, c, cfg);
     // local coordinates are the sensor frame rotated onto (X′, Y′, Z′) and shifted: l = R·p − R·o
-    let rotate = |v: &Vector3<f64>| Vector3::new(f.x.dot(v), f.y.dot(v), f.z.dot(v));
-    let shift = rotate(&f.origin);
+    let shift = f.rotate(&f.origin);
     // room for half the window's beams
     let room = rings.len() * windows.iter().map(|w| w.len()).sum::<usize>() / 2;
     let mut subcloud = Vec::with_capacity(room);
@@ -336,12 +335,12 @@ pub fn evaluate_at(
                 // the point and the beam's direction in plane coordinates (before the shift)
                 let (lp, ld) = match pt {
                     Some(p) => {
-                        let lp = rotate(&p);
+                        let lp = f.rotate(&p);
                         (Some(lp), lp / frame.range[i] as f64)
                     }
                     None => {
                         let (sa, ca) = s.azimuth_sin_cos(frame, col);
-                        (None, rotate(&Vector3::new(ce * ca, ce * sa, se)))
+                        (None, f.rotate(&Vector3::new(ce * ca, ce * sa, se)))
                     }
                 };
                 // the rim: where does this beam cross G? (n·dir = −Z′·dir)
