@@ -257,8 +257,8 @@ impl<T: DepthPixel> Depths<'_, T> {
 }
 
 /// The sanitized input in `out`, and the runs of holes outside the void set (when `want_holes`)
-/// and of the void set, row by row: one pass over blocks of rows in parallel. The void set is `mask` (non-zero, already dilated) where
-/// `replace` or where there is no depth.
+/// and of the void set, row by row: one pass over blocks of rows in parallel. The void set is
+/// `mask` (non-zero, already dilated) where `replace` or where there is no depth.
 #[allow(clippy::too_many_arguments)]
 fn prepare<T: DepthPixel>(
     depth: &[T],
