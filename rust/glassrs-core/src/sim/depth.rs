@@ -203,101 +203,251 @@ pub fn simulate_depth(
     let tracer = Tracer::new(scene);
     let origin = [pose.translation.x, pose.translation.y, pose.translation.z];
     let (w, h) = (cam.width, cam.height);
-    type Row = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u8>);
-    let rows: Vec<Row> = (0..h)
-        .into_par_iter()
-        .map(|v| {
-            let mut out = (vec![0f32; w], vec![0f32; w], vec![0f32; w], vec![0u8; w]);
-            for u in 0..w {
-                // optical ray (a, b, 1) → body axes (1, −a, −b)
-                let a = (u as f64 - cam.cx) / cam.fx;
-                let b = (v as f64 - cam.cy) / cam.fy;
-                let n = (1.0 + a * a + b * b).sqrt();
-                let db = nalgebra::Vector3::new(1.0 / n, -a / n, -b / n);
-                let dw = pose.rotation * db;
-                let d = [dw.x, dw.y, dw.z];
-                let zf = 1.0 / n; // depth per unit of ray length
-                let mut t = 0.0;
-                let mut p = origin;
-                let mut skip = None;
-                let mut first: Option<(f64, bool, f64)> = None; // (depth, glass, incidence)
-                let mut sheets = 0;
-                let mut background = None;
-                for _ in 0..12 {
-                    let Some(hit) = tracer.nearest(p, d, cam.max_depth_m / zf + 1.0 - t, tracer.all(), skip)
-                    else {
-                        break;
-                    };
-                    t += hit.t;
-                    let ob = &tracer.objects[hit.object];
-                    let cos_t = -(d[0] * hit.normal[0] + d[1] * hit.normal[1] + d[2] * hit.normal[2]);
-                    let glass = ob.material == MaterialKind::Glass;
-                    if first.is_none() {
-                        first = Some((t * zf, glass, cos_t.clamp(0.0, 1.0).acos().to_degrees()));
+    let rm = pose.rotation.to_rotation_matrix();
+    // the world direction (unit) of pixel (u, v) and its depth per unit of ray length: the
+    // optical ray (a, b, 1) in body axes is (1, −a, −b)
+    let ray = |u: f64, v: f64| {
+        let a = (u - cam.cx) / cam.fx;
+        let b = (v - cam.cy) / cam.fy;
+        let n = (1.0 + a * a + b * b).sqrt();
+        let dw = rm * nalgebra::Vector3::new(1.0 / n, -a / n, -b / n);
+        ([dw.x, dw.y, dw.z], 1.0 / n)
+    };
+    // nearest first, so each cast stops at the first object beyond its best hit
+    let spans = tracer.spans(origin);
+    let dmin = tracer.min_distances(origin);
+    let mut depth = vec![0f32; w * h];
+    let mut true_depth = vec![0f32; w * h];
+    let mut background_depth = vec![0f32; w * h];
+    let mut glass_mask = vec![0u8; w * h];
+    // bands of rows in parallel; within a band, blocks of columns share one candidate list (the
+    // objects whose azimuth span meets the block's rays)
+    depth
+        .par_chunks_mut(w * BAND_ROWS)
+        .zip(true_depth.par_chunks_mut(w * BAND_ROWS))
+        .zip(background_depth.par_chunks_mut(w * BAND_ROWS))
+        .zip(glass_mask.par_chunks_mut(w * BAND_ROWS))
+        .enumerate()
+        .for_each(|(band, (((o_depth, o_true), o_back), o_mask))| {
+            let v0 = band * BAND_ROWS;
+            let v1 = v0 + o_depth.len() / w - 1;
+            let mut ids = Vec::with_capacity(spans.len());
+            let mut cands = super::raycast::Candidates::default();
+            for u0 in (0..w).step_by(BLOCK_COLS) {
+                let u1 = (u0 + BLOCK_COLS - 1).min(w - 1);
+                let corners =
+                    [(u0, v0), (u1, v0), (u0, v1), (u1, v1)].map(|(u, v)| ray(u as f64, v as f64).0);
+                block_candidates(&spans, &corners, &mut ids);
+                tracer.fill_candidates(&mut ids, Some(&dmin), &mut cands);
+                for v in v0..=v1 {
+                    for u in u0..=u1 {
+                        let k = (v - v0) * w + u;
+                        let (d, zf) = ray(u as f64, v as f64);
+                        let px =
+                            pixel(&tracer, &cands, cam, origin, d, zf, seed, frame, (v * w + u) as u64, u, v);
+                        o_depth[k] = px.0;
+                        o_true[k] = px.1;
+                        o_back[k] = px.2;
+                        o_mask[k] = px.3;
                     }
-                    if glass {
-                        sheets += 1;
-                        p = [p[0] + d[0] * hit.t, p[1] + d[1] * hit.t, p[2] + d[2] * hit.t];
-                        skip = Some(hit.object);
-                    } else {
-                        background = Some(t * zf);
-                        break;
-                    }
-                }
-                let in_range = |z: f64| z >= cam.min_depth_m && z <= cam.max_depth_m;
-                let quant = |z: f64| {
-                    if cam.depth_unit_m > 0.0 {
-                        (z / cam.depth_unit_m).round() * cam.depth_unit_m
-                    } else {
-                        z
-                    }
-                };
-                let mut rng = BeamRng::new(seed, frame, (v * w + u) as u64);
-                if let Some(bz) = background {
-                    if in_range(bz) {
-                        out.2[u] = bz as f32;
-                    }
-                }
-                let Some((z0, glass, theta)) = first else { continue };
-                if in_range(z0) {
-                    out.1[u] = z0 as f32;
-                }
-                let meas = if glass {
-                    out.3[u] = 1;
-                    let p_hole = (cam.glass_hole_base
-                        + cam.glass_hole_per_deg * theta
-                        + cam.glass_hole_per_extra_sheet * (sheets as f64 - 1.0).max(0.0))
-                    .clamp(0.0, 1.0);
-                    let g = field(seed, frame, u as f64, v as f64, cam.hole_blob_px);
-                    let hole = 0.5 * (1.0 + erf(g / std::f64::consts::SQRT_2)) < p_hole;
-                    match background {
-                        Some(bz) if !hole => bz + cam.depth_sigma(bz, cam.glass_subpixel) * rng.normal(),
-                        _ => 0.0,
-                    }
-                } else {
-                    z0 + cam.depth_sigma(z0, cam.subpixel) * rng.normal()
-                };
-                if meas > 0.0 && in_range(meas) {
-                    out.0[u] = quant(meas) as f32;
                 }
             }
-            out
-        })
-        .collect();
-    let mut o = DepthOutput { width: w, height: h, ..Default::default() };
-    for (a, b, c, m) in rows {
-        o.depth_m.extend(a);
-        o.true_depth_m.extend(b);
-        o.background_depth_m.extend(c);
-        o.glass_mask.extend(m);
-    }
-    Ok(o)
+        });
+    Ok(DepthOutput {
+        width: w,
+        height: h,
+        depth_m: depth,
+        true_depth_m: true_depth,
+        background_depth_m: background_depth,
+        glass_mask,
+    })
 }
 
+/// Rows of one parallel task, and columns of one candidate list.
+const BAND_ROWS: usize = 8;
+const BLOCK_COLS: usize = 8;
+
+/// The objects that a ray inside the pinhole cone of the four `corners` (unit world directions
+/// of a rectangle of pixels) can meet, into `out`: those whose xy azimuth span meets the
+/// corners' azimuth interval. Along a great-circle arc that keeps clear of the vertical the
+/// azimuth is monotone, so the cone's azimuths lie between its corners'; when the vertical may
+/// lie inside the cone (a corner within the cone's own angular diameter of it), every object.
+fn block_candidates(spans: &[super::raycast::Span], corners: &[[f64; 3]; 4], out: &mut Vec<u32>) {
+    let dot = |a: &[f64; 3], b: &[f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let mut cos_diam = 1.0f64;
+    for i in 0..4 {
+        for j in i + 1..4 {
+            cos_diam = cos_diam.min(dot(&corners[i], &corners[j]));
+        }
+    }
+    // |sin| of the angle to the vertical is the horizontal length; near the vertical: all
+    let sin_diam = (1.0 - cos_diam * cos_diam).max(0.0).sqrt();
+    let clear = corners.iter().all(|c| c[0].hypot(c[1]) > sin_diam + 0.05) && cos_diam > 0.0;
+    if !clear {
+        out.clear();
+        out.extend(0..spans.len() as u32);
+        return;
+    }
+    super::lidar::sector_candidates(spans, corners, 1e-3, out);
+}
+
+/// One pixel along world direction `d` (`zf`: depth per unit of ray length): (measured depth,
+/// true depth of the first surface, depth of the first non-glass surface, glass mask).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn pixel(
+    tracer: &Tracer,
+    cands: &super::raycast::Candidates,
+    cam: &DepthCamera,
+    origin: [f64; 3],
+    d: [f64; 3],
+    zf: f64,
+    seed: u64,
+    frame: u64,
+    index: u64,
+    u: usize,
+    v: usize,
+) -> (f32, f32, f32, u8) {
+    let mut out = (0f32, 0f32, 0f32, 0u8);
+    let mut t = 0.0;
+    let mut p = origin;
+    let mut skip = None;
+    let mut first: Option<(f64, bool, f64)> = None; // (depth, glass, cosine of the incidence)
+    let mut sheets = 0;
+    let mut background = None;
+    for _ in 0..12 {
+        let Some(hit) = tracer.nearest_in(p, d, cam.max_depth_m / zf + 1.0 - t, cands, skip, t) else {
+            break;
+        };
+        t += hit.t;
+        let ob = &tracer.objects[hit.object];
+        let cos_t = -(d[0] * hit.normal[0] + d[1] * hit.normal[1] + d[2] * hit.normal[2]);
+        let glass = ob.material == MaterialKind::Glass;
+        if first.is_none() {
+            first = Some((t * zf, glass, cos_t));
+        }
+        if glass {
+            sheets += 1;
+            p = [p[0] + d[0] * hit.t, p[1] + d[1] * hit.t, p[2] + d[2] * hit.t];
+            skip = Some(hit.object);
+        } else {
+            background = Some(t * zf);
+            break;
+        }
+    }
+    let in_range = |z: f64| z >= cam.min_depth_m && z <= cam.max_depth_m;
+    let quant = |z: f64| {
+        if cam.depth_unit_m > 0.0 {
+            (z / cam.depth_unit_m).round() * cam.depth_unit_m
+        } else {
+            z
+        }
+    };
+    let mut rng = BeamRng::new(seed, frame, index);
+    if let Some(bz) = background {
+        if in_range(bz) {
+            out.2 = bz as f32;
+        }
+    }
+    let Some((z0, glass, cos_t)) = first else { return out };
+    if in_range(z0) {
+        out.1 = z0 as f32;
+    }
+    let meas = if glass {
+        out.3 = 1;
+        let theta = cos_t.clamp(0.0, 1.0).acos().to_degrees();
+        let p_hole = (cam.glass_hole_base
+            + cam.glass_hole_per_deg * theta
+            + cam.glass_hole_per_extra_sheet * (sheets as f64 - 1.0).max(0.0))
+        .clamp(0.0, 1.0);
+        let g = field(seed, frame, u as f64, v as f64, cam.hole_blob_px);
+        let hole = 0.5 * (1.0 + erf(g / std::f64::consts::SQRT_2)) < p_hole;
+        match background {
+            Some(bz) if !hole => bz + cam.depth_sigma(bz, cam.glass_subpixel) * rng.normal(),
+            _ => 0.0,
+        }
+    } else {
+        z0 + cam.depth_sigma(z0, cam.subpixel) * rng.normal()
+    };
+    if meas > 0.0 && in_range(meas) {
+        out.0 = quant(meas) as f32;
+    }
+    out
+}
 #[cfg(test)]
 mod tests {
     use super::super::scene::{Finite, Fraction, ObjectSpec, Positive};
     use super::*;
+
+    /// The image traced against every object of the scene, pixel by pixel (the reference of the
+    /// per-block candidate lists).
+    fn brute_force(scene: &Scene, cam: &DepthCamera, pose: &Pose, seed: u64) -> DepthOutput {
+        let tracer = Tracer::new(scene);
+        let origin = [pose.translation.x, pose.translation.y, pose.translation.z];
+        let mut o = DepthOutput { width: cam.width, height: cam.height, ..Default::default() };
+        for v in 0..cam.height {
+            for u in 0..cam.width {
+                let a = (u as f64 - cam.cx) / cam.fx;
+                let b = (v as f64 - cam.cy) / cam.fy;
+                let n = (1.0 + a * a + b * b).sqrt();
+                let dw = pose.rotation * nalgebra::Vector3::new(1.0 / n, -a / n, -b / n);
+                let idx = (v * cam.width + u) as u64;
+                let px = pixel(
+                    &tracer,
+                    tracer.all(),
+                    cam,
+                    origin,
+                    [dw.x, dw.y, dw.z],
+                    1.0 / n,
+                    seed,
+                    0,
+                    idx,
+                    u,
+                    v,
+                );
+                o.depth_m.push(px.0);
+                o.true_depth_m.push(px.1);
+                o.background_depth_m.push(px.2);
+                o.glass_mask.push(px.3);
+            }
+        }
+        o
+    }
+
+    #[test]
+    fn candidate_culling_sees_what_every_object_gives() {
+        // a glass meeting room in an open office (many objects), level, pitched, and looking
+        // nearly straight down and up (the vertical inside the image: every object a candidate)
+        let fam = super::super::families::family("glass_room", 7).unwrap();
+        let cam = DepthCamera {
+            width: 96,
+            height: 72,
+            fx: 80.0,
+            fy: 80.0,
+            cx: 47.5,
+            cy: 35.5,
+            ..Default::default()
+        };
+        let [x, y] = fam.waypoints[0];
+        let mut glass = 0;
+        for (yaw, pitch) in [(0.3f64, 0.0f64), (2.0, 0.35), (-2.5, -0.3), (1.0, 1.45), (4.0, -1.5)] {
+            let rot = nalgebra::UnitQuaternion::from_euler_angles(0.0, pitch, yaw);
+            let pose = Pose::from_parts(nalgebra::Translation3::new(x, y, 0.8), rot);
+            let fast = simulate_depth(&fam.scene, &cam, &pose, 3, 0).unwrap();
+            let slow = brute_force(&fam.scene, &cam, &pose, 3);
+            let diff = |a: &[f32], b: &[f32]| a.iter().zip(b).filter(|(p, q)| (*p - *q).abs() > 1e-4).count();
+            assert_eq!(fast.glass_mask, slow.glass_mask, "yaw {yaw} pitch {pitch}");
+            assert_eq!(diff(&fast.true_depth_m, &slow.true_depth_m), 0, "yaw {yaw} pitch {pitch}");
+            assert_eq!(
+                diff(&fast.background_depth_m, &slow.background_depth_m),
+                0,
+                "yaw {yaw} pitch {pitch}"
+            );
+            assert_eq!(diff(&fast.depth_m, &slow.depth_m), 0, "yaw {yaw} pitch {pitch}");
+            glass += fast.glass_mask.iter().filter(|&&m| m == 1).count();
+        }
+        assert!(glass > 100, "{glass} glass pixels");
+    }
 
     #[test]
     fn noise_outside_glass_and_holes_on_glass() {
