@@ -26,6 +26,7 @@ __all__ = [
     "cell_normals",
     "costmap_values",
     "coverage_evaluate",
+    "coverage_reachable",
     "coverage_plan",
     "decode_scan",
     "default_calibration",
@@ -471,6 +472,15 @@ def coverage_evaluate(
     robot_radius: float = 0.2,
     unknown_is_obstacle: bool = True,
 ) -> dict[str, Any]: ...
+def coverage_reachable(
+    cells: npt.NDArray[np.int8],
+    resolution: float,
+    origin: tuple[float, float],
+    start: tuple[float, float],
+    *,
+    robot_radius: float = 0.2,
+    unknown_is_obstacle: bool = True,
+) -> npt.NDArray[np.bool_]: ...
 
 # --- maps: ray casting, map_server pixels, normals ---
 

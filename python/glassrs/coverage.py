@@ -27,7 +27,7 @@ import numpy.typing as npt
 from . import _core
 from .errors import InputError, SourceError
 
-__all__ = ["CoveragePath", "plan", "evaluate", "render", "METRICS"]
+__all__ = ["CoveragePath", "plan", "evaluate", "reachable", "render", "METRICS"]
 
 METRICS = ("GOR", "OPN", "CPL", "WCR", "CP")
 
@@ -114,6 +114,28 @@ def plan(
         unknown_is_obstacle=bool(unknown_is_obstacle),
     )
     return CoveragePath(np.asarray(d["path"]), int(d["cells"]), int(d["reachable_cells"]))
+
+
+def reachable(
+    grid: Any,
+    start: tuple[float, float],
+    *,
+    robot_radius: float = 0.2,
+    unknown_is_obstacle: bool = True,
+) -> npt.NDArray[np.bool_]:
+    """(H, W) mask, in ``grid.data``'s order, of the cells the robot's centre can reach from
+    ``start`` (world x, y): free cells at least ``robot_radius`` (+ half a cell) from every
+    obstacle, 4-connected to the nearest such cell of the start — the area the metrics call truly
+    reachable when ``grid`` is the truth."""
+    cells, res, origin = _cells(grid)
+    return _core.coverage_reachable(
+        cells,
+        res,
+        origin,
+        (float(start[0]), float(start[1])),
+        robot_radius=float(robot_radius),
+        unknown_is_obstacle=bool(unknown_is_obstacle),
+    )
 
 
 def evaluate(
@@ -218,6 +240,6 @@ def render(
     img = img[::-1]  # row 0 of the map is the bottom
     if scale > 1:
         img = np.repeat(np.repeat(img, scale, axis=0), scale, axis=1)
-    p = Path(out)
-    _png(p, np.ascontiguousarray(img))
-    return p
+    dst = Path(out)
+    _png(dst, np.ascontiguousarray(img))
+    return dst

@@ -12,6 +12,7 @@ use crate::errors::{input_error, IntoPyResult};
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(coverage_plan, m)?)?;
     m.add_function(wrap_pyfunction!(coverage_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(coverage_reachable, m)?)?;
     Ok(())
 }
 
@@ -105,4 +106,27 @@ fn coverage_evaluate<'py>(
     d.set_item("coverage", m.coverage_pct)?;
     d.set_item("true_reachable_cells", m.true_reachable_cells)?;
     Ok(d)
+}
+
+/// The cells the robot's centre can reach from `start` (world x, y): a (H, W) bool mask.
+#[pyfunction]
+#[pyo3(signature = (cells, resolution, origin, start, *, robot_radius=0.2, unknown_is_obstacle=true))]
+fn coverage_reachable<'py>(
+    py: Python<'py>,
+    cells: &Bound<'py, PyAny>,
+    resolution: f64,
+    origin: (f64, f64),
+    start: (f64, f64),
+    robot_radius: f64,
+    unknown_is_obstacle: bool,
+) -> PyResult<Bound<'py, PyArray2<bool>>> {
+    let (c, h, w) = cells_of(cells, "cells")?;
+    let mask = py
+        .detach(|| {
+            let m = MapView::new(&c, w, h, resolution, origin.0, origin.1)?;
+            coverage::reachable(&m, start, robot_radius, unknown_is_obstacle)
+        })
+        .py_err()?;
+    let a = Array2::from_shape_vec((h, w), mask).map_err(|e| input_error("cells", "(H, W)", e))?;
+    Ok(PyArray2::from_owned_array(py, a))
 }

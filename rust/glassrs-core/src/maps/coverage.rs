@@ -206,6 +206,29 @@ pub fn inflate(map: &MapView<'_>, radius_m: f64, unknown_is_obstacle: bool) -> V
         .collect()
 }
 
+/// The cells the robot's centre can reach from the world point `start`: [`inflate`]d free space
+/// 4-connected to the nearest such cell of `start`'s cell (all false when `start` lies outside
+/// the map or no cell is free).
+pub fn reachable(
+    map: &MapView<'_>,
+    start: (f64, f64),
+    radius_m: f64,
+    unknown_is_obstacle: bool,
+) -> Result<Vec<bool>> {
+    if !(radius_m.is_finite() && radius_m >= 0.0) {
+        return Err(Error::input("robot_radius", "a finite value ≥ 0 m", radius_m));
+    }
+    if !(start.0.is_finite() && start.1.is_finite()) {
+        return Err(Error::input("start", "finite coordinates", format!("({}, {})", start.0, start.1)));
+    }
+    let (w, h) = (map.width, map.height);
+    let free = inflate(map, radius_m, unknown_is_obstacle);
+    Ok(match map.cell(start.0, start.1).and_then(|(i, j)| nearest_free(&free, w, h, i * w + j)) {
+        Some(k) => component(&free, w, h, k),
+        None => vec![false; w * h],
+    })
+}
+
 /// 4-connected component of `free` containing `start` (as a mask); empty start = all false.
 fn component(free: &[bool], w: usize, h: usize, start: usize) -> Vec<bool> {
     let mut seen = vec![false; w * h];
@@ -581,12 +604,8 @@ pub fn evaluate(
     let opn = planning.cells.iter().filter(|&&v| is_occupied(v)).count();
     let cpl: f64 = path.windows(2).map(|p| (p[1].0 - p[0].0).hypot(p[1].1 - p[0].1)).sum();
 
-    let true_free = inflate(truth, robot_radius_m, unknown_is_obstacle);
+    let reach = reachable(truth, path[0], robot_radius_m, unknown_is_obstacle)?;
     let start_cell = truth.cell(path[0].0, path[0].1).map(|(i, j)| i * w + j);
-    let reach = match start_cell.and_then(|k| nearest_free(&true_free, w, h, k)) {
-        Some(k) => component(&true_free, w, h, k),
-        None => vec![false; n],
-    };
     // true free space (no inflation) connected to the start
     let raw_free: Vec<bool> =
         truth.cells.iter().map(|&v| is_free(v) || (v < 0 && !unknown_is_obstacle)).collect();
@@ -666,6 +685,29 @@ mod tests {
             }
         }
         m
+    }
+
+    #[test]
+    fn reachable_stops_at_a_gap_narrower_than_the_robot() {
+        // 40 × 20 cells of 0.1 m, a wall at column 20 with a gap of rows 9–10 (0.2 m)
+        let (w, h) = (40, 20);
+        let mut m = room(w, h);
+        for i in 0..h {
+            if !(9..=10).contains(&i) {
+                m[i * w + 20] = 100;
+            }
+        }
+        let v = MapView::new(&m, w, h, 0.1, 0.0, 0.0).unwrap();
+        // a point robot passes the gap, a robot of radius 0.15 m does not
+        let thin = reachable(&v, (0.5, 0.5), 0.0, true).unwrap();
+        assert!(thin[5 * w + 30]);
+        let wide = reachable(&v, (0.5, 0.5), 0.15, true).unwrap();
+        assert!(wide[5 * w + 5] && !wide[5 * w + 30]);
+        // with radius r the centre keeps r + half a cell = 0.2 m from a wall cell's centre
+        assert!(!wide[w + 5] && wide[2 * w + 5]);
+        // a start outside the map reaches nothing; a bad radius is named
+        assert!(reachable(&v, (-1.0, 0.5), 0.0, true).unwrap().iter().all(|&b| !b));
+        assert!(reachable(&v, (0.5, 0.5), f64::NAN, true).unwrap_err().to_string().contains("robot_radius"));
     }
 
     #[test]
