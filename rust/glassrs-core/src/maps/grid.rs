@@ -96,11 +96,74 @@ impl OccupancyGrid {
         let g = self.geometry();
         let (lf, lo, lmin, lmax, w) = (self.l_free, self.l_occ, self.l_min, self.l_max, self.width);
         let lo_end = if mark { lo } else { lf };
+        if self.ray_inside(x0, y0, x1, y1, lo_end) {
+            return;
+        }
         let cells = &mut self.log_odds;
         traverse_cells(g, x0, y0, x1, y1, |i, j, end| {
             let v = &mut cells[i * w + j];
             *v = (*v + if end { lo_end } else { lf }).clamp(lmin, lmax);
         });
+    }
+
+    /// [`OccupancyGrid::ray`] when both ends lie in the grid (so does every cell between: the
+    /// grid is convex): the walk of [`traverse_cells`], step for step, on the cells' linear index
+    /// and without bounds to test. Returns false, changing nothing, when an end lies outside.
+    fn ray_inside(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, l_end: f32) -> bool {
+        let g = self.geometry();
+        let (gx0, gy0) = ((x0 - g.ox) / g.res, (y0 - g.oy) / g.res);
+        let (gx1, gy1) = ((x1 - g.ox) / g.res, (y1 - g.oy) / g.res);
+        let inside = |x: f64, y: f64| x >= 0.0 && y >= 0.0 && x < g.w as f64 && y < g.h as f64;
+        if !(inside(gx0, gy0) && inside(gx1, gy1)) {
+            return false;
+        }
+        let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
+        let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
+        if !(cx < g.w && cy < g.h && ex < g.w && ey < g.h) {
+            return false; // (a coordinate a hair below the edge that floor() rounds onto it)
+        }
+        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
+        let sx: i64 = if dx > 0.0 { 1 } else { -1 };
+        let sy: i64 = if dy > 0.0 { 1 } else { -1 };
+        let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
+        let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
+        let mut tmx = if dx > 0.0 {
+            (gx0.floor() + 1.0 - gx0) * tdx
+        } else if dx < 0.0 {
+            (gx0 - gx0.floor()) * tdx
+        } else {
+            f64::INFINITY
+        };
+        let mut tmy = if dy > 0.0 {
+            (gy0.floor() + 1.0 - gy0) * tdy
+        } else if dy < 0.0 {
+            (gy0 - gy0.floor()) * tdy
+        } else {
+            f64::INFINITY
+        };
+        let steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs();
+        let (lf, lmin, lmax) = (self.l_free, self.l_min, self.l_max);
+        let row = sy * g.w;
+        let mut k = cy * g.w + cx;
+        let cells = &mut self.log_odds;
+        for _ in 0..steps {
+            let v = &mut cells[k as usize];
+            *v = (*v + lf).clamp(lmin, lmax);
+            // the same choice as traverse_cells', as a select of the two steps
+            let up = cy != ey && (cx == ex || tmy <= tmx);
+            if up {
+                tmy += tdy;
+                cy += sy;
+                k += row;
+            } else {
+                tmx += tdx;
+                cx += sx;
+                k += sx;
+            }
+        }
+        let v = &mut cells[k as usize];
+        *v = (*v + l_end).clamp(lmin, lmax);
+        true
     }
 
     /// Integrate one 2-D scan (ROS LaserScan layout: beam k at `angle_min + k·angle_increment`
@@ -622,8 +685,9 @@ mod tests {
         for _ in 0..300 {
             let mut a = OccupancyGrid::new(0.05, -2.0, -1.0, 90, 70).unwrap();
             let mut b = a.clone();
+            // ends inside the grid (the fast walk) and up to 1 m outside it (the clipped walk)
             let p: Vec<f64> =
-                (0..4).map(|k| if k % 2 == 0 { -2.0 + 4.5 * rnd() } else { -1.0 + 3.5 * rnd() }).collect();
+                (0..4).map(|k| if k % 2 == 0 { -3.0 + 6.5 * rnd() } else { -2.0 + 5.5 * rnd() }).collect();
             a.ray(p[0], p[1], p[2], p[3], true);
             let mut cells = vec![];
             b.traverse(p[0], p[1], p[2], p[3], |i, j, e| cells.push((i, j, e)));
