@@ -113,6 +113,8 @@ def test_bad_inputs_name_what_is_wrong(capsys):
         me.evaluate(["glass_door"], "5-3")
     with pytest.raises(InputError, match="step_m"):
         me.evaluate(["glass_door"], [0], protocol=me.Protocol(step_m=0.0))
+    with pytest.raises(InputError, match="explore_m"):
+        me.evaluate(["glass_door"], [0], protocol=me.Protocol(explore_m=float("nan")))
     with pytest.raises(InputError, match="headings"):
         me.evaluate(["glass_door"], [0], protocol=me.Protocol(headings=0))
     assert main(["eval", "--mapfix", "--method", "ring", "--families", "glass_door", "--seeds", "0"]) == 1

@@ -1,10 +1,11 @@
 """The map-repair judge: the camera path (depth repair → map supplementation → coverage) scored on
 the scene families, as Zhang et al. 2024 score it in their Table 3, against the simulator's truth.
 
-Protocol, per (family, seed) — docs/mapfix_eval.md has it in full:
+Protocol, per (family, seed) (docs/coverage.md has it with the figures):
 
 1. draw the building (:func:`glassrs.sim.family`); the robot stops every ``step_m`` along the
-   family's walk and turns on the spot, looking in ``headings`` directions;
+   family's walk, then explores what it can reach: stops on a lattice of ``explore_m`` over the
+   truly reachable space; at each stop it turns on the spot, looking in ``headings`` directions;
 2. **the LiDAR map**: a 2-D laser scanner (the simulator's UTM-30LX, with this draw's glass physics)
    at the family's mounting height scans at every stop and heading; a 5 cm log-odds grid of the
    scans becomes a map_server map (occupied p > 0.65, free p < 0.25, else unknown);
@@ -12,7 +13,8 @@ Protocol, per (family, seed) — docs/mapfix_eval.md has it in full:
    each is repaired inside its glass mask (:func:`glassrs.depth.repair`), reduced to a planar scan
    and merged into the LiDAR map (:func:`glassrs.depth.supplement`), with the defaults of
    ``glassrs mapfix``. The masks are the simulator's true masks: the segmentation is judged apart;
-4. **the truth**: the scene's slice at the scanner's height, rasterised on the map's grid;
+4. **the truth** (:func:`true_map`): occupied where an object crosses the scanner's height or no
+   floor is under the cell (a void), on the map's grid;
 5. a coverage path (:func:`glassrs.coverage.plan`, robot radius 0.2 m, from the walk's start) on
    the LiDAR map and on the supplemented map, each scored against the truth
    (:func:`glassrs.coverage.evaluate`), with the share of the true glass cells the map has occupied.
@@ -49,7 +51,16 @@ from .errors import InputError
 from .eval import REPORTING_SEEDS, _check_families, _no_nan, _seed_text, parse_seeds
 from .maps import OccupancyMap, grid_from_frames
 
-__all__ = ["MapfixReport", "MapfixResult", "Protocol", "evaluate", "run_scene"]
+__all__ = [
+    "MapfixReport",
+    "MapfixResult",
+    "Protocol",
+    "evaluate",
+    "explore_stops",
+    "run_scene",
+    "stops",
+    "true_map",
+]
 
 
 @dataclass(frozen=True)
@@ -87,6 +98,10 @@ class Protocol:
         if not (np.isfinite(self.explore_m) and self.explore_m >= 0):
             raise InputError(
                 f"explore_m: expected a finite value ≥ 0 m (0: the walk only), got {self.explore_m}"
+            )
+        if not (np.isfinite(self.explore_clearance_m) and self.explore_clearance_m >= 0):
+            raise InputError(
+                f"explore_clearance_m: expected a finite value ≥ 0 m, got {self.explore_clearance_m}"
             )
 
 
