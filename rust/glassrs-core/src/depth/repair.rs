@@ -41,6 +41,7 @@
 
 use rayon::prelude::*;
 
+use super::bitrows::{self, Positions};
 use crate::error::{Error, Result};
 
 /// A depth pixel type: `u16` (a unit such as millimetres, 0 = no depth) or `f32` (metres, 0 or
@@ -176,11 +177,14 @@ pub fn repair<T: DepthPixel>(
         mask
     };
     let replace = params.replace_glass_depth;
-    let (holes, voids) = prepare(depth, mask, width, replace, params.median_max_hole_px > 0, rows_per, out);
+    let (holes, voids) = prepare(depth, mask, width, replace, rows_per, out);
     let mut at = Depths {
         depth,
         void_mask: if replace && !mask.is_empty() { mask } else { &[] },
-        filled_px: Vec::new(),
+        width,
+        words: bitrows::words(width),
+        fill_bits: Vec::new(),
+        fill_rank: Vec::new(),
         filled: Vec::new(),
     };
     let mut stats = RepairStats::default();
@@ -235,15 +239,21 @@ struct Depths<'a, T> {
     /// The (dilated) mask where its pixels are void whatever their depth (`replace_glass_depth`),
     /// else empty: where the void set is holes only, they read 0 anyway.
     void_mask: &'a [u8],
-    /// The pixels the median step may fill (ascending) and their depths (0 = not yet).
-    filled_px: Vec<u32>,
+    width: usize,
+    /// Words of a bit row ([`bitrows`]).
+    words: usize,
+    /// The pixels the median step may fill as bit rows (empty: none), per word the number of such
+    /// pixels in the words before it, and their depths in row-major order (0 = not yet).
+    fill_bits: Vec<u64>,
+    fill_rank: Vec<u32>,
     filled: Vec<f32>,
 }
 
 impl<T: DepthPixel> Depths<'_, T> {
-    /// The depth at pixel `k` (0 = none).
+    /// The depth at row `i`, column `j` (0 = none).
     #[inline]
-    fn at(&self, k: usize) -> f32 {
+    fn at(&self, i: usize, j: usize) -> f32 {
+        let k = i * self.width + j;
         if !self.void_mask.is_empty() && self.void_mask[k] != 0 {
             return 0.0;
         }
@@ -251,36 +261,64 @@ impl<T: DepthPixel> Depths<'_, T> {
         if d > 0.0 {
             d
         } else {
-            self.filled_px.binary_search(&(k as u32)).map_or(0.0, |t| self.filled[t])
+            self.filled_at(i, j)
+        }
+    }
+
+    /// The depth the median step gave the hole at (`i`, `j`), 0 if none: its place among the
+    /// depths is the number of fill pixels before it (the word's rank and the bits below).
+    #[inline]
+    fn filled_at(&self, i: usize, j: usize) -> f32 {
+        let w = i * self.words + j / 64;
+        let (Some(&b), Some(&r)) = (self.fill_bits.get(w), self.fill_rank.get(w)) else {
+            return 0.0;
+        };
+        let bit = j % 64;
+        if (b >> bit) & 1 == 0 {
+            return 0.0;
+        }
+        let below = (b & ((1u64 << bit) - 1)).count_ones();
+        self.filled.get((r + below) as usize).copied().unwrap_or(0.0)
+    }
+
+    /// The depth of the input alone at pixel `k` (0 in the void set): what [`Depths::at`] gives
+    /// before the median step has filled anything.
+    #[inline]
+    fn input(&self, k: usize) -> f32 {
+        if !self.void_mask.is_empty() && self.void_mask[k] != 0 {
+            0.0
+        } else {
+            self.depth[k].to_depth()
         }
     }
 }
 
-/// The sanitized input in `out`, and the runs of holes outside the void set (when `want_holes`)
-/// and of the void set, row by row: one pass over blocks of rows in parallel. The void set is
-/// `mask` (non-zero, already dilated) where `replace` or where there is no depth.
-#[allow(clippy::too_many_arguments)]
+/// The sanitized input in `out`, the holes outside the void set as bit rows ([`bitrows`]) and
+/// the runs of the void set row by row: one pass over blocks of rows in parallel. The void set
+/// is `mask` (non-zero, already dilated) where `replace` or where there is no depth.
 fn prepare<T: DepthPixel>(
     depth: &[T],
     mask: &[u8],
     width: usize,
     replace: bool,
-    want_holes: bool,
     rows_per: usize,
     out: &mut [T],
-) -> (Runs, Runs) {
+) -> (Vec<u64>, Runs) {
     let height = depth.len() / width;
-    let chunk = rows_per * width;
-    let blocks: Vec<(BlockRuns, BlockRuns)> = out
-        .par_chunks_mut(chunk)
+    let nw = bitrows::words(width);
+    let mut holes = vec![0u64; nw * height];
+    let void_blocks: Vec<BlockRuns> = out
+        .par_chunks_mut(rows_per * width)
+        .zip(holes.par_chunks_mut(rows_per * nw))
         .enumerate()
-        .map(|(b, ob)| {
-            let (mut holes, mut hole_counts) = (Vec::new(), Vec::new());
+        .map(|(b, (ob, hb))| {
             let (mut voids, mut void_counts) = (Vec::new(), Vec::new());
-            // 0/1 bytes of a row's holes and void pixels (loops that vectorise), then their runs
+            // 0/1 bytes of a row's holes and void pixels (loops that vectorise), then their bits
             let mut hole = vec![0u8; width];
             let mut void = vec![0u8; width];
-            for (r, or) in ob.chunks_mut(width).enumerate() {
+            let mut void_bits = vec![0u64; nw];
+            let (mut starts, mut ends) = (Positions::new(width), Positions::new(width));
+            for (r, (or, hr)) in ob.chunks_mut(width).zip(hb.chunks_mut(nw)).enumerate() {
                 let at = (b * rows_per + r) * width;
                 let dr = &depth[at..at + width];
                 for (o, &d) in or.iter_mut().zip(dr) {
@@ -298,22 +336,23 @@ fn prepare<T: DepthPixel>(
                         *h = (x & !g) as u8;
                         *v = is_void as u8;
                     }
-                    void_counts.push(push_runs_of_ones(&void, &mut voids));
+                    bitrows::pack_row(&void, &mut void_bits);
+                    void_counts.push(bitrows::push_runs(
+                        &void_bits,
+                        width,
+                        &mut voids,
+                        &mut starts,
+                        &mut ends,
+                    ));
                 }
-                if want_holes {
-                    hole_counts.push(push_runs_of_ones(&hole, &mut holes));
-                }
+                bitrows::pack_row(&hole, hr);
             }
-            ((holes, hole_counts), (voids, void_counts))
+            (voids, void_counts)
         })
         .collect();
-    let (hole_blocks, void_blocks): (Vec<_>, Vec<_>) = blocks.into_iter().unzip();
-    let mut holes = Runs::concat(hole_blocks, height);
     let mut voids = Runs::concat(void_blocks, height);
-    // a set not collected: no runs in any row
-    for r in [&mut holes, &mut voids] {
-        r.first.resize(height + 1, 0);
-    }
+    // no mask: no runs in any row
+    voids.first.resize(height + 1, 0);
     (holes, voids)
 }
 
@@ -376,37 +415,118 @@ fn dilate(mask: &[u8], width: usize, height: usize, m: usize, rows_per: usize) -
     v
 }
 
-/// Appends the runs [start, end) of the ones of a 0/1 byte row to `r` (eight bytes at a time:
-/// the first byte that differs is found from the word's trailing zeros); returns how many.
-fn push_runs_of_ones(m: &[u8], r: &mut Vec<(u32, u32)>) -> u32 {
-    const ONES: u64 = 0x0101_0101_0101_0101;
-    let n = m.len();
-    // the first j' ≥ j with m[j'] ≠ skip (n if none)
-    let next = |mut j: usize, skip: u8| -> usize {
-        let flip = if skip == 0 { 0 } else { ONES };
-        while j + 8 <= n {
-            let x = u64::from_le_bytes(m[j..j + 8].try_into().unwrap()) ^ flip;
-            if x != 0 {
-                return j + x.trailing_zeros() as usize / 8;
-            }
-            j += 8;
+/// Median-fill the hole components (`holes`, bit rows of the holes outside the void set) of at
+/// most `max_px` pixels into `at` and `out`. Returns the number of pixels filled.
+///
+/// A hole with no hole among its 8 neighbours is a component of its own, found for whole words
+/// at a time ([`bitrows::with_neighbour`]); only the holes with a hole beside them are labelled,
+/// by a union–find over their runs. The medians of a pass are computed eight pixels side by side
+/// ([`medians`]).
+fn median_fill<T: DepthPixel>(
+    at: &mut Depths<T>,
+    out: &mut [T],
+    holes: &[u64],
+    width: usize,
+    height: usize,
+    max_px: usize,
+) -> usize {
+    let nw = at.words;
+    let (joined, fill_bits) = small_holes(holes, width, height, nw, max_px);
+    // the fill pixels in row-major order, and per word the number before it
+    let mut px: Vec<(u32, u32)> = Vec::new();
+    let mut fill_rank = Vec::with_capacity(fill_bits.len());
+    let mut cols = Positions::new(width);
+    for (i, row) in fill_bits.chunks(nw).enumerate() {
+        cols.clear();
+        for (w, &b) in row.iter().enumerate() {
+            fill_rank.push(px.len() as u32 + cols.as_slice().len() as u32);
+            cols.push_word(b, 64 * w as u32);
         }
-        while j < n && m[j] == skip {
-            j += 1;
-        }
-        j
-    };
-    let before = r.len();
-    let mut j = 0;
-    loop {
-        let s = next(j, 0);
-        if s >= n {
-            break;
-        }
-        j = next(s, 1);
-        r.push((s as u32, j as u32));
+        px.extend(cols.as_slice().iter().map(|&j| (i as u32, j)));
     }
-    (r.len() - before) as u32
+    drop(joined);
+    at.fill_bits = fill_bits;
+    at.fill_rank = fill_rank;
+    at.filled = vec![0.0; px.len()];
+    // the pixels still to fill, as indices into `px`
+    let mut todo: Vec<u32> = (0..px.len() as u32).collect();
+    let mut filled = 0usize;
+    let mut meds: Vec<f32> = Vec::new();
+    let mut first_pass = true;
+    while !todo.is_empty() {
+        // one pass: every pixel from the depths before the pass (in parallel), then written
+        meds.clear();
+        meds.resize(todo.len(), 0.0);
+        let a: &Depths<T> = at;
+        let run = |(t, m): (&[u32], &mut [f32])| pass_medians(a, &px, t, m, height, first_pass);
+        if todo.len() > 4096 {
+            todo.par_chunks(MEDIAN_CHUNK).zip(meds.par_chunks_mut(MEDIAN_CHUNK)).for_each(run);
+        } else {
+            todo.chunks(MEDIAN_CHUNK).zip(meds.chunks_mut(MEDIAN_CHUNK)).for_each(run);
+        }
+        first_pass = false;
+        let before = todo.len();
+        let mut rest = 0;
+        for x in 0..before {
+            let (t, m) = (todo[x], meds[x]);
+            if m > 0.0 {
+                let (i, j) = px[t as usize];
+                at.filled[t as usize] = m;
+                out[i as usize * width + j as usize] = T::from_depth(m);
+            } else {
+                todo[rest] = t;
+                rest += 1;
+            }
+        }
+        if rest == before {
+            break; // a component with no valid neighbour at all
+        }
+        filled += before - rest;
+        todo.truncate(rest);
+    }
+    filled
+}
+
+/// Pixels whose medians are computed together: 16 kB of neighbours.
+const MEDIAN_CHUNK: usize = 512;
+
+/// The holes with a hole among their 8 neighbours, and the holes of the components of at most
+/// `max_px` pixels (the lone holes and the small labelled ones), both as bit rows.
+fn small_holes(holes: &[u64], width: usize, height: usize, nw: usize, max_px: usize) -> (Vec<u64>, Vec<u64>) {
+    let row = |i: usize| &holes[i * nw..(i + 1) * nw];
+    let mut joined = vec![0u64; holes.len()];
+    for (i, o) in joined.chunks_mut(nw).enumerate() {
+        let above = if i > 0 { row(i - 1) } else { &[] };
+        let below = if i + 1 < height { row(i + 1) } else { &[] };
+        bitrows::with_neighbour(above, row(i), below, o);
+    }
+    // the lone holes, then the small components of the others
+    let mut fill: Vec<u64> = holes.iter().zip(&joined).map(|(&h, &j)| h & !j).collect();
+    if max_px < 2 {
+        return (joined, fill);
+    }
+    let (mut starts, mut ends) = (Positions::new(width), Positions::new(width));
+    let mut spans = Vec::new();
+    let mut first = Vec::with_capacity(height + 1);
+    for r in joined.chunks(nw) {
+        first.push(spans.len());
+        bitrows::push_runs(r, width, &mut spans, &mut starts, &mut ends);
+    }
+    first.push(spans.len());
+    let runs = Runs { first, spans };
+    for (i, (s, e)) in small_components(&runs, height, max_px) {
+        set_bits(&mut fill[i * nw..(i + 1) * nw], s as usize, e as usize);
+    }
+    (joined, fill)
+}
+
+/// Sets the bits [s, e) of a bit row.
+fn set_bits(row: &mut [u64], s: usize, e: usize) {
+    for (w, x) in row.iter_mut().enumerate().take(e.div_ceil(64)).skip(s / 64) {
+        let (lo, hi) = ((64 * w).max(s) - 64 * w, (64 * (w + 1)).min(e) - 64 * w);
+        // bits lo..hi of the word (hi − lo ≥ 1)
+        *x |= (u64::MAX >> (64 - (hi - lo))) << lo;
+    }
 }
 
 fn find(parent: &mut [u32], mut a: u32) -> u32 {
@@ -418,23 +538,13 @@ fn find(parent: &mut [u32], mut a: u32) -> u32 {
     a
 }
 
+/// The runs (row, (start, end)) of the 8-connected components of `runs` with at most `max_px`
+/// pixels: a union–find over the runs of consecutive rows.
 #[allow(clippy::needless_range_loop)] // runs and their rows' offsets indexed together
-/// Median-fill the hole components (`holes`, outside the void set) of at most `max_px` pixels into
-/// `at` and `out`. Returns the number of pixels filled.
-fn median_fill<T: DepthPixel>(
-    at: &mut Depths<T>,
-    out: &mut [T],
-    holes: &Runs,
-    width: usize,
-    height: usize,
-    max_px: usize,
-) -> usize {
-    let runs = &holes.spans;
-    let first = &holes.first;
+fn small_components(runs: &Runs, height: usize, max_px: usize) -> Vec<(usize, (u32, u32))> {
+    let first = &runs.first;
+    let runs = &runs.spans;
     let total = runs.len();
-    if total == 0 {
-        return 0;
-    }
     let mut parent: Vec<u32> = (0..total as u32).collect();
     // 8-connectivity: runs of consecutive rows touch if [s−1, e] overlaps
     for i in 1..height {
@@ -461,62 +571,66 @@ fn median_fill<T: DepthPixel>(
         let r = find(&mut parent, k as u32) as usize;
         size[r] += e - s;
     }
-    let mut todo: Vec<u32> = Vec::new();
+    let mut small = Vec::new();
     for i in 0..height {
         for k in first[i]..first[i + 1] {
             let r = find(&mut parent, k as u32) as usize;
             if size[r] as usize <= max_px {
-                let (s, e) = runs[k];
-                todo.extend((s..e).map(|j| (i * width + j as usize) as u32));
+                small.push((i, runs[k]));
             }
         }
     }
-    at.filled = vec![0.0; todo.len()];
-    at.filled_px = todo;
-    // the pixels still to fill, as indices into `filled_px`
-    let mut todo: Vec<u32> = (0..at.filled_px.len() as u32).collect();
-    let mut filled = 0usize;
-    let mut meds: Vec<f32> = Vec::with_capacity(todo.len());
-    while !todo.is_empty() {
-        // one pass: every pixel from the depths before the pass (in parallel), then written
-        let a: &Depths<T> = at;
-        let med = |&t: &u32| median_of_valid(neighbours(a, a.filled_px[t as usize] as usize, width, height));
-        meds.clear();
-        if todo.len() > 4096 {
-            todo.par_iter().map(med).collect_into_vec(&mut meds);
-        } else {
-            meds.extend(todo.iter().map(med));
-        }
-        let before = todo.len();
-        let mut rest = 0;
-        for x in 0..before {
-            let (t, m) = (todo[x], meds[x]);
-            if m > 0.0 {
-                at.filled[t as usize] = m;
-                out[at.filled_px[t as usize] as usize] = T::from_depth(m);
-            } else {
-                todo[rest] = t;
-                rest += 1;
-            }
-        }
-        if rest == before {
-            break; // a component with no valid neighbour at all
-        }
-        filled += before - rest;
-        todo.truncate(rest);
-    }
-    filled
+    small
 }
 
-/// The 8 neighbours of pixel `k` (0 outside the image).
-#[inline]
-fn neighbours<T: DepthPixel>(w: &Depths<T>, k: usize, width: usize, height: usize) -> [f32; 8] {
-    let (i, j) = (k / width, k % width);
-    if i > 0 && j > 0 && i + 1 < height && j + 1 < width {
-        // interior: no bounds to test
-        let (a, b) = (k - width, k + width);
-        return [a - 1, a, a + 1, k - 1, k + 1, b - 1, b, b + 1].map(|k| w.at(k));
+/// The medians of the pixels `todo` (indices into `px`) into `meds`, from the depths of `a` (on
+/// the first pass from the input alone: nothing is filled yet).
+fn pass_medians<T: DepthPixel>(
+    a: &Depths<T>,
+    px: &[(u32, u32)],
+    todo: &[u32],
+    meds: &mut [f32],
+    height: usize,
+    first_pass: bool,
+) {
+    let n = todo.len().min(meds.len());
+    let mut v: [Vec<f32>; 8] = std::array::from_fn(|_| vec![0f32; n]);
+    for (x, &t) in todo[..n].iter().enumerate() {
+        let (i, j) = px[t as usize];
+        let nb = if first_pass {
+            neighbours_of_input(a, i as usize, j as usize, height)
+        } else {
+            neighbours(a, i as usize, j as usize, height)
+        };
+        for (vq, y) in v.iter_mut().zip(nb) {
+            vq[x] = y;
+        }
     }
+    medians(&v, &mut meds[..n]);
+}
+
+/// The 8 neighbours of pixel (`i`, `j`) in the input alone ([`Depths::input`]; 0 outside the
+/// image): [`neighbours`] before anything is filled, without its look-ups.
+#[inline]
+fn neighbours_of_input<T: DepthPixel>(w: &Depths<T>, i: usize, j: usize, height: usize) -> [f32; 8] {
+    let width = w.width;
+    if i > 0 && j > 0 && i + 1 < height && j + 1 < width {
+        let k = i * width + j;
+        let (a, b) = (k - width, k + width);
+        return [a - 1, a, a + 1, k - 1, k + 1, b - 1, b, b + 1].map(|k| w.input(k));
+    }
+    around(i, j, width, height, |ii, jj| w.input(ii * width + jj))
+}
+
+/// The 8 neighbours of pixel (`i`, `j`) (0 outside the image).
+#[inline]
+fn neighbours<T: DepthPixel>(w: &Depths<T>, i: usize, j: usize, height: usize) -> [f32; 8] {
+    around(i, j, w.width, height, |ii, jj| w.at(ii, jj))
+}
+
+/// `f` at the 8 neighbours of (`i`, `j`) in row-major order, 0 outside the image.
+#[inline]
+fn around(i: usize, j: usize, width: usize, height: usize, f: impl Fn(usize, usize) -> f32) -> [f32; 8] {
     let mut v = [0f32; 8];
     let mut c = 0;
     for di in -1i64..=1 {
@@ -526,7 +640,7 @@ fn neighbours<T: DepthPixel>(w: &Depths<T>, k: usize, width: usize, height: usiz
             }
             let (ii, jj) = (i as i64 + di, j as i64 + dj);
             if ii >= 0 && jj >= 0 && ii < height as i64 && jj < width as i64 {
-                v[c] = w.at(ii as usize * width + jj as usize);
+                v[c] = f(ii as usize, jj as usize);
             }
             c += 1;
         }
@@ -534,10 +648,65 @@ fn neighbours<T: DepthPixel>(w: &Depths<T>, k: usize, width: usize, height: usiz
     v
 }
 
+built_for_the_cpu! {
+    /// [`medians_body`], built for the CPU.
+    fn medians(v: &[Vec<f32>; 8], out: &mut [f32]) -> usize => medians_body
+}
+
+/// The median of the valid (> 0) values among the 8 neighbours `v[q][p]` of each pixel `p` (the
+/// mean of the two middle ones for an even count, 0 if none) into `out[p]`, as
+/// `median_of_valid` of the tests computes it for one pixel: the invalid ones become +∞, a
+/// network of 19 compare–exchanges (Batcher's odd–even merge sort) sorts the eight, and the
+/// middle ones are picked by selects. One loop over the pixels with no branch, so that it
+/// vectorises across pixels; the same operations, so the same values. Returns the pixels with a
+/// median.
+#[inline(always)]
+fn medians_body(v: &[Vec<f32>; 8], out: &mut [f32]) -> usize {
+    let n = out.len();
+    let v: [&[f32]; 8] = std::array::from_fn(|q| &v[q][..n]);
+    let mut found = 0u32;
+    for p in 0..n {
+        let mut x: [f32; 8] = std::array::from_fn(|q| v[q][p]);
+        let mut c = 0i32;
+        for y in x.iter_mut() {
+            let ok = *y > 0.0;
+            c += ok as i32;
+            *y = if ok { *y } else { f32::INFINITY };
+        }
+        macro_rules! cx {
+            ($($a:literal $b:literal),*) => {$(
+                let (s, t) = (x[$a], x[$b]);
+                x[$a] = if t < s { t } else { s };
+                x[$b] = if t < s { s } else { t };
+            )*};
+        }
+        cx!(0 1, 2 3, 4 5, 6 7);
+        cx!(0 2, 1 3, 4 6, 5 7);
+        cx!(1 2, 5 6);
+        cx!(0 4, 1 5, 2 6, 3 7);
+        cx!(2 4, 3 5);
+        cx!(1 2, 3 4, 5 6);
+        // the middle two, at (c − 1) / 2 and c / 2 (equal for an odd count; c ≤ 8, so both ≤ 4;
+        // for c = 0 the first is −1 and matches nothing: the result is 0 anyway)
+        let (mut lo, mut hi) = (0f32, 0f32);
+        for (q, &y) in x.iter().enumerate().take(5) {
+            lo = if q as i32 == (c - 1) >> 1 { y } else { lo };
+            hi = if q as i32 == c >> 1 { y } else { hi };
+        }
+        let even = 0.5 * (lo + hi);
+        let m = if c & 1 == 1 { hi } else { even };
+        let m = if c == 0 { 0.0 } else { m };
+        found += (m > 0.0) as u32;
+        out[p] = m;
+    }
+    found as usize
+}
+
 /// The median of the valid (> 0) values among `v` (the mean of the two middle ones for an even
 /// count), 0 if none: the invalid ones become +∞ and all eight are sorted by a network (19
-/// compare–exchanges, Batcher's odd–even merge sort), no branches.
-#[inline]
+/// compare–exchanges, Batcher's odd–even merge sort), no branches. [`medians`] computes it for
+/// eight pixels side by side; this one pixel at a time is its test's reference.
+#[cfg(test)]
 fn median_of_valid(mut v: [f32; 8]) -> f32 {
     let mut c = 0;
     for x in v.iter_mut() {
@@ -555,7 +724,7 @@ fn median_of_valid(mut v: [f32; 8]) -> f32 {
 }
 
 /// Sorts 8 values (no NaN) ascending with Batcher's odd–even merge network.
-#[inline]
+#[cfg(test)]
 fn sort8(v: &mut [f32; 8]) {
     // compare–exchange, written out (a loop over a table of pairs would not be unrolled)
     macro_rules! cx {
@@ -613,7 +782,7 @@ fn void_fill<T: DepthPixel>(
                 if runs.is_empty() {
                     continue;
                 }
-                let row = |j: usize| w.at(i * width + j);
+                let row = |j: usize| w.at(i, j);
                 // right of a run: the first valid depth before the next run, else that run's boundary
                 rights.clear();
                 let (mut rv, mut rc) = (0f32, f32::INFINITY);
@@ -786,7 +955,7 @@ fn vertical<T: DepthPixel>(
         for_each_uncovered(runs, prev_runs, |j| {
             let mut k = prev;
             while let Some(kk) = k {
-                let x = w.at(kk * width + j);
+                let x = w.at(kk, j);
                 if x > 0.0 {
                     (col_v[j], col_r[j]) = (x, kk as f32);
                     return;
@@ -908,35 +1077,6 @@ mod tests {
         let st = repair(&d, &[], w, h, &p, &mut out).unwrap();
         assert_eq!(st.median_filled, 65);
         assert!(out.iter().all(|&v| v == 2000));
-    }
-
-    #[test]
-    fn runs_of_ones_matches_a_plain_scan() {
-        let mut x = 12345u64;
-        for n in [0usize, 1, 7, 8, 9, 31, 64, 100] {
-            let m: Vec<u8> = (0..n)
-                .map(|_| {
-                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                    ((x >> 60) > 9) as u8 // long runs of both
-                })
-                .collect();
-            let mut want = Vec::new();
-            let mut j = 0;
-            while j < n {
-                if m[j] == 1 {
-                    let s = j;
-                    while j < n && m[j] == 1 {
-                        j += 1;
-                    }
-                    want.push((s as u32, j as u32));
-                } else {
-                    j += 1;
-                }
-            }
-            let mut got = Vec::new();
-            let c = push_runs_of_ones(&m, &mut got);
-            assert_eq!((got, c as usize), (want.clone(), want.len()), "{m:?}");
-        }
     }
 
     #[test]
@@ -1128,6 +1268,134 @@ mod tests {
                     assert!(
                         (got[k] - want[k]).abs() <= 1e-5 * want[k].abs(),
                         "case {case} {p:?} pixel {k}: {} vs {}",
+                        got[k],
+                        want[k]
+                    );
+                }
+            }
+        }
+    }
+
+    /// A random generator for the tests below.
+    fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        }
+    }
+
+    #[test]
+    fn medians_side_by_side_match_one_at_a_time() {
+        let mut rnd = xorshift(0x2545_f491_4f6c_dd1d);
+        for n in [0usize, 1, 5, 8, 9, 31, 64, 77] {
+            // few distinct values (ties), no depth (0) in every proportion, huge finite depths
+            let v: [Vec<f32>; 8] = std::array::from_fn(|_| {
+                (0..n)
+                    .map(|_| match rnd() % 8 {
+                        0..=2 => 0.0,
+                        3 => f32::MAX,
+                        4 => 1.0 + (rnd() % 3) as f32,
+                        _ => 0.25 + (rnd() % 1000) as f32 / 7.0,
+                    })
+                    .collect()
+            });
+            let (mut got, mut portable) = (vec![0f32; n], vec![0f32; n]);
+            let found = medians(&v, &mut got);
+            medians_body(&v, &mut portable);
+            for p in 0..n {
+                let want = median_of_valid(std::array::from_fn(|q| v[q][p]));
+                assert_eq!(got[p].to_bits(), want.to_bits(), "n {n} pixel {p}");
+                assert_eq!(portable[p].to_bits(), want.to_bits(), "n {n} pixel {p}");
+            }
+            assert_eq!(found, got.iter().filter(|&&m| m > 0.0).count());
+        }
+    }
+
+    #[test]
+    fn matches_the_reference_on_edge_shapes() {
+        let mut rnd = xorshift(0x853c_49e6_748f_ea9b);
+        let params = [
+            RepairParams::default(),
+            RepairParams { median_max_hole_px: 1, ..Default::default() },
+            RepairParams { median_max_hole_px: 1000, mask_margin_px: 1, ..Default::default() },
+            RepairParams { replace_glass_depth: false, max_search_px: 3, ..Default::default() },
+            RepairParams { idw_power: 1.0, ..Default::default() },
+        ];
+        let shapes = [
+            (1usize, 1usize),
+            (1, 9),
+            (9, 1),
+            (2, 2),
+            (63, 5),
+            (64, 4),
+            (65, 6),
+            (127, 3),
+            (129, 7),
+            (200, 9),
+        ];
+        for (w, h) in shapes {
+            // holes: none, some, most, all; masks: none, empty, a block, all
+            for holes in [0u64, 15, 70, 100] {
+                let d: Vec<f32> = (0..w * h)
+                    .map(|_| if rnd() % 100 < holes { 0.0 } else { 0.5 + (rnd() % 1000) as f32 / 100.0 })
+                    .collect();
+                let block: Vec<u8> = (0..w * h)
+                    .map(|k| ((k % w) * 3 > w && (k / w) * 2 >= h && (k % w) * 3 < 2 * w) as u8)
+                    .collect();
+                for m in [vec![], vec![0u8; w * h], block, vec![1u8; w * h]] {
+                    for p in &params {
+                        let got = run_f32(&d, &m, w, h, p);
+                        let want = reference(&d, &m, w, h, p);
+                        for k in 0..w * h {
+                            assert!(
+                                (got[k] - want[k]).abs() <= 1e-5 * want[k].abs(),
+                                "{w}×{h} holes {holes}% mask {} {p:?} pixel {k}: {} vs {}",
+                                m.len(),
+                                got[k],
+                                want[k]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn matches_the_reference_on_wide_random_images() {
+        // rows of several words, clusters of holes of every size around `median_max_hole_px`
+        let mut rnd = xorshift(0xda94_2042_e4dd_58b5);
+        for case in 0..12 {
+            let (w, h) = (60 + (rnd() % 150) as usize, 4 + (rnd() % 20) as usize);
+            let holes = 5 + rnd() % 40;
+            let mut d: Vec<f32> = (0..w * h)
+                .map(|_| if rnd() % 100 < holes { 0.0 } else { 0.5 + (rnd() % 1000) as f32 / 100.0 })
+                .collect();
+            for _ in 0..(rnd() % 4) {
+                let (i0, j0) = ((rnd() % h as u64) as usize, (rnd() % w as u64) as usize);
+                for i in i0..(i0 + 1 + (rnd() % 6) as usize).min(h) {
+                    for j in j0..(j0 + 1 + (rnd() % 12) as usize).min(w) {
+                        d[i * w + j] = 0.0;
+                    }
+                }
+            }
+            let mut m = vec![0u8; w * h];
+            for _ in 0..(rnd() % 3) {
+                let (i0, j0) = ((rnd() % h as u64) as usize, (rnd() % w as u64) as usize);
+                for i in i0..(i0 + 1 + (rnd() % 9) as usize).min(h) {
+                    m[i * w + j0..(j0 + 1 + (rnd() % 70) as usize).min(w) + i * w].fill(1);
+                }
+            }
+            for max in [0usize, 1, 2, 5, 20, 64] {
+                let p = RepairParams { median_max_hole_px: max, ..Default::default() };
+                let got = run_f32(&d, &m, w, h, &p);
+                let want = reference(&d, &m, w, h, &p);
+                for k in 0..w * h {
+                    assert!(
+                        (got[k] - want[k]).abs() <= 1e-5 * want[k].abs(),
+                        "case {case} {w}×{h} max {max} pixel {k}: {} vs {}",
                         got[k],
                         want[k]
                     );
