@@ -62,6 +62,73 @@ pub trait DepthPixel: Copy + Send + Sync + 'static {
     fn is_hole(self) -> bool {
         self.to_depth() == 0.0
     }
+    /// One row of [`repair`]'s first pass ([`classify_row`]); the types of the crate run it
+    /// built for the CPU.
+    #[doc(hidden)]
+    fn classify_row(row: Row<'_, Self>, replace: bool) {
+        classify_row(row, replace)
+    }
+    /// `out[x] = from_depth(v[x])` along a row; the types of the crate run it built for the CPU.
+    #[doc(hidden)]
+    fn from_depths(v: &[f32], out: &mut [Self]) {
+        from_depths(v, out)
+    }
+}
+
+/// The slices of one row of [`repair`]'s first pass: the input and its mask (empty: no mask),
+/// and what [`classify_row`] writes.
+#[doc(hidden)]
+pub struct Row<'a, T> {
+    depth: &'a [T],
+    mask: &'a [u8],
+    out: &'a mut [T],
+    hole: &'a mut [u8],
+    void: &'a mut [u8],
+}
+
+/// The sanitized `depth` into `out`, and as 0/1 bytes the holes outside `mask` into `hole` and
+/// (with a mask) the void pixels into `void`: those of `mask` where `replace` or where there is no
+/// depth. Loops with no branch, that vectorise.
+#[inline(always)]
+fn classify_row<T: DepthPixel>(r: Row<'_, T>, replace: bool) {
+    for (o, &d) in r.out.iter_mut().zip(r.depth) {
+        *o = d.sanitized();
+    }
+    if r.mask.is_empty() {
+        for (h, &d) in r.hole.iter_mut().zip(&*r.out) {
+            *h = d.is_hole() as u8;
+        }
+    } else {
+        let cells = r.hole.iter_mut().zip(r.void.iter_mut());
+        for ((h, v), (&d, &g)) in cells.zip(r.out.iter().zip(r.mask)) {
+            let (x, g) = (d.is_hole(), g != 0);
+            *h = (x & !g) as u8;
+            *v = (g & (replace | x)) as u8;
+        }
+    }
+}
+
+/// `out[x] = T::from_depth(v[x])`.
+#[inline(always)]
+fn from_depths<T: DepthPixel>(v: &[f32], out: &mut [T]) {
+    for (o, &x) in out.iter_mut().zip(v) {
+        *o = T::from_depth(x);
+    }
+}
+
+built_for_the_cpu! {
+    /// [`classify_row`] of uint16 depths, built for the CPU.
+    fn classify_row_u16(r: Row<'_, u16>, replace: bool) -> () => classify_row
+}
+
+built_for_the_cpu! {
+    /// [`classify_row`] of float depths, built for the CPU.
+    fn classify_row_f32(r: Row<'_, f32>, replace: bool) -> () => classify_row
+}
+
+built_for_the_cpu! {
+    /// [`from_depths`] into uint16, built for the CPU.
+    fn from_depths_u16(v: &[f32], out: &mut [u16]) -> () => from_depths
 }
 
 impl DepthPixel for u16 {
@@ -84,6 +151,12 @@ impl DepthPixel for u16 {
     fn is_hole(self) -> bool {
         self == 0
     }
+    fn classify_row(row: Row<'_, Self>, replace: bool) {
+        classify_row_u16(row, replace)
+    }
+    fn from_depths(v: &[f32], out: &mut [Self]) {
+        from_depths_u16(v, out)
+    }
 }
 
 impl DepthPixel for f32 {
@@ -98,6 +171,12 @@ impl DepthPixel for f32 {
     #[inline]
     fn from_depth(v: f32) -> Self {
         v
+    }
+    fn classify_row(row: Row<'_, Self>, replace: bool) {
+        classify_row_f32(row, replace)
+    }
+    fn from_depths(v: &[f32], out: &mut [Self]) {
+        out[..v.len()].copy_from_slice(v);
     }
 }
 
@@ -320,22 +399,16 @@ fn prepare<T: DepthPixel>(
             let (mut starts, mut ends) = (Positions::new(width), Positions::new(width));
             for (r, (or, hr)) in ob.chunks_mut(width).zip(hb.chunks_mut(nw)).enumerate() {
                 let at = (b * rows_per + r) * width;
-                let dr = &depth[at..at + width];
-                for (o, &d) in or.iter_mut().zip(dr) {
-                    *o = d.sanitized();
-                }
-                if mask.is_empty() {
-                    for (h, &d) in hole.iter_mut().zip(&*or) {
-                        *h = d.is_hole() as u8;
-                    }
-                } else {
-                    let mr = &mask[at..at + width];
-                    for ((h, v), (&d, &g)) in hole.iter_mut().zip(void.iter_mut()).zip(or.iter().zip(mr)) {
-                        let (x, g) = (d.is_hole(), g != 0);
-                        let is_void = g & (replace | x);
-                        *h = (x & !g) as u8;
-                        *v = is_void as u8;
-                    }
+                let mr = if mask.is_empty() { mask } else { &mask[at..at + width] };
+                let row = Row {
+                    depth: &depth[at..at + width],
+                    mask: mr,
+                    out: or,
+                    hole: &mut hole,
+                    void: &mut void,
+                };
+                T::classify_row(row, replace);
+                if !mask.is_empty() {
                     bitrows::pack_row(&void, &mut void_bits);
                     void_counts.push(bitrows::push_runs(
                         &void_bits,
@@ -818,9 +891,7 @@ fn void_fill<T: DepthPixel>(
                     } else {
                         let p = &mut vals[..orun.len()];
                         let f = eq4_run(p, s, &sides, lim);
-                        for (o, &v) in orun.iter_mut().zip(&*p) {
-                            *o = T::from_depth(v);
-                        }
+                        T::from_depths(p, orun);
                         f
                     };
                     o = k.end;
@@ -1283,6 +1354,40 @@ mod tests {
             x ^= x >> 7;
             x ^= x << 17;
             x
+        }
+    }
+
+    #[test]
+    fn kernels_built_for_the_cpu_match_the_portable_loops() {
+        let mut rnd = xorshift(0x5851_f42d_4c95_7f2d);
+        for n in [0usize, 1, 15, 16, 17, 33, 640] {
+            let mask: Vec<u8> = (0..n).map(|_| [0u8, 0, 1, 255][(rnd() % 4) as usize]).collect();
+            let du: Vec<u16> = (0..n).map(|_| if rnd() % 3 < 1 { 0 } else { rnd() as u16 }).collect();
+            let specials = [0.0, -1.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 2.5];
+            let df: Vec<f32> = (0..n).map(|_| specials[(rnd() % 7) as usize]).collect();
+            for m in [&[][..], &mask[..]] {
+                for replace in [false, true] {
+                    let run = |f: &dyn Fn(Row<'_, u16>)| {
+                        let (mut o, mut h, mut v) = (vec![7u16; n], vec![9u8; n], vec![9u8; n]);
+                        f(Row { depth: &du, mask: m, out: &mut o, hole: &mut h, void: &mut v });
+                        (o, h, v)
+                    };
+                    assert_eq!(run(&|r| classify_row_u16(r, replace)), run(&|r| classify_row(r, replace)));
+                    let run = |f: &dyn Fn(Row<'_, f32>)| {
+                        let (mut o, mut h, mut v) = (vec![7f32; n], vec![9u8; n], vec![9u8; n]);
+                        f(Row { depth: &df, mask: m, out: &mut o, hole: &mut h, void: &mut v });
+                        (o.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), h, v)
+                    };
+                    assert_eq!(run(&|r| classify_row_f32(r, replace)), run(&|r| classify_row(r, replace)));
+                }
+            }
+            let v: Vec<f32> = (0..n)
+                .map(|_| [0.0, 0.2, 0.5, 1.5, 65535.4, 65535.6, 1e9, -3.0, f32::NAN][(rnd() % 9) as usize])
+                .collect();
+            let (mut a, mut b) = (vec![0u16; n], vec![0u16; n]);
+            from_depths_u16(&v, &mut a);
+            from_depths(&v, &mut b);
+            assert_eq!(a, b);
         }
     }
 
