@@ -246,6 +246,20 @@ pub fn repair<T: DepthPixel>(
     if out.len() != n {
         return Err(Error::input("out", format!("{n} pixels"), out.len()));
     }
+    // on one worker of the thread pool, so that the parallel steps start from inside it rather
+    // than each handing its work over from the calling thread and waiting for it
+    Ok(rayon::scope(|_| repair_checked(depth, mask, width, height, params, out)))
+}
+
+/// [`repair`] of arguments whose shapes have been checked.
+fn repair_checked<T: DepthPixel>(
+    depth: &[T],
+    mask: &[u8],
+    width: usize,
+    height: usize,
+    params: &RepairParams,
+    out: &mut [T],
+) -> RepairStats {
     // blocks of about 16 k pixels for the row-parallel passes
     let rows_per = (16_384 / width).max(1);
     let dilated;
@@ -276,7 +290,7 @@ pub fn repair<T: DepthPixel>(
         stats.void_pixels = vs;
         stats.void_filled = vf;
     }
-    Ok(stats)
+    stats
 }
 
 /// The runs of a block of rows: its spans, and the number of spans in each of its rows.
