@@ -138,10 +138,13 @@ impl DepthPixel for u16 {
     }
     #[inline]
     fn from_depth(v: f32) -> Self {
-        // rounded and clamped to 0 … 65535 first (a conversion that vectorises); a valid depth never
-        // rounds to 0 (no depth)
-        let c = (v + 0.5).clamp(0.0, 65535.0) as i32;
-        c.max((v > 0.0) as i32) as u16
+        // rounded (v + 0.5, truncated) and clamped to 0 … 65535, NaN to 0; a valid depth never
+        // rounds to 0 (no depth). The integer is read off the bits of 2^23 + c, exact for these
+        // c, rather than by `as` (whose saturating conversion does not vectorise)
+        let c = (v + 0.5).clamp(0.0, 65535.0);
+        let c = if c >= 0.0 { c.trunc() } else { 0.0 };
+        let c = (c + 8_388_608.0).to_bits() - 0x4b00_0000;
+        c.max((v > 0.0) as u32) as u16
     }
     #[inline]
     fn sanitized(self) -> Self {
@@ -1368,6 +1371,25 @@ mod tests {
             x ^= x >> 7;
             x ^= x << 17;
             x
+        }
+    }
+
+    #[test]
+    fn uint16_from_depth_rounds_and_clamps() {
+        // the plain definition: rounded half up, clamped to 0 … 65535, NaN 0, valid depths ≥ 1
+        let plain = |v: f32| ((v + 0.5).clamp(0.0, 65535.0) as i32).max((v > 0.0) as i32) as u16;
+        let check = |v: f32| assert_eq!(u16::from_depth(v), plain(v), "{v:e} ({:#x})", v.to_bits());
+        for b in (0..=u32::MAX).step_by(65_521) {
+            check(f32::from_bits(b));
+        }
+        for k in 0..140_000u32 {
+            let v = k as f32 * 0.5;
+            for x in [v, v.next_up(), v.next_down(), -v] {
+                check(x);
+            }
+        }
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, 65535.49, 65535.5, 1e-30] {
+            check(x);
         }
     }
 
