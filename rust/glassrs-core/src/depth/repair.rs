@@ -22,15 +22,22 @@
 //!
 //! # How it runs
 //!
-//! The work follows the sets as runs of pixels along rows, so that it costs one pass over the image
-//! plus work in proportion to the pixels to fill:
-//! - one pass over blocks of rows (in parallel) copies the input to the output and collects the
-//!   runs of holes and of void pixels of each row (after the mask dilation, when asked: a row sweep,
-//!   then counts over a sliding window of rows). Depths are then read from the input where needed
-//!   (0 in the void set), with the depths the median step gave kept aside at full precision;
-//! - the hole runs are labelled into 8-connected components with a union–find over the runs of
-//!   consecutive rows; the pixels of the small ones get their medians pass by pass (an 8-input
-//!   sorting network), and no other pixel is visited;
+//! The work follows the sets as runs of pixels along rows and as bit rows (64 pixels a word, see
+//! `bitrows`), so that it costs one pass over the image plus work in proportion to the pixels to
+//! fill. The whole repair runs on one worker of the thread pool (its parallel steps start from
+//! inside the pool):
+//! - one pass over blocks of rows (in parallel) copies the input to the output and writes the holes
+//!   and the void pixels of each row as 0/1 bytes (loops built for the CPU), packed into bit rows:
+//!   the holes' bit rows are kept, the void pixels' become runs (read off the words' changes).
+//!   Mask dilation, when asked, comes first: a row sweep, then counts over a sliding window of
+//!   rows. Depths are then read from the input where needed (0 in the void set), with the depths
+//!   the median step gave kept aside at full precision (found by the rank of a fill bitmap);
+//! - the holes with no hole among their 8 neighbours are found for whole words at a time (each is a
+//!   component of its own); only the others are labelled into 8-connected components, by a
+//!   union–find over their runs. The pixels of the small components get their medians pass by
+//!   pass: a pass gathers the neighbours of all its pixels (the first from the input alone), and
+//!   one branch-free loop across pixels sorts each eight (a sorting network) and picks the median,
+//!   as many pixels side by side as a vector holds; no other pixel is visited;
 //! - the up and down boundaries come from one sweep each over the void rows (the two in parallel),
 //!   keeping per column the boundary of its current vertical stretch of void pixels: only where the
 //!   pixel before is not void is there a search, through holes, until a valid depth, the column's
