@@ -28,15 +28,17 @@ def test_stops_keep_the_corners_and_the_step():
 def test_true_map_marks_obstacles_voids_and_glass():
     from glassrs import sim
 
-    # a 4 × 4 m floor (nothing beyond it: a void), a pane across it at x = 3 m, a 0.4 m box
+    # a 4 × 4 m floor (nothing beyond it: a void), a pane across it at x = 3 m, a 0.4 m box, and a
+    # shelf board at 2.5 m, above the robot's heights
     sc = (
         sim.SceneBuilder("t")
         .box((2.0, 2.0, -0.05), (4.0, 4.0, 0.1))
         .pane((3.0, 0.0), (3.0, 4.0), 2.0)
         .box((1.02, 3.03, 0.5), (0.4, 0.4, 1.0))
+        .box((2.0, 1.0, 2.5), (0.5, 0.5, 0.05))
         .build()
     )
-    m, glass = me.true_map(sc, 0.5, 0.1, (-1.0, -1.0), 70, 70)
+    m, glass = me.true_map(sc, (0.05, 2.0), 0.1, (-1.0, -1.0), 70, 70)
     x, y = m.cell_centers()
     inside = (x > 0) & (x < 4) & (y > 0) & (y < 4)
     on_pane = np.abs(x - 3.0) < 0.1
@@ -87,12 +89,12 @@ def test_without_glass_the_camera_does_not_cut_the_map():
     r = me.run_scene("hard_negatives", 2)
     assert r.error is None, r.traceback
     assert np.isnan(r.before["glass_cells"]) and np.isnan(r.glass_in_range)
-    # the LiDAR map holds the building but for a little of its darkest walls (measured WCR 1.07 %);
-    # the camera adds obstacles, never cuts the reachable space off (measured WCR 0.07 %, 99.8 %
-    # of the truly reachable area covered)
-    assert r.before["CP"] is False and r.after["CP"] is False
-    assert r.before["WCR"] <= 2.0 and r.after["WCR"] <= 0.5
-    assert r.after["coverage"] > 99.0
+    # the LiDAR map misses what lies below or above its scan line (table tops: measured WCR 2.0 %,
+    # CP +); the camera adds those obstacles and never cuts the reachable space off (measured WCR
+    # 0.97 %, CP −, 98.5 % of the truly reachable area covered)
+    assert r.before["WCR"] < 3.0
+    assert r.after["CP"] is False and r.after["WCR"] <= 1.5
+    assert r.after["coverage"] > 97.5
 
 
 def test_a_scene_that_raises_is_reported_with_family_and_seed(monkeypatch):

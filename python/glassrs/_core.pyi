@@ -577,6 +577,13 @@ class ConfidenceMap:
     def reset(self) -> None: ...
 
 def scene_true_map(
-    scene_json: str, z: float, resolution: float, origin: tuple[float, float], width: int, height: int
+    scene_json: str,
+    z: float,
+    resolution: float,
+    origin: tuple[float, float],
+    width: int,
+    height: int,
+    *,
+    z_max: float | None = None,
 ) -> npt.NDArray[np.uint8]: ...
 def frame_incidence(frame: Frame, max_neighbour_m: float = 0.5) -> npt.NDArray[np.float32]: ...

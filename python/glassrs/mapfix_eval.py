@@ -13,8 +13,8 @@ Protocol, per (family, seed) (docs/coverage.md has it with the figures):
    each is repaired inside its glass mask (:func:`glassrs.depth.repair`), reduced to a planar scan
    and merged into the LiDAR map (:func:`glassrs.depth.supplement`), with the defaults of
    ``glassrs mapfix``. The masks are the simulator's true masks: the segmentation is judged apart;
-4. **the truth** (:func:`true_map`): occupied where an object crosses the scanner's height or no
-   floor is under the cell (a void), on the map's grid;
+4. **the truth** (:func:`true_map`): occupied where an object meets the robot's heights (the
+   camera's band, 0.05–2.0 m) or no floor is under the cell (a void), on the map's grid;
 5. a coverage path (:func:`glassrs.coverage.plan`, robot radius 0.2 m, from the walk's start) on
    the LiDAR map and on the supplemented map, each scored against the truth
    (:func:`glassrs.coverage.evaluate`), with the share of the true glass cells the map has occupied.
@@ -82,7 +82,8 @@ class Protocol:
     free_thresh: float = 0.25
     #: the 2-D scanner's range used for mapping, m
     lidar_max_range: float = 30.0
-    #: ``glassrs mapfix``'s defaults: height band of the planar scan, camera range, ε and ρ of Eq. 6
+    #: ``glassrs mapfix``'s defaults: height band of the planar scan (also the robot's body, whose
+    #: obstacles the truth holds), camera range, ε and ρ of Eq. 6
     z_band: tuple[float, float] = (0.05, 2.0)
     camera_max_range: float = 4.0
     epsilon: float = 0.1
@@ -171,19 +172,24 @@ def stops(waypoints: npt.ArrayLike, step_m: float) -> npt.NDArray[np.float64]:
 
 
 def true_map(
-    scene: Any, z: float, resolution: float, origin: tuple[float, float], width: int, height: int
+    scene: Any,
+    band: tuple[float, float],
+    resolution: float,
+    origin: tuple[float, float],
+    width: int,
+    height: int,
 ) -> tuple[OccupancyMap, npt.NDArray[np.bool_]]:
-    """The true map on a grid: a cell is occupied where an object crosses the height ``z`` (the
-    scanner's) or where no floor is under it (a void: the robot cannot go there either); and the
-    mask of the cells where glass crosses ``z``."""
+    """The true map on a grid: a cell is occupied where an object meets the heights ``band`` (the
+    robot's body, from just above the floor to its top) or where no floor is under it (a void: the
+    robot would fall); and the mask of the cells where glass meets the band."""
     spec = scene.to_json()
-    cls = np.asarray(_core.scene_true_map(spec, z, resolution, origin, width, height)).reshape(height, width)
-    floor = np.asarray(_core.scene_true_map(spec, -0.01, resolution, origin, width, height)).reshape(
-        height, width
-    )
-    occ = (cls > 0) | (floor == 0)
+    lo, hi = float(band[0]), float(band[1])
+    cls = np.asarray(_core.scene_true_map(spec, lo, resolution, origin, width, height, z_max=hi))
+    floor = np.asarray(_core.scene_true_map(spec, -0.01, resolution, origin, width, height))
+    occ = (cls.reshape(height, width) > 0) | (floor.reshape(height, width) == 0)
     m = OccupancyMap(np.where(occ, 100, 0).astype(np.int8), resolution, (origin[0], origin[1], 0.0))
-    return m, (cls == 2) | (cls == 3)
+    c = cls.reshape(height, width)
+    return m, (c == 2) | (c == 3)
 
 
 def explore_stops(
@@ -256,7 +262,7 @@ def run_scene(family: str, seed: int, protocol: Protocol | None = None) -> Mapfi
         g = grid_from_frames(walk_scans, list(walk), resolution=p.resolution, max_range=p.lidar_max_range)
         origin = (float(g.origin[0]), float(g.origin[1]))
         H, W = g.shape
-        truth, glass = true_map(fam.scene, h, p.resolution, origin, W, H)
+        truth, glass = true_map(fam.scene, p.z_band, p.resolution, origin, W, H)
         start = (float(fam.waypoints[0][0]), float(fam.waypoints[0][1]))
         # the robot explores what it can reach: stops on a lattice over the truly reachable space
         extra = explore_stops(truth, start, p.explore_m, p.explore_clearance_m)

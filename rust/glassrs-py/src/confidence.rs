@@ -43,9 +43,12 @@ fn frame_incidence<'py>(
     ))
 }
 
-/// Classes uint8 (H, W) of the slice at height `z` of a scene (given as its JSON): 0 free,
-/// 1 opaque only, 2 glass only, 3 both; row 0 = lowest y.
+/// Classes uint8 (H, W) of the slice at height `z` of a scene (given as its JSON), or of the
+/// objects meeting the heights [z, z_max]: 0 free, 1 opaque only, 2 glass only, 3 both; row 0 =
+/// lowest y.
 #[pyfunction]
+#[pyo3(signature = (scene_json, z, resolution, origin, width, height, *, z_max=None))]
+#[allow(clippy::too_many_arguments)]
 fn scene_true_map<'py>(
     py: Python<'py>,
     scene_json: &str,
@@ -54,12 +57,22 @@ fn scene_true_map<'py>(
     origin: (f64, f64),
     width: i128,
     height: i128,
+    z_max: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray2<u8>>> {
     let width: usize = unsigned("width", width)?;
     let height: usize = unsigned("height", height)?;
     let scene = file::scene_from_json(scene_json).py_err()?;
     let m = py
-        .detach(|| scene_map::rasterize(&scene, z, resolution, [origin.0, origin.1], width, height))
+        .detach(|| {
+            scene_map::rasterize_band(
+                &scene,
+                [z, z_max.unwrap_or(z)],
+                resolution,
+                [origin.0, origin.1],
+                width,
+                height,
+            )
+        })
         .py_err()?;
     Ok(PyArray2::from_owned_array(
         py,

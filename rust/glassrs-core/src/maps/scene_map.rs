@@ -23,6 +23,19 @@ pub fn rasterize(
     width: usize,
     height: usize,
 ) -> Result<Vec<u8>> {
+    rasterize_band(scene, [z, z], resolution, origin, width, height)
+}
+
+/// [`rasterize`] for every object that meets the heights `band` = [z_lo, z_hi] (a robot's body:
+/// what it would run into between the floor and its top), each by the footprint of its slice.
+pub fn rasterize_band(
+    scene: &Scene,
+    band: [f64; 2],
+    resolution: f64,
+    origin: [f64; 2],
+    width: usize,
+    height: usize,
+) -> Result<Vec<u8>> {
     if !(resolution.is_finite() && resolution > 0.0) {
         return Err(Error::input("resolution", "a finite value > 0 m", resolution));
     }
@@ -30,8 +43,18 @@ pub fn rasterize(
         .checked_mul(height)
         .filter(|&n| n > 0 && n <= 1 << 28)
         .ok_or_else(|| Error::input("width×height", "1 … 2^28 cells", format!("{width}×{height}")))?;
-    if !(z.is_finite() && origin[0].is_finite() && origin[1].is_finite()) {
-        return Err(Error::input("z, origin", "finite values", format!("{z}, {origin:?}")));
+    let [z_lo, z_hi] = band;
+    if !(z_lo.is_finite()
+        && z_hi.is_finite()
+        && z_lo <= z_hi
+        && origin[0].is_finite()
+        && origin[1].is_finite())
+    {
+        return Err(Error::input(
+            "z band, origin",
+            "finite values, z_lo ≤ z_hi",
+            format!("{band:?}, {origin:?}"),
+        ));
     }
     let mut out = vec![FREE; n];
     for o in &scene.objects {
@@ -39,7 +62,7 @@ pub fn rasterize(
         // xy bounding box of the slice, and the overlap test of a cell square with it
         let (lo, hi): ([f64; 2], [f64; 2]) = match o.primitive {
             Primitive::Cuboid { center, half, yaw } => {
-                if (z - center[2]).abs() > half[2] {
+                if z_lo > center[2] + half[2] || z_hi < center[2] - half[2] {
                     continue;
                 }
                 let (s, c) = yaw.sin_cos();
@@ -48,7 +71,7 @@ pub fn rasterize(
                 ([center[0] - ex, center[1] - ey], [center[0] + ex, center[1] + ey])
             }
             Primitive::Cylinder { center, z0, z1, radius } => {
-                if z < z0.min(z1) || z > z0.max(z1) {
+                if z_hi < z0.min(z1) || z_lo > z0.max(z1) {
                     continue;
                 }
                 ([center[0] - radius, center[1] - radius], [center[0] + radius, center[1] + radius])
@@ -137,6 +160,19 @@ mod tests {
         assert_eq!(at(4.07, 1.49), MIXED);
         assert_eq!(at(0.0, 0.0), FREE);
         assert!(rasterize(&s, 0.9, 0.0, origin, w, h).is_err());
+        // a band is the union of its slices (the corridor's objects are upright: at any height
+        // between two slices an object meets one of them or lies inside the band of both)
+        let band = rasterize_band(&s, [0.2, 1.6], res, origin, w, h).unwrap();
+        let mut union = vec![FREE; w * h];
+        for k in 0..=140 {
+            let z = 0.2 + 0.01 * k as f64;
+            for (u, v) in union.iter_mut().zip(rasterize(&s, z, res, origin, w, h).unwrap()) {
+                *u |= v;
+            }
+        }
+        assert_eq!(band, union);
+        assert!(band.iter().zip(&m).all(|(b, s)| b | s == *b)); // it holds the slice at 0.9 m
+        assert!(rasterize_band(&s, [1.0, 0.5], res, origin, w, h).is_err());
     }
 
     #[test]
