@@ -137,5 +137,6 @@ def test_cli_prints_the_table_and_writes_json(tmp_path, capsys, door, monkeypatc
     row = d["table"][0]
     assert row["family"] == "glass_door" and row["scenes"] == 1
     assert row["before"]["CP"] == 1 and row["after"]["CP"] == 0
+    assert row["before"]["ok"] == 0 and row["after"]["ok"] == 1
     assert row["after"]["WCR"] == pytest.approx(door.after["WCR"], abs=1e-9)
     assert d["protocol"]["headings"] == 8

@@ -109,6 +109,7 @@ class Protocol:
 #: the metrics of one map, in the table's order: (key, column, format)
 _METRICS = (
     ("WCR", "WCR %", "{:.2f}"),
+    ("ok", "WCR ≤ 1 %", "{}"),
     ("CP", "CP +", "{}"),
     ("glass_cells", "glass cells %", "{:.1f}"),
     ("coverage", "coverage %", "{:.1f}"),
@@ -320,7 +321,8 @@ def run_scene(family: str, seed: int, protocol: Protocol | None = None) -> Mapfi
 
 def _pool(results: list[MapfixResult], side: str) -> dict[str, Any]:
     """Pooled metrics of one side (``before`` / ``after``) over scenes: WCR from the summed path
-    length outside and inside; CP the number of scenes with CP; the rest means over scenes."""
+    lengths outside and in all; ``ok`` the number of scenes with WCR ≤ 1 %, CP the number with CP;
+    the rest means over scenes."""
     rs = [getattr(r, side) for r in results if r.error is None]
     if not rs:
         return {}
@@ -328,6 +330,7 @@ def _pool(results: list[MapfixResult], side: str) -> dict[str, Any]:
     glass = [float(r["glass_cells"]) for r in rs if np.isfinite(r["glass_cells"])]
     return {
         "WCR": 100.0 * sum(float(r["outside_m"]) for r in rs) / cpl if cpl > 0 else float("nan"),
+        "ok": sum(float(r["WCR"]) <= 1.0 for r in rs),
         "CP": sum(bool(r["CP"]) for r in rs),
         "glass_cells": float(np.mean(glass)) if glass else float("nan"),
         "coverage": float(np.mean([float(r["coverage"]) for r in rs])),
@@ -394,8 +397,8 @@ class MapfixReport:
         ]
         out += [fmt_row(c) for c in lines]
         out.append(
-            "CP +: scenes whose path crosses a true obstacle or enters space cut off from the start; "
-            "glass in range: true glass cells within the camera's range of a stop"
+            "WCR ≤ 1 % / CP +: scenes with WCR ≤ 1 % / whose path crosses a true obstacle or enters space "
+            "cut off from the start; glass in range: true glass cells within the camera's range of a stop"
         )
         for e in self.errors:
             out.append(f"error in {e.family} seed {e.seed}: {e.error}")
