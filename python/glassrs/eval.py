@@ -159,21 +159,11 @@ class EvalReport:
                 v = r[key]
                 cells.append("—" if not np.isfinite(v) else fmt.format(v * scale))
             lines.append(cells)
-        widths = [max(len(x[i]) for x in [head, *lines]) for i in range(len(head))]
-
-        def fmt_row(cells: list[str]) -> str:
-            return "  ".join(
-                c.ljust(w) if i == 0 else c.rjust(w)
-                for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-            )
-
         out = [
             f"method {self.method} · sensor {self.sensor} ({self.return_mode}) · {self.frames} frames a "
             f"scene · seeds {_seed_text(self.seeds)} · {self.seconds:.1f} s",
-            fmt_row(head),
-            fmt_row(["-" * w for w in widths]),
+            *text_table(head, lines),
         ]
-        out += [fmt_row(c) for c in lines]
         for e in self.errors:
             out.append(f"error in {e.family} seed {e.seed}: {e.error.splitlines()[-1] if e.error else ''}")
         return "\n".join(out)
@@ -198,6 +188,19 @@ class EvalReport:
     def save_json(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`as_dict` as JSON (shares of empty groups, NaN, as null)."""
         Path(path).write_text(json.dumps(_no_nan(self.as_dict()), indent=1, allow_nan=False) + "\n")
+
+
+def text_table(head: list[str], rows: list[list[str]]) -> list[str]:
+    """The lines of a plain-text table: the head, a rule, the rows; the first column left-aligned,
+    the others right-aligned."""
+    widths = [max(len(x[i]) for x in [head, *rows]) for i in range(len(head))]
+
+    def fmt_row(cells: list[str]) -> str:
+        return "  ".join(
+            c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths, strict=True))
+        )
+
+    return [fmt_row(head), fmt_row(["-" * w for w in widths]), *(fmt_row(c) for c in rows)]
 
 
 def _no_nan(v: Any) -> Any:

@@ -48,7 +48,7 @@ from . import coverage as _coverage
 from . import depth as _depth
 from . import sim as _sim
 from .errors import InputError
-from .eval import REPORTING_SEEDS, _check_families, _no_nan, _seed_text, parse_seeds
+from .eval import REPORTING_SEEDS, _check_families, _no_nan, _seed_text, parse_seeds, text_table
 from .maps import OccupancyMap, grid_from_frames
 
 __all__ = [
@@ -381,21 +381,11 @@ class MapfixReport:
             cells = [name, str(len(rs)), one(_mean_in_range(rs), "{:.1f}")]
             cells += [f"{one(b[k], fmt)} → {one(a[k], fmt)}" if b else "—" for k, _, fmt in _METRICS]
             lines.append(cells)
-        widths = [max(len(x[i]) for x in [head, *lines]) for i in range(len(head))]
-
-        def fmt_row(cells: list[str]) -> str:
-            return "  ".join(
-                c.ljust(w) if i == 0 else c.rjust(w)
-                for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-            )
-
         out = [
             f"map repair · LiDAR map → supplemented map · seeds {_seed_text(self.seeds)} · "
             f"{self.seconds:.1f} s",
-            fmt_row(head),
-            fmt_row(["-" * w for w in widths]),
+            *text_table(head, lines),
         ]
-        out += [fmt_row(c) for c in lines]
         out.append(
             "WCR ≤ 1 % / CP +: scenes with WCR ≤ 1 % / whose path crosses a true obstacle or enters space "
             "cut off from the start; glass in range: true glass cells within the camera's range of a stop"

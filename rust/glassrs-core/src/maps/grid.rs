@@ -122,25 +122,7 @@ impl OccupancyGrid {
         if !(cx < g.w && cy < g.h && ex < g.w && ey < g.h) {
             return false; // (a coordinate a hair below the edge that floor() rounds onto it)
         }
-        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
-        let sx: i64 = if dx > 0.0 { 1 } else { -1 };
-        let sy: i64 = if dy > 0.0 { 1 } else { -1 };
-        let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
-        let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
-        let mut tmx = if dx > 0.0 {
-            (gx0.floor() + 1.0 - gx0) * tdx
-        } else if dx < 0.0 {
-            (gx0 - gx0.floor()) * tdx
-        } else {
-            f64::INFINITY
-        };
-        let mut tmy = if dy > 0.0 {
-            (gy0.floor() + 1.0 - gy0) * tdy
-        } else if dy < 0.0 {
-            (gy0 - gy0.floor()) * tdy
-        } else {
-            f64::INFINITY
-        };
+        let Dda { sx, sy, tdx, tdy, mut tmx, mut tmy } = Dda::new(gx0, gy0, gx1, gy1);
         let steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs();
         let (lf, lmin, lmax) = (self.l_free, self.l_min, self.l_max);
         let row = sy * g.w;
@@ -396,6 +378,44 @@ struct Geometry {
     h: i64,
 }
 
+/// The stepping constants of an Amanatides–Woo walk from (gx0, gy0) to (gx1, gy1), in cells: the
+/// step signs, the parameter length of one cell along x and y, and the parameter of the first
+/// crossing of a column and of a row line (∞ along an axis the segment does not move on).
+struct Dda {
+    sx: i64,
+    sy: i64,
+    tdx: f64,
+    tdy: f64,
+    tmx: f64,
+    tmy: f64,
+}
+
+impl Dda {
+    #[inline]
+    fn new(gx0: f64, gy0: f64, gx1: f64, gy1: f64) -> Dda {
+        let (dx, dy) = (gx1 - gx0, gy1 - gy0);
+        let first = |g0: f64, d: f64, td: f64| {
+            if d > 0.0 {
+                (g0.floor() + 1.0 - g0) * td
+            } else if d < 0.0 {
+                (g0 - g0.floor()) * td
+            } else {
+                f64::INFINITY
+            }
+        };
+        let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
+        let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
+        Dda {
+            sx: if dx > 0.0 { 1 } else { -1 },
+            sy: if dy > 0.0 { 1 } else { -1 },
+            tdx,
+            tdy,
+            tmx: first(gx0, dx, tdx),
+            tmy: first(gy0, dy, tdy),
+        }
+    }
+}
+
 /// Amanatides–Woo traversal of the segment (x0, y0) → (x1, y1): every cell it crosses, in order,
 /// the end cell last with `true` (only cells inside the grid are visited).
 #[inline]
@@ -441,25 +461,7 @@ fn traverse_cells(
     }
     let (mut cx, mut cy) = (gx0.floor() as i64, gy0.floor() as i64);
     let (ex, ey) = (gx1.floor() as i64, gy1.floor() as i64);
-    let (dx, dy) = (gx1 - gx0, gy1 - gy0);
-    let sx: i64 = if dx > 0.0 { 1 } else { -1 };
-    let sy: i64 = if dy > 0.0 { 1 } else { -1 };
-    let tdx = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
-    let tdy = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
-    let mut tmx = if dx > 0.0 {
-        (gx0.floor() + 1.0 - gx0) * tdx
-    } else if dx < 0.0 {
-        (gx0 - gx0.floor()) * tdx
-    } else {
-        f64::INFINITY
-    };
-    let mut tmy = if dy > 0.0 {
-        (gy0.floor() + 1.0 - gy0) * tdy
-    } else if dy < 0.0 {
-        (gy0 - gy0.floor()) * tdy
-    } else {
-        f64::INFINITY
-    };
+    let Dda { sx, sy, tdx, tdy, mut tmx, mut tmy } = Dda::new(gx0, gy0, gx1, gy1);
     let steps = (ex - cx).unsigned_abs() + (ey - cy).unsigned_abs();
     // (from the clipped start the walk enters within a few steps or never: beyond this it has
     // missed the grid, whatever float rounding did to a start computed from huge coordinates)
