@@ -252,3 +252,55 @@ def test_dual_returns_score_the_strongest_layer():
     assert rates(r.counts)["through_glass_detected"] == 1.0
     with pytest.raises(glassrs.InputError, match="return_mode"):
         evaluate(_all_glass, ["glass_door"], [1], frames=1, workers=1, progress=False, return_mode="both")
+
+
+@pytest.mark.skipif(
+    not __import__("os").path.isdir("/proc/self"), reason="needs /proc (Linux) to list processes"
+)
+def test_workers_exit_when_the_run_is_killed(tmp_path):
+    """A run killed from outside (SIGTERM to the command, not to its group) leaves no worker
+    processes behind waiting for work."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    def read(path: str) -> str:
+        try:
+            with open(path) as f:
+                return f.read()
+        except OSError:  # the process is gone
+            return ""
+
+    def state(pid: int) -> list[str]:
+        """(state, ppid, …) of /proc/PID/stat, after the command name; [] when gone."""
+        text = read(f"/proc/{pid}/stat")
+        return text.rsplit(")", 1)[1].split() if text else []
+
+    def children(pid: int) -> list[int]:
+        return [int(d) for d in os.listdir("/proc") if d.isdigit() and state(int(d))[1:2] == [str(pid)]]
+
+    cmd = [sys.executable, "-m", "glassrs", "eval", "--method", "ring", "--families", "glass_door"]
+    p = subprocess.Popen([*cmd, "--seeds", "0-40", "--workers", "2", "--no-grid"], cwd=tmp_path)
+    try:
+        workers: list[int] = []
+        for _ in range(300):  # the pool's processes are up within seconds
+            workers = [c for c in children(p.pid) if "spawn_main" in read(f"/proc/{c}/cmdline")]
+            if len(workers) == 2:
+                break
+            time.sleep(0.1)
+        assert len(workers) == 2
+        p.send_signal(signal.SIGTERM)
+        p.wait(timeout=10)
+        deadline = time.time() + 10
+
+        def alive() -> list[int]:  # (a zombie has exited)
+            return [w for w in workers if state(w)[:1] not in ([], ["Z"])]
+
+        while time.time() < deadline and alive():
+            time.sleep(0.2)
+        assert alive() == []
+    finally:
+        if p.poll() is None:
+            p.kill()

@@ -330,9 +330,25 @@ def run_scene(
     return SceneResult(family, seed, frames, counts, time.perf_counter() - t0)
 
 
-def _init_worker() -> None:
+def _init_worker(parent: int) -> None:
     # one process per core: keep the simulator's thread pool to one thread
     os.environ["RAYON_NUM_THREADS"] = "1"
+    _exit_with_parent(parent)
+
+
+def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
+    """In a worker process: exit as soon as ``parent``, the process that started it, is gone
+    (killed, say; perhaps already before this worker got here), instead of waiting forever for
+    work that will not come."""
+    import threading
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _job(args: tuple[Any, ...]) -> SceneResult:
@@ -405,7 +421,7 @@ def _run_jobs(jobs: list[Any], nw: int, report: EvalReport, note: Any) -> None:
             note(k, r)
     else:
         with ProcessPoolExecutor(
-            max_workers=nw, mp_context=get_context("spawn"), initializer=_init_worker
+            max_workers=nw, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(os.getpid(),)
         ) as ex:
             futs = [ex.submit(_job, j) for j in jobs]
             for k, fu in enumerate(as_completed(futs), 1):

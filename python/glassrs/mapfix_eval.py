@@ -48,7 +48,15 @@ from . import coverage as _coverage
 from . import depth as _depth
 from . import sim as _sim
 from .errors import InputError
-from .eval import REPORTING_SEEDS, _check_families, _no_nan, _seed_text, parse_seeds, text_table
+from .eval import (
+    REPORTING_SEEDS,
+    _check_families,
+    _init_worker,
+    _no_nan,
+    _seed_text,
+    parse_seeds,
+    text_table,
+)
 from .maps import OccupancyMap, grid_from_frames
 
 __all__ = [
@@ -418,10 +426,6 @@ class MapfixReport:
         Path(path).write_text(json.dumps(_no_nan(self.as_dict()), indent=1, allow_nan=False) + "\n")
 
 
-def _init_worker() -> None:
-    os.environ["RAYON_NUM_THREADS"] = "1"
-
-
 def _job(args: tuple[str, int, Protocol]) -> MapfixResult:
     return run_scene(*args)
 
@@ -465,7 +469,10 @@ def evaluate(
                 note(_job(j))
         else:
             with ProcessPoolExecutor(
-                max_workers=nw, mp_context=get_context("spawn"), initializer=_init_worker
+                max_workers=nw,
+                mp_context=get_context("spawn"),
+                initializer=_init_worker,
+                initargs=(os.getpid(),),
             ) as ex:
                 for fu in as_completed([ex.submit(_job, j) for j in jobs]):
                     note(fu.result())
