@@ -266,37 +266,25 @@ def run_scene(family: str, seed: int, protocol: Protocol | None = None) -> Mapfi
             return np.array([_pose(x, y, h, a) for x, y in at for a in yaws]).reshape(-1, 4, 4)
 
         # the walk's scans set the map's extent, on which the truth is drawn
-        walk = turns(stops(fam.waypoints, p.step_m))
+        walk_at = stops(fam.waypoints, p.step_m)
+        walk = turns(walk_at)
         walk_scans, _ = fam.scene.simulate("UTM-30LX", poses=walk, seed=int(seed), physics=fam.physics)
         g = grid_from_frames(walk_scans, list(walk), resolution=p.resolution, max_range=p.lidar_max_range)
         origin = (float(g.origin[0]), float(g.origin[1]))
         H, W = g.shape
         truth, glass = true_map(fam.scene, p.z_band, p.resolution, origin, W, H)
         start = (float(fam.waypoints[0][0]), float(fam.waypoints[0][1]))
-        # the robot explores what it can reach: stops on a lattice over the truly reachable space
+        # the robot explores what it can reach: stops on a lattice over the truly reachable space,
+        # whose scans go into the same grid
         extra = explore_stops(truth, start, p.explore_m, p.explore_clearance_m)
         more = turns(extra)
         poses = np.concatenate([walk, more]) if len(more) else walk
-        scans = list(walk_scans)
         if len(more):
             s2, _ = fam.scene.simulate("UTM-30LX", poses=more, seed=int(seed) + 1, physics=fam.physics)
-            scans += list(s2)
-        # the same grid (a half cell short of its far edges, so that rounding adds no cell)
-        bounds = (
-            origin[0],
-            origin[1],
-            origin[0] + (W - 0.5) * p.resolution,
-            origin[1] + (H - 0.5) * p.resolution,
-        )
-        lidar = _map_of(
-            grid_from_frames(
-                scans, list(poses), resolution=p.resolution, max_range=p.lidar_max_range, bounds=bounds
-            ),
-            p,
-        )
-        if lidar.data.shape != truth.data.shape:
-            raise RuntimeError(f"map {lidar.data.shape} and truth {truth.data.shape} differ")
-        at = np.concatenate([stops(fam.waypoints, p.step_m), extra.reshape(-1, 2)])
+            for f, pose in zip(s2, more, strict=True):
+                g.integrate(f.x, f.y, f.z, pose, z_min=-1e9, z_max=1e9, max_range=p.lidar_max_range)
+        lidar = _map_of(g, p)
+        at = np.concatenate([walk_at, extra.reshape(-1, 2)])
         res.stops = len(at)
         res.glass_in_range = _in_range(truth, glass, at, p.camera_max_range)
         # the camera: repair inside the true masks, planar scans, Eq. 6
