@@ -131,7 +131,7 @@ impl OccupancyGrid {
         for _ in 0..steps {
             let v = &mut cells[k as usize];
             *v = (*v + lf).clamp(lmin, lmax);
-            // the same choice as traverse_cells', as a select of the two steps
+            // the same choice of step as traverse_cells'
             let up = cy != ey && (cx == ex || tmy <= tmx);
             if up {
                 tmy += tdy;
